@@ -1,0 +1,56 @@
+# The two commands of the README's quick start: `make run` and `make test`.
+# Both create .venv when it is missing and install what they need into it.
+
+PYTHON ?= python3
+VENV ?= .venv
+BIN := $(VENV)/bin
+# torch and torchvision first, pinned: this pair imports together (see README, Install).
+TORCH := torch==2.14.1 torchvision==0.29.1
+export MUJOCO_GL ?= egl
+export PYOPENGL_PLATFORM ?= egl
+export MESA_SHADER_CACHE_DIR ?= $(CURDIR)/.cache/mesa
+export YOLO_OFFLINE := 1
+export YOLO_AUTOINSTALL := 0
+export HF_HUB_OFFLINE := 1
+export TRANSFORMERS_OFFLINE := 1
+RUN_OUT ?= out/run
+
+.PHONY: run test lint bench clean system-deps
+
+$(BIN)/python:
+	$(PYTHON) -m venv $(VENV)
+	$(BIN)/pip install --quiet --upgrade pip
+
+# The core install: everything `make run` needs (no torch, no model weights).
+$(VENV)/.core: pyproject.toml | $(BIN)/python
+	$(BIN)/pip install --quiet -e .
+	touch $@
+
+# Everything the tests need: torch, transformers, ultralytics, pytest, hypothesis, ruff.
+$(VENV)/.all: pyproject.toml | $(BIN)/python
+	$(BIN)/pip install --quiet $(TORCH)
+	$(BIN)/pip install --quiet -e '.[all,test]'
+	touch $(VENV)/.core $@
+
+# Debian packages the tests use: Mesa for offscreen rendering (EGL, OSMesa fallback).
+system-deps:
+	@bash .ci/system-deps
+
+run: $(VENV)/.core
+	@mkdir -p $(MESA_SHADER_CACHE_DIR)
+	$(BIN)/vsn plan-demo --out $(RUN_OUT)
+
+test: system-deps $(VENV)/.all
+	@mkdir -p $(MESA_SHADER_CACHE_DIR)
+	$(BIN)/ruff check src tests benchmarks
+	$(BIN)/python -m pytest -q
+
+lint: $(VENV)/.all
+	$(BIN)/ruff check src tests benchmarks
+	$(BIN)/ruff format --check src tests benchmarks
+
+bench: $(VENV)/.core
+	$(BIN)/python benchmarks/planner.py
+
+clean:
+	rm -rf $(VENV) out .cache .pytest_cache
