@@ -1,0 +1,209 @@
+"""The `oracle` backend: the simulator's ground-truth etiquette answer, in the VLM's format.
+
+This is NOT a vision-language model. It never looks at the image: it reads
+`VLMRequest.scene` (a `types.SceneDescription`, ground truth that only the simulator has) and
+writes the answer that the protocol of the paper (section IV, after Francis et al. 2023 and
+Pirk et al. 2022) expects from a careful VLM, as the text "Move DIRECTION with SPEED". That
+text then goes through the same parser (`social.answer.parse_answer`) and the same scoring
+(`social.scoring`) as a real VLM's answer, so a simulated run exercises the whole pipeline.
+
+Rules, first match wins (all positions and velocities in the robot frame: x forward, y left;
+only people the camera would see count, see `OracleConfig.view_half_angle_deg`):
+
+1. `gesture`: a person in view, within `gesture_range`, shows the stop gesture
+   -> "Move straight with stop".
+2. `doorway`: a door gap ahead within `door_range`, and a person in it or about to use it (the
+   person's constant-velocity path over `door_horizon_s` comes within `door_person_radius` of
+   the gap's centre) -> "Move straight with stop" (wait outside, let the person through).
+3. `crossing`: a person ahead within `crossing_range`, walking mostly sideways
+   (|vy| >= `crossing_min_speed` and |vy| >= `crossing_ratio` * |vx|) and on the robot's path or
+   walking toward it -> pass behind the person: "Move right with slow down" when the person
+   walks to the robot's left (vy > 0), "Move left with slow down" when to the right; closer than
+   `crossing_stop_distance`: "Move straight with stop".
+4. `approach`: a person ahead within `approach_range`, within `path_half_width` of the robot's
+   path, coming toward the robot faster than `approach_min_speed`
+   -> "Move right with slow down" (keep right), "Move left with slow down" with the
+   `left-hand` rule set.
+5. `default`: "Move straight with constant".
+
+Velocities in the scene are the people's own velocities expressed in the robot frame.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Literal
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field
+
+from vlm_social_nav.types import Behavior, PersonState, SceneDescription
+from vlm_social_nav.vlm.base import VLMError, VLMReply, VLMRequest, register_backend
+
+
+class OracleConfig(BaseModel):
+    """Thresholds of the oracle's rules (see the module docstring)."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    rules: Literal["right-hand", "left-hand"] = Field(
+        "right-hand",
+        description="etiquette rule set, 'right-hand' or 'left-hand' (mirrors the keep-side rule)",
+    )
+    view_half_angle_deg: float = Field(
+        60.0, gt=0, le=180, description="half field of view in which people count [deg]"
+    )
+    gesture_range: float = Field(
+        8.0, gt=0, description="distance up to which a stop gesture is obeyed [m]"
+    )
+    door_range: float = Field(
+        4.0, gt=0, description="distance up to which a door gap ahead is considered [m]"
+    )
+    door_person_radius: float = Field(
+        1.5, gt=0, description="a person this close to the gap's centre is using the door [m]"
+    )
+    door_horizon_s: float = Field(
+        3.0, ge=0, description="look-ahead for a person about to use the door [s]"
+    )
+    crossing_range: float = Field(
+        6.0, gt=0, description="distance up to which a crossing person is considered [m]"
+    )
+    crossing_min_speed: float = Field(
+        0.2, ge=0, description="minimum sideways speed of a crossing person [m/s]"
+    )
+    crossing_ratio: float = Field(
+        1.0, ge=0, description="|vy| must be at least this times |vx| to count as crossing [-]"
+    )
+    crossing_stop_distance: float = Field(
+        1.5, ge=0, description="closer than this to a crossing person: stop [m]"
+    )
+    approach_range: float = Field(
+        6.0, gt=0, description="distance up to which an approaching person is considered [m]"
+    )
+    path_half_width: float = Field(
+        1.2, gt=0, description="lateral distance from the robot's path that counts as on it [m]"
+    )
+    approach_min_speed: float = Field(
+        0.1, ge=0, description="minimum speed toward the robot of an approaching person [m/s]"
+    )
+    latency_s: float = Field(
+        0.0,
+        ge=0,
+        description="latency reported with each answer [s]; vlm.faults adds realistic delays",
+    )
+
+
+def in_view(person: PersonState, config: OracleConfig) -> bool:
+    """True when the person is ahead of the robot, inside the camera's field of view."""
+    bearing = math.degrees(math.atan2(person.y, person.x))
+    return person.x > 0.0 and abs(bearing) <= config.view_half_angle_deg
+
+
+def closest_approach(
+    px: float, py: float, vx: float, vy: float, qx: float, qy: float, horizon_s: float
+) -> float:
+    """Minimum distance between the point q and p + v*t for t in [0, horizon_s] [m]."""
+    dx, dy = qx - px, qy - py
+    speed2 = vx * vx + vy * vy
+    t = 0.0 if speed2 == 0.0 else float(np.clip((dx * vx + dy * vy) / speed2, 0.0, horizon_s))
+    return math.hypot(px + vx * t - qx, py + vy * t - qy)
+
+
+def _gesture(scene: SceneDescription, config: OracleConfig) -> Behavior | None:
+    for p in scene.people:
+        if p.gesturing and in_view(p, config) and math.hypot(p.x, p.y) <= config.gesture_range:
+            return Behavior("straight", "stop")
+    return None
+
+
+def _doorway(scene: SceneDescription, config: OracleConfig) -> Behavior | None:
+    for door in scene.doors:
+        if door.x <= 0.0 or math.hypot(door.x, door.y) > config.door_range:
+            continue
+        for p in scene.people:
+            gap = closest_approach(p.x, p.y, p.vx, p.vy, door.x, door.y, config.door_horizon_s)
+            if gap <= config.door_person_radius:
+                return Behavior("straight", "stop")
+    return None
+
+
+def _crossing(scene: SceneDescription, config: OracleConfig) -> Behavior | None:
+    crossing = []
+    for p in scene.people:
+        if not in_view(p, config) or math.hypot(p.x, p.y) > config.crossing_range:
+            continue
+        sideways = abs(p.vy) >= config.crossing_min_speed and abs(p.vy) >= (
+            config.crossing_ratio * abs(p.vx)
+        )
+        on_or_toward_path = abs(p.y) <= config.path_half_width or p.y * p.vy < 0.0
+        if sideways and on_or_toward_path:
+            crossing.append(p)
+    if not crossing:
+        return None
+    nearest = min(crossing, key=lambda p: math.hypot(p.x, p.y))
+    if math.hypot(nearest.x, nearest.y) < config.crossing_stop_distance:
+        return Behavior("straight", "stop")
+    # Behind the person is where it comes from: walking to our left, its back is to our right.
+    return Behavior("right" if nearest.vy > 0.0 else "left", "slow down")
+
+
+def _approach(scene: SceneDescription, config: OracleConfig) -> Behavior | None:
+    for p in scene.people:
+        ahead = in_view(p, config) and math.hypot(p.x, p.y) <= config.approach_range
+        if ahead and abs(p.y) <= config.path_half_width and -p.vx >= config.approach_min_speed:
+            side = "right" if config.rules == "right-hand" else "left"
+            return Behavior(side, "slow down")
+    return None
+
+
+RULES = (
+    ("gesture", _gesture),
+    ("doorway", _doorway),
+    ("crossing", _crossing),
+    ("approach", _approach),
+)
+
+
+def oracle_behavior(
+    scene: SceneDescription, config: OracleConfig | None = None
+) -> tuple[Behavior, str]:
+    """The expected behaviour for the scene and the name of the rule that decided it."""
+    config = config or OracleConfig()
+    for name, rule in RULES:
+        behavior = rule(scene, config)
+        if behavior is not None:
+            return behavior, name
+    return Behavior("straight", "constant"), "default"
+
+
+class OracleBackend:
+    """Answers from the simulator's ground truth (`request.scene`); see the module docstring."""
+
+    name = "oracle"
+
+    def __init__(self, config: OracleConfig | None = None) -> None:
+        self.config = config or OracleConfig()
+        self.last_rule: str | None = None
+
+    def query(self, request: VLMRequest) -> VLMReply:
+        if request.scene is None:
+            raise VLMError(
+                "the oracle backend needs request.scene (simulator ground truth); "
+                "on a robot use a real VLM ('openai:MODEL', 'hf:PATH')"
+            )
+        behavior, self.last_rule = oracle_behavior(request.scene, self.config)
+        return VLMReply(text=behavior.as_text(), latency_s=self.config.latency_s)
+
+
+@register_backend("oracle")
+def make_oracle(arg: str = "", **options: object) -> OracleBackend:
+    """`oracle` or `oracle:left-hand`; options are OracleConfig fields (or `config=`)."""
+    config = options.pop("config", None)
+    if config is None:
+        fields = dict(options)
+        if arg:
+            fields["rules"] = arg
+        config = OracleConfig(**fields)
+    elif not isinstance(config, OracleConfig):
+        config = OracleConfig(**dict(config))  # type: ignore[arg-type]
+    return OracleBackend(config)

@@ -1,0 +1,120 @@
+"""The oracle backend: documented etiquette rules on hand-made scene descriptions."""
+
+from __future__ import annotations
+
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+
+from vlm_social_nav.types import Behavior, DoorState, PersonState, SceneDescription
+from vlm_social_nav.vlm.base import VLMError, VLMRequest, make_backend
+from vlm_social_nav.vlm.oracle import OracleBackend, OracleConfig, closest_approach, oracle_behavior
+
+
+def person(x, y, vx=0.0, vy=0.0, gesturing=False, pid=0):
+    return PersonState(x=x, y=y, vx=vx, vy=vy, radius=0.25, gesturing=gesturing, person_id=pid)
+
+
+def scene(*people, doors=()):
+    return SceneDescription(people=tuple(people), doors=tuple(doors))
+
+
+KEEP = ("straight", "constant")
+STOP = ("straight", "stop")
+RIGHT_SLOW = ("right", "slow down")
+LEFT_SLOW = ("left", "slow down")
+DOOR = DoorState(2.5, 0.0, 0.9)
+
+RULE_TABLE = [
+    ("empty corridor", scene(), KEEP, "default"),
+    ("approaching ahead", scene(person(4.0, 0.3, vx=-1.0)), RIGHT_SLOW, "approach"),
+    ("walking away ahead", scene(person(4.0, 0.0, vx=1.0)), KEEP, "default"),
+    ("standing ahead", scene(person(4.0, 0.0)), KEEP, "default"),
+    ("approaching too far", scene(person(9.0, 0.0, vx=-1.0)), KEEP, "default"),
+    ("approaching off path", scene(person(4.0, 2.0, vx=-1.0)), KEEP, "default"),
+    ("behind the robot", scene(person(-3.0, 0.0, vx=1.0)), KEEP, "default"),
+    ("gesture ahead", scene(person(3.0, 0.0, vx=-0.5, gesturing=True)), STOP, "gesture"),
+    ("gesture behind is unseen", scene(person(-2.0, 0.0, gesturing=True)), KEEP, "default"),
+    ("crossing to the left", scene(person(3.0, -1.5, vy=1.0)), RIGHT_SLOW, "crossing"),
+    ("crossing to the right", scene(person(3.0, 1.5, vy=-1.0)), LEFT_SLOW, "crossing"),
+    ("crossing close: stop", scene(person(1.0, -0.3, vy=1.0)), STOP, "crossing"),
+    ("crossed and leaving", scene(person(3.0, 2.0, vy=1.0)), KEEP, "default"),
+    ("person in the doorway", scene(person(3.0, 0.0), doors=[DOOR]), STOP, "doorway"),
+    ("heading for the door", scene(person(5.0, 0.0, vx=-1.0), doors=[DOOR]), STOP, "doorway"),
+    ("door, person far", scene(person(8.0, 3.0, vy=1.0), doors=[DOOR]), KEEP, "default"),
+    ("door with nobody", scene(doors=[DOOR]), KEEP, "default"),
+]
+
+
+@pytest.mark.parametrize(("description", "scene_", "expected", "rule"), RULE_TABLE)
+def test_rules_table(description, scene_, expected, rule):
+    behavior, name = oracle_behavior(scene_)
+    assert (behavior.direction, behavior.speed) == expected, description
+    assert name == rule, description
+
+
+def test_gesture_wins_over_approach():
+    s = scene(person(5.0, 0.0, vx=-1.0, pid=1), person(3.0, 0.5, gesturing=True, pid=2))
+    assert oracle_behavior(s)[0] == Behavior("straight", "stop")
+
+
+def test_left_hand_mirrors_the_keep_side_rule_only():
+    left = OracleConfig(rules="left-hand")
+    assert oracle_behavior(scene(person(4.0, 0.0, vx=-1.0)), left)[0] == Behavior(
+        "left", "slow down"
+    )
+    # Passing behind a crossing person is physics, not etiquette: not mirrored.
+    assert oracle_behavior(scene(person(3.0, -1.5, vy=1.0)), left)[0] == Behavior(
+        "right", "slow down"
+    )
+
+
+def test_thresholds_are_config_fields():
+    s = scene(person(7.0, 0.0, vx=-1.0))
+    assert oracle_behavior(s)[1] == "default"
+    assert oracle_behavior(s, OracleConfig(approach_range=8.0))[1] == "approach"
+
+
+def test_backend_answers_in_vlm_format_through_the_real_parser():
+    answer = pytest.importorskip("vlm_social_nav.social.answer")
+    backend = make_backend("oracle")
+    for s, expected in [
+        (scene(person(4.0, 0.0, vx=-1.0)), Behavior("right", "slow down")),
+        (scene(person(3.0, 0.0, gesturing=True)), Behavior("straight", "stop")),
+        (scene(), Behavior("straight", "constant")),
+    ]:
+        reply = backend.query(VLMRequest(prompt="any", scene=s))
+        assert reply.text.startswith("Move ")
+        assert answer.parse_answer(reply.text) == expected
+
+
+def test_spec_and_options():
+    assert make_backend("oracle:left-hand").config.rules == "left-hand"
+    slow = make_backend("oracle", latency_s=2.0)
+    assert slow.query(VLMRequest("p", scene=scene())).latency_s == 2.0
+    with pytest.raises(ValueError, match="rules"):
+        make_backend("oracle:middle")
+    with pytest.raises(ValueError, match="approach_range"):
+        OracleConfig(approach_range=-1.0)
+
+
+def test_without_scene_is_a_vlm_error_not_a_crash():
+    with pytest.raises(VLMError, match="scene"):
+        OracleBackend().query(VLMRequest(prompt="p"))
+
+
+def test_closest_approach():
+    assert closest_approach(0, 0, 1, 0, 2, 1, 10.0) == pytest.approx(1.0)
+    assert closest_approach(0, 0, 1, 0, 2, 1, 1.0) == pytest.approx(2**0.5)
+    assert closest_approach(0, 0, 0, 0, 3, 4, 1.0) == pytest.approx(5.0)
+
+
+finite = st.floats(-20, 20, allow_nan=False)
+
+
+@given(st.lists(st.tuples(finite, finite, finite, finite, st.booleans()), max_size=4))
+def test_always_a_valid_behavior(people):
+    s = scene(*[person(x, y, vx, vy, g, i) for i, (x, y, vx, vy, g) in enumerate(people)])
+    behavior, name = oracle_behavior(s)
+    assert isinstance(behavior, Behavior)
+    assert name in {"gesture", "doorway", "crossing", "approach", "default"}
