@@ -23,6 +23,9 @@ class VLMRequest:
     prompt: str
     image: np.ndarray | None = None  # HxWx3 uint8 RGB
     scene: SceneDescription | None = None  # simulator ground truth; only `oracle` reads it
+    # True when the caller runs on simulated time (the advisor's "simulated" mode): backends
+    # that add delay (fault injection, replay) report it in VLMReply.latency_s, never sleep.
+    simulated: bool = False
 
 
 @dataclass(frozen=True)
