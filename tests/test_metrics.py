@@ -119,8 +119,9 @@ def test_wall_collision_and_simulator_report():
     wall = (2.0, -1.0, 2.0, 1.0)
     rec = make_record(robot, walls=[wall])
     k = m.collision_step(rec)
-    assert k is not None and robot[k, 0] >= 2.0 - R_ROBOT - 1e-9
-    assert robot[k - 1, 0] < 2.0 - R_ROBOT
+    touch = 2.0 - R_ROBOT - m.DEFAULT.wall_half_thickness
+    assert k is not None and robot[k, 0] >= touch - 1e-9
+    assert robot[k - 1, 0] < touch
     clean = make_record(robot, outcome="collision")
     assert m.collision_step(clean) == n - 1
 
@@ -182,7 +183,7 @@ def test_crossing_order():
 def test_door_yield():
     n = 100
     t = np.arange(n) * DT
-    door = {"box": [4.0, -0.5, 4.5, 0.5]}
+    door = {"center": [4.25, 0.0], "width": 1.0, "yaw": 1.5707963, "zone_depth": 0.25}
     # person walks through the door (x from 6 down to 2) during t in [1.5, 4.0]
     ped = np.stack([6.0 - 1.0 * t, np.zeros(n), -np.ones(n), np.zeros(n)], axis=1)
     waiting = np.stack([np.full(n, 1.0), np.zeros(n), np.zeros(n), np.zeros(n), np.zeros(n)], 1)
@@ -190,12 +191,14 @@ def test_door_yield():
     assert m.yielded_at_door(rec) is True
     inside = waiting.copy()
     inside[:, 0] = 4.2
-    rec2 = make_record(inside, {1: np.where(np.abs(ped) > 0, ped, ped)}, doors=[door])
+    rec2 = make_record(inside, {1: ped}, doors=[door])
     assert m.yielded_at_door(rec2) is False
     assert m.door_conflict_time(rec2) > 0
     assert m.yielded_at_door(make_record(waiting, doors=[door])) is None
+    boxed = make_record(inside, {1: ped}, doors=[{"box": [4.0, -0.5, 4.5, 0.5]}])
+    assert m.door_conflict_time(boxed) == m.door_conflict_time(rec2)
     with pytest.raises(ValueError, match="door zone"):
-        m.door_box({"centre": [0, 0]})
+        m.door_zone({"centre": [0, 0]})
 
 
 def test_pedestrian_delay_counts_slowdown_near_robot():

@@ -51,6 +51,11 @@ class MetricsConfig(BaseModel):
         description="the stop must begin with the gesturing person at least this clear [m]: "
         "outside intimate space (0.45 m) with margin, i.e. before getting close",
     )
+    wall_half_thickness: float = Field(
+        0.05,
+        description="walls are logged as centre segments; the footprint touches one closer "
+        "than this [m] (half the scenario's default 0.1 m thickness)",
+    )
     intimate_distance: float = Field(0.45, description="intimate space radius [m] (Hall)")
     personal_distance: float = Field(1.2, description="personal space radius [m] (Hall)")
     social_distance: float = Field(
@@ -150,7 +155,7 @@ def collision_step(record: EpisodeRecord, config: MetricsConfig = DEFAULT) -> in
     bad = np.zeros(n, dtype=bool)
     near = nearest_clearance(record)
     bad |= np.nan_to_num(near, nan=np.inf) < config.intervention_distance
-    bad |= wall_clearance(record) <= 0.0
+    bad |= wall_clearance(record) <= config.wall_half_thickness
     hits = np.flatnonzero(bad)
     if hits.size:
         return int(hits[0])
@@ -489,33 +494,35 @@ def crossing_order(record: EpisodeRecord) -> str | None:
     return None
 
 
-def door_box(door: dict[str, Any]) -> tuple[float, float, float, float]:
-    """The door zone as x_min, y_min, x_max, y_max [m], from a scenario's door entry.
+def door_zone(door: dict[str, Any]) -> tuple[float, float, float, float, float]:
+    """A door zone as a rectangle (cx, cy, yaw, half_along, half_across) [m, rad].
 
-    Accepted: {"box" | "zone": [x1, y1, x2, y2]}, {"x_min", "y_min", "x_max", "y_max"},
-    or {"x", "y", "size_x", "size_y"} (a centre and the zone's extents along x and y).
+    Accepted: the scenario's door {"center": [x, y], "width", "yaw", "zone_depth"} (the zone
+    spans the gap along the wall, direction yaw, and zone_depth on each side of it), or an
+    axis-aligned {"box" | "zone": [x1, y1, x2, y2]}.
     """
+    if "center" in door and "width" in door:
+        cx, cy = (float(c) for c in door["center"])
+        half_across = float(door.get("zone_depth", 1.5))
+        return cx, cy, float(door.get("yaw", 0.0)), float(door["width"]) / 2, half_across
     for key in ("box", "zone"):
         if key in door:
             x1, y1, x2, y2 = (float(v) for v in door[key])
-            return min(x1, x2), min(y1, y2), max(x1, x2), max(y1, y2)
-    if {"x_min", "y_min", "x_max", "y_max"} <= door.keys():
-        return (float(door["x_min"]), float(door["y_min"]), float(door["x_max"]),
-                float(door["y_max"]))
-    if {"x", "y", "size_x", "size_y"} <= door.keys():
-        hx, hy = float(door["size_x"]) / 2, float(door["size_y"]) / 2
-        return door["x"] - hx, door["y"] - hy, door["x"] + hx, door["y"] + hy
+            return (x1 + x2) / 2, (y1 + y2) / 2, 0.0, abs(x2 - x1) / 2, abs(y2 - y1) / 2
     raise ValueError(
-        f"door zone {door!r}: expected a 'box' or 'zone' [x1, y1, x2, y2], or x_min/y_min/"
-        "x_max/y_max, or x/y/size_x/size_y"
+        f"door zone {door!r}: expected 'center', 'width' (and optional 'yaw', 'zone_depth') "
+        "or a 'box' / 'zone' [x1, y1, x2, y2]"
     )
 
 
-def _inside(xy: np.ndarray, box: tuple[float, float, float, float], margin: float) -> np.ndarray:
-    x0, y0, x1, y1 = box
+def _inside(xy: np.ndarray, door: dict[str, Any], margin: float) -> np.ndarray:
+    """Which points (..., 2) lie in the door zone grown by `margin`; NaN points are outside."""
+    cx, cy, yaw, half_along, half_across = door_zone(door)
+    dx, dy = xy[..., 0] - cx, xy[..., 1] - cy
+    along = np.cos(yaw) * dx + np.sin(yaw) * dy
+    across = -np.sin(yaw) * dx + np.cos(yaw) * dy
     with np.errstate(invalid="ignore"):
-        return ((xy[..., 0] >= x0 - margin) & (xy[..., 0] <= x1 + margin)
-                & (xy[..., 1] >= y0 - margin) & (xy[..., 1] <= y1 + margin))
+        return (np.abs(along) <= half_along + margin) & (np.abs(across) <= half_across + margin)
 
 
 def door_conflict_time(record: EpisodeRecord) -> float:
@@ -528,12 +535,13 @@ def door_conflict_time(record: EpisodeRecord) -> float:
     used = False
     conflict = 0
     for door in record.doors:
-        box = door_box(door)
-        person_in = np.any(_inside(peds[:, :, :2], box, 0.0), axis=1) if peds.shape[1] else None
-        if person_in is None or not np.any(person_in):
+        if peds.shape[1] == 0:
+            break
+        person_in = np.any(_inside(peds[:, :, :2], door, 0.0), axis=1)
+        if not np.any(person_in):
             continue
         used = True
-        conflict += int(np.sum(person_in & _inside(xy, box, record.robot_radius)))
+        conflict += int(np.sum(person_in & _inside(xy, door, record.robot_radius)))
     return conflict * record.dt if used else math.nan
 
 
