@@ -1,0 +1,117 @@
+"""`vsn run` (one simulated episode) and `vsn scenarios` (the packaged scenarios)."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from vlm_social_nav.cli.app import app, fail
+
+POLICIES_WITH_VLM = ("vlm_social_nav",)
+
+
+def one_line(exc: BaseException) -> str:
+    """An exception's message on one line (pydantic's errors span several)."""
+    return "; ".join(line.strip() for line in str(exc).splitlines() if line.strip())
+
+
+@app.command("run")
+def run_command(
+    scenario: Annotated[
+        str,
+        typer.Option("--scenario", help="packaged scenario name (`vsn scenarios`) or a YAML path"),
+    ],
+    out: Annotated[Path, typer.Option("--out", help="output directory (created if missing)")],
+    policy: Annotated[str, typer.Option("--policy", help="dwa | vlm_social_nav")] = "dwa",
+    vlm: Annotated[
+        str | None,
+        typer.Option(
+            "--vlm",
+            help="VLM spec for vlm_social_nav: oracle (default), openai:MODEL, hf:PATH, "
+            "replay:FILE.jsonl",
+        ),
+    ] = None,
+    seed: Annotated[int, typer.Option("--seed", help="episode seed (all random draws)")] = 0,
+    video: Annotated[
+        bool, typer.Option("--video", help="also write DIR/episode.mp4 (Fig. 4 style)")
+    ] = False,
+) -> None:
+    """Run one episode and write DIR/episode.json (and DIR/episode.mp4 with --video).
+
+    Wall-clock timing goes to DIR/timing.json, so episode.json is the same for the same
+    (scenario, policy, vlm, seed).
+    """
+    from vlm_social_nav.eval.runner import EpisodeRunner
+    from vlm_social_nav.policies.base import make_policy, policy_names
+    from vlm_social_nav.sim.scenario import load_scenario
+
+    try:
+        scenario_obj = load_scenario(scenario)
+    except (ValueError, FileNotFoundError, OSError) as exc:
+        fail(one_line(exc))
+    if policy not in policy_names():
+        fail(f"--policy {policy!r} is unknown: allowed are {policy_names()}")
+    if vlm is not None and policy not in POLICIES_WITH_VLM:
+        fail(f"--vlm applies to --policy {' or '.join(POLICIES_WITH_VLM)} only, not {policy!r}")
+    options = {"vlm": vlm} if vlm is not None else {}
+    try:
+        policy_obj = make_policy(policy, **options)
+    except ValueError as exc:
+        fail(f"--vlm {vlm!r}: {one_line(exc)}" if vlm is not None else one_line(exc))
+
+    out.mkdir(parents=True, exist_ok=True)
+    video_path = out / "episode.mp4" if video else None
+    runner = EpisodeRunner(scenario_obj, policy_obj, render_video=video, video_path=video_path)
+    try:
+        record = runner.run(seed)
+    finally:
+        policy_obj.close()
+    record.save(out / "episode.json")
+    timing = out / "timing.json"
+    tmp = timing.with_suffix(".json.tmp")
+    tmp.write_text(json.dumps(runner.timing, indent=1, sort_keys=True))
+    tmp.replace(timing)
+
+    last = record.steps[-1]
+    typer.echo(
+        f"{record.scenario} policy={record.policy} seed={record.seed}: {record.outcome} "
+        f"at t={last.t:.1f} s ({len(record.steps)} steps, "
+        f"{runner.timing['steps_per_s']:.0f} steps/s) -> {out / 'episode.json'}"
+        + (f", {video_path}" if video_path else "")
+    )
+
+
+@app.command("scenarios")
+def scenarios_command(
+    as_json: Annotated[bool, typer.Option("--json", help="one JSON list, not a table")] = False,
+) -> None:
+    """List the packaged scenarios: name, expected social behaviour, timeout, description."""
+    from rich.console import Console
+    from rich.table import Table
+
+    from vlm_social_nav.sim.scenario import load_scenario, scenario_names
+
+    rows = []
+    for name in scenario_names():
+        s = load_scenario(name)
+        rows.append(
+            {
+                "name": s.name,
+                "expected": s.expected,
+                "timeout": s.timeout,
+                "pedestrians": len(s.pedestrians),
+                "description": s.description,
+            }
+        )
+    if as_json:
+        typer.echo(json.dumps(rows, indent=1))
+        return
+    table = Table("name", "expected", "timeout [s]", "people", "description")
+    for r in rows:
+        table.add_row(
+            r["name"], r["expected"], f"{r['timeout']:g}", str(r["pedestrians"]), r["description"]
+        )
+    Console().print(table)

@@ -1,0 +1,262 @@
+"""Episode videos like the paper's Fig. 4: the top-down map beside the robot's camera frame.
+
+Left: the map (walls, door zones, goal) with the robot's trajectory (red) and the people's
+(gray), the robot and the people as discs at their current positions (a person showing the
+stop gesture in orange). Right: the egocentric camera frame, captioned at its top left with the
+latest VLM answer. One video frame per control step, written as MP4 with imageio (its bundled
+ffmpeg), to a temp file renamed on success, so no half-written video is left behind.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field
+
+from vlm_social_nav.eval.record import EpisodeRecord, StepRecord
+
+ROBOT_COLOR = "#d62728"  # red, as in the paper's figures
+PERSON_COLOR = "#7f7f7f"
+GESTURE_COLOR = "#ff7f0e"
+
+
+class VideoConfig(BaseModel):
+    """Layout and encoding of an episode video."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    fps: float = Field(10.0, gt=0, description="frames per second (10 = real time at dt 0.1 s)")
+    width: int = Field(960, ge=160, description="video width [px]; a multiple of 16")
+    height: int = Field(400, ge=96, description="video height [px]; a multiple of 16")
+    margin: float = Field(0.8, ge=0, description="map border around the walls and the task [m]")
+    quality: int = Field(7, ge=1, le=10, description="imageio/ffmpeg quality, 10 is best")
+
+    def model_post_init(self, __context: object) -> None:
+        for name in ("width", "height"):
+            if getattr(self, name) % 16:
+                raise ValueError(
+                    f"VideoConfig.{name}={getattr(self, name)} must be a multiple of 16 (MP4 "
+                    "macro blocks)"
+                )
+
+
+def latest_answer(step: StepRecord, previous: str | None) -> str | None:
+    """The most recent raw VLM answer known at this step (from the query events or advice)."""
+    for event in reversed(step.queries):
+        text = event.get("answer") if isinstance(event, dict) else None
+        if isinstance(text, str) and text:
+            return text
+    if step.advice and isinstance(step.advice.get("answer"), str):
+        return step.advice["answer"]
+    return previous
+
+
+def map_extent(
+    walls: Sequence[Sequence[float]], points: Sequence[Sequence[float]], margin: float
+) -> tuple[float, float, float, float]:
+    """xmin, xmax, ymin, ymax [m] covering the walls and the given points."""
+    xs = [p[0] for p in points] + [c for w in walls for c in (w[0], w[2])]
+    ys = [p[1] for p in points] + [c for w in walls for c in (w[1], w[3])]
+    if not xs:
+        xs, ys = [0.0], [0.0]
+    return min(xs) - margin, max(xs) + margin, min(ys) - margin, max(ys) + margin
+
+
+def door_rectangle(door: dict[str, Any]) -> tuple[np.ndarray, np.ndarray] | None:
+    """Outline (xs, ys) of a door zone given as {center, width, yaw, zone_depth}, if it is one."""
+    try:
+        cx, cy = (float(c) for c in door["center"])
+        half_w, depth = float(door["width"]) / 2.0, float(door.get("zone_depth", 1.0))
+        yaw = float(door.get("yaw", 0.0))
+    except (KeyError, TypeError, ValueError):
+        return None
+    along = np.array([math.cos(yaw), math.sin(yaw)])
+    across = np.array([-math.sin(yaw), math.cos(yaw)])
+    corners = [
+        (cx, cy) + sa * half_w * along + sd * depth * across
+        for sa, sd in ((-1, -1), (1, -1), (1, 1), (-1, 1), (-1, -1))
+    ]
+    pts = np.array(corners)
+    return pts[:, 0], pts[:, 1]
+
+
+class EpisodeVideo:
+    """Streams one composite frame per step into an MP4 file (see the module docstring).
+
+    Use as a context manager: on an exception the temp file is removed, on success it is
+    renamed to `path`.
+    """
+
+    def __init__(
+        self,
+        path: str | Path,
+        walls: Sequence[Sequence[float]],
+        goal: tuple[float, float],
+        start: tuple[float, float],
+        robot_radius: float,
+        doors: Sequence[dict[str, Any]] = (),
+        title: str = "",
+        config: VideoConfig | None = None,
+    ) -> None:
+        import imageio.v2 as imageio
+        import matplotlib
+
+        matplotlib.use("Agg")
+        from matplotlib.figure import Figure
+
+        self.config = config or VideoConfig()
+        self.path = Path(path)
+        self.tmp = self.path.with_name(f".{self.path.stem}.tmp{self.path.suffix or '.mp4'}")
+        self.robot_radius = robot_radius
+        self.answer: str | None = None
+        self.robot_xy: list[tuple[float, float]] = []
+        self.people_xy: dict[int, list[tuple[float, float]]] = {}
+        self.frames = 0
+
+        c = self.config
+        self.figure = Figure(figsize=(c.width / 100, c.height / 100), dpi=100)
+        self.map_ax = self.figure.add_axes((0.01, 0.02, 0.47, 0.90))
+        self.ego_ax = self.figure.add_axes((0.51, 0.02, 0.48, 0.90))
+        self.title = self.figure.text(0.01, 0.95, title, fontsize=10, family="monospace")
+
+        ax = self.map_ax
+        xmin, xmax, ymin, ymax = map_extent(walls, [goal, start], c.margin)
+        ax.set_xlim(xmin, xmax)
+        ax.set_ylim(ymin, ymax)
+        ax.set_aspect("equal", adjustable="box")
+        ax.set_xticks([])
+        ax.set_yticks([])
+        for door in doors:
+            outline = door_rectangle(door)
+            if outline is not None:
+                ax.fill(*outline, color="#c6dbef", alpha=0.6, lw=0)
+        for x1, y1, x2, y2 in walls:
+            ax.plot([x1, x2], [y1, y2], color="black", lw=2.5, solid_capstyle="butt")
+        ax.plot(*goal, marker="*", color="#2ca02c", markersize=14, ls="none")
+        (self.robot_path,) = ax.plot([], [], color=ROBOT_COLOR, lw=1.8)
+        (self.robot_heading,) = ax.plot([], [], color="black", lw=1.5)
+        self.robot_disc = _circle(ax, start, robot_radius, ROBOT_COLOR)
+        self.people_paths: dict[int, Any] = {}
+        self.people_discs: dict[int, Any] = {}
+        self.ax_ref = ax
+
+        self.ego_ax.set_xticks([])
+        self.ego_ax.set_yticks([])
+        self.ego_image = None
+        self.caption = self.ego_ax.text(
+            0.02,
+            0.97,
+            "",
+            transform=self.ego_ax.transAxes,
+            va="top",
+            ha="left",
+            fontsize=11,
+            color="white",
+            bbox={"facecolor": "black", "alpha": 0.65, "pad": 3, "lw": 0},
+        )
+        self.writer = imageio.get_writer(
+            self.tmp, format="FFMPEG", mode="I", fps=c.fps, quality=c.quality, macro_block_size=16
+        )
+
+    def add(self, step: StepRecord, ego: np.ndarray | None) -> None:
+        """Draw the map at this step and the camera frame; append one video frame."""
+        self.answer = latest_answer(step, self.answer)
+        self.robot_xy.append((step.x, step.y))
+        xs, ys = zip(*self.robot_xy, strict=True)
+        self.robot_path.set_data(xs, ys)
+        self.robot_disc.center = (step.x, step.y)
+        tip = self.robot_radius * 2.0
+        self.robot_heading.set_data(
+            [step.x, step.x + tip * math.cos(step.theta)],
+            [step.y, step.y + tip * math.sin(step.theta)],
+        )
+        seen = set()
+        for person in step.pedestrians:
+            seen.add(person.id)
+            path = self.people_xy.setdefault(person.id, [])
+            path.append((person.x, person.y))
+            if person.id not in self.people_paths:
+                (self.people_paths[person.id],) = self.ax_ref.plot([], [], color=PERSON_COLOR, lw=1)
+                self.people_discs[person.id] = _circle(
+                    self.ax_ref, (person.x, person.y), person.radius, PERSON_COLOR
+                )
+            px, py = zip(*path, strict=True)
+            self.people_paths[person.id].set_data(px, py)
+            disc = self.people_discs[person.id]
+            disc.center = (person.x, person.y)
+            disc.set_facecolor(GESTURE_COLOR if person.gesturing else PERSON_COLOR)
+            disc.set_visible(True)
+        for pid, disc in self.people_discs.items():
+            if pid not in seen:
+                disc.set_visible(False)
+
+        if ego is not None:
+            if self.ego_image is None:
+                self.ego_image = self.ego_ax.imshow(ego, interpolation="nearest")
+            else:
+                self.ego_image.set_data(ego)
+        caption = f'VLM: "{self.answer}"' if self.answer else "VLM: (no answer yet)"
+        self.caption.set_text(f"{caption}\nt = {step.t:5.1f} s   v = {step.v:.2f} m/s")
+
+        canvas = self.figure.canvas
+        if not hasattr(canvas, "buffer_rgba"):
+            from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+            canvas = FigureCanvasAgg(self.figure)
+        canvas.draw()
+        rgba = np.asarray(canvas.buffer_rgba())
+        self.writer.append_data(np.ascontiguousarray(rgba[:, :, :3]))
+        self.frames += 1
+
+    def close(self, keep: bool = True) -> None:
+        """Finish the file: renamed to `path` when `keep`, removed otherwise."""
+        self.writer.close()
+        if keep:
+            self.tmp.replace(self.path)
+        else:
+            self.tmp.unlink(missing_ok=True)
+
+    def __enter__(self) -> EpisodeVideo:
+        return self
+
+    def __exit__(self, exc_type: object, exc: object, tb: object) -> None:
+        self.close(keep=exc_type is None)
+
+
+def _circle(ax: Any, center: Sequence[float], radius: float, color: str) -> Any:
+    from matplotlib.patches import Circle
+
+    patch = Circle(tuple(center), radius, facecolor=color, edgecolor="black", lw=0.8, zorder=3)
+    ax.add_patch(patch)
+    return patch
+
+
+def write_video(
+    record: EpisodeRecord,
+    frames: Sequence[np.ndarray | None],
+    path: str | Path,
+    config: VideoConfig | None = None,
+) -> Path:
+    """Write the video of a recorded episode, given one camera frame (or None) per step."""
+    if len(frames) != len(record.steps):
+        raise ValueError(
+            f"write_video: {len(frames)} frames for {len(record.steps)} steps; give one per step"
+        )
+    title = f"{record.scenario}  policy={record.policy}  seed={record.seed}  -> {record.outcome}"
+    with EpisodeVideo(
+        path,
+        record.walls,
+        record.goal,
+        record.start,
+        record.robot_radius,
+        record.doors,
+        title=title,
+        config=config,
+    ) as video:
+        for step, frame in zip(record.steps, frames, strict=True):
+            video.add(step, frame)
+    return Path(path)

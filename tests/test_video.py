@@ -1,0 +1,89 @@
+"""Episode videos: map beside the camera frame, captioned, written atomically as MP4."""
+
+from __future__ import annotations
+
+import imageio.v2 as imageio
+import numpy as np
+import pytest
+
+from vlm_social_nav.eval.record import EpisodeRecord, PedestrianStep, StepRecord
+from vlm_social_nav.eval.video import (
+    EpisodeVideo,
+    VideoConfig,
+    door_rectangle,
+    latest_answer,
+    map_extent,
+    write_video,
+)
+
+
+def make_record(n: int = 12) -> EpisodeRecord:
+    steps = []
+    for i in range(n):
+        t = 0.1 * i
+        steps.append(
+            StepRecord(
+                t=t, x=0.5 * t, y=0.0, theta=0.0, v=0.5, w=0.0, cmd_v=0.5, cmd_w=0.0,
+                pedestrians=[PedestrianStep(7, 6.0 - t, 0.3, -1.0, 0.0, 0.25, gesturing=i > 8)],
+                advice={"answer": "Move right with slow down"} if i >= 6 else None,
+            )
+        )
+    return EpisodeRecord(
+        scenario="toy", seed=3, policy="dwa", outcome="timeout", dt=0.1, robot_radius=0.177,
+        start=(0.0, 0.0), goal=(6.0, 0.0), goal_tolerance=0.3, timeout=1.2, expected="none",
+        walls=[(-1.0, -1.4, 7.0, -1.4), (-1.0, 1.4, 7.0, 1.4)],
+        doors=[{"center": [3.0, 1.4], "width": 1.0, "yaw": 0.0, "zone_depth": 1.0}],
+        steps=steps,
+    )
+
+
+def test_write_video_one_frame_per_step(tmp_path):
+    record = make_record()
+    camera = [np.full((240, 320, 3), 40 * (i % 5), np.uint8) for i in range(len(record.steps))]
+    path = write_video(record, camera, tmp_path / "episode.mp4")
+    frames = list(imageio.get_reader(path).iter_data())
+    assert len(frames) == len(record.steps)
+    assert frames[0].shape == (400, 960, 3)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["episode.mp4"]
+    # The right half shows the camera frame: a white frame makes it brighter than a black one.
+    right = slice(500, 940)
+    assert frames[1][60:380, right].mean() > frames[0][60:380, right].mean() + 10
+
+
+def test_caption_shows_the_latest_answer(tmp_path):
+    record = make_record()
+    black = [np.zeros((240, 320, 3), np.uint8)] * len(record.steps)
+    frames = list(imageio.get_reader(write_video(record, black, tmp_path / "v.mp4")).iter_data())
+    caption_box = (slice(45, 70), slice(495, 760))
+    # Before the first answer the caption is short; after it the longer text lights more pixels.
+    assert frames[7][caption_box].mean() > frames[3][caption_box].mean()
+
+
+def test_latest_answer_prefers_query_events():
+    step = make_record().steps[8]
+    assert latest_answer(step, None) == "Move right with slow down"
+    step.queries = [{"event": "answered", "answer": "Move straight with stop"}]
+    assert latest_answer(step, "x") == "Move straight with stop"
+    empty = make_record().steps[0]
+    assert latest_answer(empty, "Move left with constant") == "Move left with constant"
+
+
+def test_failures_leave_nothing_behind(tmp_path):
+    record = make_record()
+    with pytest.raises(ValueError, match="frames"):
+        write_video(record, [None], tmp_path / "v.mp4")
+    with pytest.raises(RuntimeError), EpisodeVideo(
+        tmp_path / "w.mp4", record.walls, record.goal, record.start, 0.177
+    ) as video:
+        video.add(record.steps[0], None)
+        raise RuntimeError("boom")
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_geometry_helpers_and_config():
+    assert map_extent([(0, 0, 4, 0)], [(1, 2)], 0.5) == (-0.5, 4.5, -0.5, 2.5)
+    xs, ys = door_rectangle({"center": [1, 1], "width": 2.0, "yaw": 0.0, "zone_depth": 0.5})
+    assert (xs.min(), xs.max(), ys.min(), ys.max()) == (0.0, 2.0, 0.5, 1.5)
+    assert door_rectangle({"name": "no geometry"}) is None
+    with pytest.raises(ValueError, match="multiple of 16"):
+        VideoConfig(width=1000)
