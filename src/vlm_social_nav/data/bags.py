@@ -1,0 +1,407 @@
+"""Robot logs as ROS bags, with the `rosbags` library (no ROS installation needed).
+
+Writing: rosbag2 (sqlite3 or mcap storage, ROS 2 Humble message definitions), or ROS 1 bags
+(`version="ros1"`, Noetic definitions). Reading: either kind, through `rosbags.highlevel.
+AnyReader`, converted to the package's own types:
+
+    /scan     sensor_msgs/LaserScan      -> types.LaserScan
+    /cmd_vel  geometry_msgs/Twist        -> types.Command
+    /odom     nav_msgs/Odometry          -> types.RobotState (pose + body-frame twist)
+    /goal     geometry_msgs/PoseStamped  -> (x, y) goal in the world (odom) frame
+    images    sensor_msgs/Image          -> HxWx3 uint8 RGB (rgb8, bgr8, mono8)
+    text      std_msgs/String            -> str
+
+Topic names are a `TopicMap`; other datasets (e.g. SCAND, whose Jackal bags carry odometry on
+/jackal_velocity_controller/odom) are read by mapping their names, for example
+`TopicMap.parse("odom=/jackal_velocity_controller/odom,cmd_vel=/navigation/cmd_vel")`.
+Times are the bag's receive timestamps in seconds.
+
+A bag being written lives in a temporary sibling path and is renamed on `close()`, so an
+interrupted recording never leaves a half-written bag under the final name.
+"""
+
+from __future__ import annotations
+
+import math
+import shutil
+from collections.abc import Iterator, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Literal
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field
+from rosbags.highlevel import AnyReader
+from rosbags.typesys import Stores, get_typestore
+
+from vlm_social_nav.types import Command, LaserScan, RobotState
+
+BagVersion = Literal["ros2", "ros1"]
+Storage = Literal["sqlite3", "mcap"]
+
+MSGTYPES = {
+    "scan": "sensor_msgs/msg/LaserScan",
+    "cmd_vel": "geometry_msgs/msg/Twist",
+    "odom": "nav_msgs/msg/Odometry",
+    "goal": "geometry_msgs/msg/PoseStamped",
+    "image": "sensor_msgs/msg/Image",
+    "text": "std_msgs/msg/String",
+}
+
+
+class TopicMap(BaseModel):
+    """Topic name of each stream kind in a bag."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    scan: str = Field("/scan", description="sensor_msgs/LaserScan topic")
+    cmd_vel: str = Field("/cmd_vel", description="geometry_msgs/Twist topic (the action)")
+    odom: str = Field("/odom", description="nav_msgs/Odometry topic")
+    goal: str = Field("/goal", description="geometry_msgs/PoseStamped topic")
+    image: str = Field("/camera/image_raw", description="sensor_msgs/Image topic")
+    text: str = Field("/vlm/answer", description="std_msgs/String topic")
+
+    @classmethod
+    def parse(cls, spec: str | None) -> TopicMap:
+        """Build from "kind=/topic,kind=/topic" (unnamed kinds keep their defaults)."""
+        if not spec:
+            return cls()
+        values: dict[str, str] = {}
+        for part in spec.split(","):
+            kind, sep, topic = part.strip().partition("=")
+            if not sep or kind not in cls.model_fields or not topic.startswith("/"):
+                raise ValueError(
+                    f"topic map entry {part!r}: expected KIND=/topic with KIND one of "
+                    f"{sorted(cls.model_fields)}"
+                )
+            values[kind] = topic
+        return cls(**values)
+
+    def kind_of(self, topic: str) -> str | None:
+        for kind, name in self.model_dump().items():
+            if name == topic:
+                return kind
+        return None
+
+
+# -- conversions between ROS messages and the package's types ---------------------------------
+
+
+def _yaw_to_quaternion(yaw: float) -> tuple[float, float, float, float]:
+    return 0.0, 0.0, math.sin(yaw / 2), math.cos(yaw / 2)
+
+
+def _quaternion_to_yaw(q: Any) -> float:
+    return math.atan2(2.0 * (q.w * q.z + q.x * q.y), 1.0 - 2.0 * (q.y * q.y + q.z * q.z))
+
+
+def _stamp(store: Any, t: float) -> Any:
+    sec = math.floor(t)
+    return store.types["builtin_interfaces/msg/Time"](sec=int(sec), nanosec=int((t - sec) * 1e9))
+
+
+class _Builder:
+    """Message constructors for one type store (ROS 2 Humble or ROS 1 Noetic)."""
+
+    def __init__(self, version: BagVersion):
+        self.version = version
+        self.store = get_typestore(Stores.ROS1_NOETIC if version == "ros1" else Stores.ROS2_HUMBLE)
+        self.T = self.store.types
+
+    def header(self, t: float, frame_id: str) -> Any:
+        if self.version == "ros1":
+            return self.T["std_msgs/msg/Header"](seq=0, stamp=_stamp(self.store, t),
+                                                 frame_id=frame_id)
+        return self.T["std_msgs/msg/Header"](stamp=_stamp(self.store, t), frame_id=frame_id)
+
+    def vec3(self, x: float = 0.0, y: float = 0.0, z: float = 0.0) -> Any:
+        return self.T["geometry_msgs/msg/Vector3"](x=float(x), y=float(y), z=float(z))
+
+    def pose(self, x: float, y: float, yaw: float) -> Any:
+        qx, qy, qz, qw = _yaw_to_quaternion(yaw)
+        return self.T["geometry_msgs/msg/Pose"](
+            position=self.T["geometry_msgs/msg/Point"](x=float(x), y=float(y), z=0.0),
+            orientation=self.T["geometry_msgs/msg/Quaternion"](x=qx, y=qy, z=qz, w=qw),
+        )
+
+    def scan(self, t: float, scan: LaserScan, frame_id: str) -> Any:
+        ranges = np.asarray(scan.ranges, dtype=np.float32)
+        n = len(ranges)
+        return self.T["sensor_msgs/msg/LaserScan"](
+            header=self.header(t, frame_id),
+            angle_min=float(scan.angle_min),
+            angle_max=float(scan.angle_min + scan.angle_increment * max(n - 1, 0)),
+            angle_increment=float(scan.angle_increment),
+            time_increment=0.0, scan_time=0.0, range_min=0.0, range_max=float(scan.range_max),
+            ranges=ranges, intensities=np.zeros(0, dtype=np.float32),
+        )
+
+    def twist(self, cmd: Command) -> Any:
+        twist = self.T["geometry_msgs/msg/Twist"]
+        return twist(linear=self.vec3(cmd.v), angular=self.vec3(z=cmd.w))
+
+    def odom(self, t: float, state: RobotState, frame_id: str, child_frame_id: str) -> Any:
+        cov = np.zeros(36, dtype=np.float64)
+        return self.T["nav_msgs/msg/Odometry"](
+            header=self.header(t, frame_id), child_frame_id=child_frame_id,
+            pose=self.T["geometry_msgs/msg/PoseWithCovariance"](
+                pose=self.pose(state.x, state.y, state.theta), covariance=cov),
+            twist=self.T["geometry_msgs/msg/TwistWithCovariance"](
+                twist=self.twist(Command(state.v, state.w)), covariance=cov.copy()),
+        )
+
+    def goal(self, t: float, goal: tuple[float, float], frame_id: str) -> Any:
+        return self.T["geometry_msgs/msg/PoseStamped"](
+            header=self.header(t, frame_id), pose=self.pose(goal[0], goal[1], 0.0))
+
+    def image(self, t: float, image: np.ndarray, frame_id: str) -> Any:
+        img = np.ascontiguousarray(image, dtype=np.uint8)
+        if img.ndim != 3 or img.shape[2] != 3:
+            raise ValueError(f"image must be HxWx3 uint8 RGB, got shape {img.shape}")
+        h, w, _ = img.shape
+        return self.T["sensor_msgs/msg/Image"](
+            header=self.header(t, frame_id), height=h, width=w, encoding="rgb8",
+            is_bigendian=0, step=3 * w, data=img.reshape(-1))
+
+    def string(self, text: str) -> Any:
+        return self.T["std_msgs/msg/String"](data=str(text))
+
+    def serialize(self, msg: Any, msgtype: str) -> bytes:
+        if self.version == "ros1":
+            return self.store.serialize_ros1(msg, msgtype)
+        return self.store.serialize_cdr(msg, msgtype)
+
+
+class BagWriter:
+    """Write a robot log as a bag. Use as a context manager, or call `close()`.
+
+    `path` is the final bag path (a directory for rosbag2, a .bag file for ROS 1); it must not
+    exist. Each `write_*` takes the time `t` [s] used as both receive and header stamp.
+    """
+
+    def __init__(
+        self,
+        path: str | Path,
+        topics: TopicMap | None = None,
+        version: BagVersion = "ros2",
+        storage: Storage = "sqlite3",
+        frame_id: str = "odom",
+        base_frame_id: str = "base_link",
+    ):
+        from rosbags import rosbag1, rosbag2
+
+        if version not in ("ros2", "ros1"):
+            raise ValueError(f"bag version {version!r}: allowed are 'ros2', 'ros1'")
+        if storage not in ("sqlite3", "mcap"):
+            raise ValueError(f"bag storage {storage!r}: allowed are 'sqlite3', 'mcap'")
+        self.path = Path(path)
+        if self.path.exists():
+            raise ValueError(f"bag {self.path} already exists; choose a new path")
+        self.topics = topics or TopicMap()
+        self.frame_id = frame_id
+        self.base_frame_id = base_frame_id
+        self._build = _Builder(version)
+        self._tmp = self.path.with_name(f".{self.path.name}.partial")
+        if self._tmp.is_dir():
+            shutil.rmtree(self._tmp)
+        elif self._tmp.exists():
+            self._tmp.unlink()
+        if version == "ros1":
+            self._writer = rosbag1.Writer(self._tmp)
+        else:
+            plugin = {"sqlite3": rosbag2.StoragePlugin.SQLITE3,
+                      "mcap": rosbag2.StoragePlugin.MCAP}[storage]
+            self._writer = rosbag2.Writer(self._tmp, version=9, storage_plugin=plugin)
+        self._writer.open()
+        self._connections: dict[str, Any] = {}
+        self._closed = False
+
+    def _write(self, topic: str, msgtype: str, t: float, msg: Any) -> None:
+        if self._closed:
+            raise ValueError(f"bag {self.path} is closed")
+        if topic not in self._connections:
+            self._connections[topic] = self._writer.add_connection(
+                topic, msgtype, typestore=self._build.store)
+        stamp = round(t * 1e9)
+        self._writer.write(self._connections[topic], stamp, self._build.serialize(msg, msgtype))
+
+    def write_scan(self, t: float, scan: LaserScan, frame_id: str = "base_scan") -> None:
+        self._write(self.topics.scan, MSGTYPES["scan"], t, self._build.scan(t, scan, frame_id))
+
+    def write_cmd(self, t: float, cmd: Command) -> None:
+        self._write(self.topics.cmd_vel, MSGTYPES["cmd_vel"], t, self._build.twist(cmd))
+
+    def write_odom(self, t: float, state: RobotState) -> None:
+        msg = self._build.odom(t, state, self.frame_id, self.base_frame_id)
+        self._write(self.topics.odom, MSGTYPES["odom"], t, msg)
+
+    def write_goal(self, t: float, goal: tuple[float, float]) -> None:
+        self._write(self.topics.goal, MSGTYPES["goal"], t,
+                    self._build.goal(t, goal, self.frame_id))
+
+    def write_image(self, t: float, image: np.ndarray, topic: str | None = None,
+                    frame_id: str = "camera") -> None:
+        self._write(topic or self.topics.image, MSGTYPES["image"], t,
+                    self._build.image(t, image, frame_id))
+
+    def write_string(self, t: float, text: str, topic: str | None = None) -> None:
+        self._write(topic or self.topics.text, MSGTYPES["text"], t, self._build.string(text))
+
+    def close(self) -> None:
+        """Finish the bag and move it to its final path."""
+        if self._closed:
+            return
+        self._closed = True
+        self._writer.close()
+        self._tmp.replace(self.path)
+
+    def abort(self) -> None:
+        """Drop the partial bag (nothing is left under the final path)."""
+        if self._closed:
+            return
+        self._closed = True
+        try:
+            self._writer.close()
+        finally:
+            if self._tmp.is_dir():
+                shutil.rmtree(self._tmp, ignore_errors=True)
+            elif self._tmp.exists():
+                self._tmp.unlink()
+
+    def __enter__(self) -> BagWriter:
+        return self
+
+    def __exit__(self, exc_type: Any, exc: Any, tb: Any) -> None:
+        if exc_type is None:
+            self.close()
+        else:
+            self.abort()
+
+
+# -- reading ----------------------------------------------------------------------------------
+
+
+def to_laser_scan(msg: Any) -> LaserScan:
+    ranges = np.asarray(msg.ranges, dtype=float)
+    ranges = np.where(np.isfinite(ranges) & (ranges > 0), ranges, np.inf)
+    return LaserScan(ranges=ranges, angle_min=float(msg.angle_min),
+                     angle_increment=float(msg.angle_increment), range_max=float(msg.range_max))
+
+
+def to_command(msg: Any) -> Command:
+    return Command(v=float(msg.linear.x), w=float(msg.angular.z))
+
+
+def to_robot_state(msg: Any) -> RobotState:
+    p, q, tw = msg.pose.pose.position, msg.pose.pose.orientation, msg.twist.twist
+    return RobotState(x=float(p.x), y=float(p.y), theta=_quaternion_to_yaw(q),
+                      v=float(tw.linear.x), w=float(tw.angular.z))
+
+
+def to_goal(msg: Any) -> tuple[float, float]:
+    return float(msg.pose.position.x), float(msg.pose.position.y)
+
+
+def to_rgb(msg: Any) -> np.ndarray:
+    """sensor_msgs/Image (rgb8, bgr8, mono8; 8-bit, rows padded to `step`) as HxWx3 RGB."""
+    channels = {"rgb8": 3, "bgr8": 3, "mono8": 1}
+    if msg.encoding not in channels:
+        raise ValueError(f"image encoding {msg.encoding!r}: supported are {sorted(channels)}")
+    c = channels[msg.encoding]
+    rows = np.asarray(msg.data, dtype=np.uint8).reshape(msg.height, msg.step)
+    img = rows[:, : msg.width * c].reshape(msg.height, msg.width, c)
+    if msg.encoding == "bgr8":
+        img = img[:, :, ::-1]
+    if c == 1:
+        img = np.repeat(img, 3, axis=2)
+    return np.ascontiguousarray(img)
+
+
+_CONVERT = {"scan": to_laser_scan, "cmd_vel": to_command, "odom": to_robot_state,
+            "goal": to_goal, "image": to_rgb, "text": lambda m: str(m.data)}
+
+
+@dataclass(frozen=True)
+class BagMessage:
+    """One message of a bag, converted: `kind` is a TopicMap field name."""
+
+    t: float  # receive time [s]
+    topic: str
+    kind: str
+    data: Any  # LaserScan | Command | RobotState | (x, y) | ndarray | str
+
+
+def list_topics(paths: str | Path | Sequence[str | Path]) -> dict[str, tuple[str, int]]:
+    """Topic -> (message type, message count) of one or more bags (rosbag2 or ROS 1)."""
+    paths = [paths] if isinstance(paths, (str, Path)) else paths
+    out: dict[str, tuple[str, int]] = {}
+    with AnyReader([Path(p) for p in paths]) as reader:
+        for conn in reader.connections:
+            _, count = out.get(conn.topic, (conn.msgtype, 0))
+            out[conn.topic] = (conn.msgtype, count + conn.msgcount)
+    return out
+
+
+def read_bag(
+    paths: str | Path | Sequence[str | Path],
+    topics: TopicMap | None = None,
+    kinds: Sequence[str] | None = None,
+) -> Iterator[BagMessage]:
+    """Yield the mapped topics' messages in time order, converted to the package's types.
+
+    `kinds` restricts to some TopicMap fields (e.g. ("scan", "cmd_vel")). A bag that does not
+    exist or is not a bag raises ValueError naming it.
+    """
+    topics = topics or TopicMap()
+    wanted = set(kinds or _CONVERT)
+    unknown = wanted - set(_CONVERT)
+    if unknown:
+        raise ValueError(f"unknown stream kinds {sorted(unknown)}: allowed are {sorted(_CONVERT)}")
+    paths = [paths] if isinstance(paths, (str, Path)) else paths
+    bag_paths = [Path(p) for p in paths]
+    for p in bag_paths:
+        if not p.exists():
+            raise ValueError(f"bag {p} does not exist")
+    try:
+        reader = AnyReader(bag_paths, default_typestore=get_typestore(Stores.ROS2_HUMBLE))
+        reader.open()
+    except Exception as exc:  # rosbags raises its own error types for unreadable bags
+        raise ValueError(f"cannot read bag(s) {[str(p) for p in bag_paths]}: {exc}") from exc
+    try:
+        selected = []
+        for conn in reader.connections:
+            kind = topics.kind_of(conn.topic)
+            if kind in wanted:
+                selected.append(conn)
+        for conn, stamp, raw in reader.messages(connections=selected):
+            kind = topics.kind_of(conn.topic)
+            msg = reader.deserialize(raw, conn.msgtype)
+            yield BagMessage(t=stamp * 1e-9, topic=conn.topic, kind=kind,
+                             data=_CONVERT[kind](msg))
+    finally:
+        reader.close()
+
+
+@dataclass
+class BagStreams:
+    """A bag's mapped streams as time-ordered lists (times [s] and converted values)."""
+
+    times: dict[str, list[float]]
+    values: dict[str, list[Any]]
+
+    def get(self, kind: str) -> tuple[np.ndarray, list[Any]]:
+        return np.asarray(self.times.get(kind, []), dtype=float), self.values.get(kind, [])
+
+
+def read_streams(
+    paths: str | Path | Sequence[str | Path],
+    topics: TopicMap | None = None,
+    kinds: Sequence[str] | None = None,
+) -> BagStreams:
+    """All mapped messages of `read_bag`, grouped by kind."""
+    times: dict[str, list[float]] = {}
+    values: dict[str, list[Any]] = {}
+    for m in read_bag(paths, topics, kinds):
+        times.setdefault(m.kind, []).append(m.t)
+        values.setdefault(m.kind, []).append(m.data)
+    return BagStreams(times, values)

@@ -1,0 +1,104 @@
+"""Write small bags (rosbag2 and ROS 1) and read them back through AnyReader."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from vlm_social_nav.data.bags import BagWriter, TopicMap, list_topics, read_bag, read_streams
+from vlm_social_nav.types import Command, LaserScan, RobotState
+
+
+def _scan(k: int) -> LaserScan:
+    ranges = np.full(36, np.inf)
+    ranges[k % 36] = 1.5 + 0.1 * k
+    return LaserScan(ranges=ranges, angle_min=-math.pi, angle_increment=2 * math.pi / 36,
+                     range_max=10.0)
+
+
+def _write_episode(writer: BagWriter, n: int = 5) -> None:
+    writer.write_goal(0.0, (4.0, -2.0))
+    for k in range(n):
+        t = 0.1 * k
+        writer.write_scan(t, _scan(k))
+        writer.write_odom(t, RobotState(0.1 * k, 0.0, 0.3 * k - 0.5, v=0.2 * k, w=-0.1))
+        writer.write_cmd(t, Command(0.25 * k, 0.05 * k))
+
+
+@pytest.mark.parametrize(("version", "storage", "name"), [
+    ("ros2", "sqlite3", "ep_sqlite"), ("ros2", "mcap", "ep_mcap"), ("ros1", "sqlite3", "ep.bag"),
+])
+def test_round_trip(tmp_path, version, storage, name):
+    path = tmp_path / name
+    with BagWriter(path, version=version, storage=storage) as w:
+        _write_episode(w)
+        w.write_image(0.05, np.arange(4 * 5 * 3, dtype=np.uint8).reshape(4, 5, 3))
+        w.write_string(0.07, "Move right with slow down")
+    assert path.exists()
+    assert not list(tmp_path.glob(".*partial"))
+    s = read_streams(path)
+    t_scan, scans = s.get("scan")
+    assert np.allclose(t_scan, [0.0, 0.1, 0.2, 0.3, 0.4])
+    assert scans[3].ranges[3] == pytest.approx(1.8)
+    assert np.isinf(scans[3].ranges[0])
+    assert scans[3].angle_increment == pytest.approx(2 * math.pi / 36)
+    _, odoms = s.get("odom")
+    assert odoms[4].theta == pytest.approx(0.7)
+    assert odoms[4].v == pytest.approx(0.8) and odoms[4].w == pytest.approx(-0.1)
+    _, cmds = s.get("cmd_vel")
+    assert cmds[2] == Command(0.5, pytest.approx(0.1))
+    assert s.get("goal")[1] == [(4.0, -2.0)]
+    img = s.get("image")[1][0]
+    assert img.shape == (4, 5, 3) and img[1, 2, 1] == 1 * 15 + 2 * 3 + 1
+    assert s.get("text")[1] == ["Move right with slow down"]
+    topics = list_topics(path)
+    assert topics["/scan"] == ("sensor_msgs/msg/LaserScan", 5)
+
+
+def test_messages_come_in_time_order(tmp_path):
+    path = tmp_path / "bag"
+    with BagWriter(path) as w:
+        w.write_cmd(0.2, Command(2, 0))
+        w.write_cmd(0.1, Command(1, 0))
+        w.write_scan(0.15, _scan(0))
+    kinds = [(m.kind, m.t) for m in read_bag(path)]
+    assert [t for _, t in kinds] == sorted(t for _, t in kinds)
+    assert [m.kind for m in read_bag(path, kinds=["cmd_vel"])] == ["cmd_vel", "cmd_vel"]
+
+
+def test_topic_map_reads_other_names(tmp_path):
+    scand = TopicMap.parse("odom=/jackal_velocity_controller/odom,cmd_vel=/nav/cmd_vel")
+    path = tmp_path / "scand_like.bag"
+    with BagWriter(path, topics=scand, version="ros1") as w:
+        _write_episode(w, n=3)
+    assert "/jackal_velocity_controller/odom" in list_topics(path)
+    assert len(read_streams(path, scand).get("odom")[1]) == 3
+    assert read_streams(path).get("odom")[1] == []  # default names do not match
+
+
+def test_errors_are_clear(tmp_path):
+    with pytest.raises(ValueError, match="KIND=/topic"):
+        TopicMap.parse("odometry=/odom")
+    with pytest.raises(ValueError, match="does not exist"):
+        list(read_bag(tmp_path / "missing"))
+    with pytest.raises(ValueError, match="bag version"):
+        BagWriter(tmp_path / "x", version="ros3")
+    (tmp_path / "junk.bag").write_text("not a bag")
+    with pytest.raises(ValueError, match="cannot read"):
+        list(read_bag(tmp_path / "junk.bag"))
+    path = tmp_path / "done"
+    with BagWriter(path) as w:
+        w.write_cmd(0.0, Command(0, 0))
+    with pytest.raises(ValueError, match="already exists"):
+        BagWriter(path)
+
+
+def test_interrupted_recording_leaves_nothing(tmp_path):
+    path = tmp_path / "aborted"
+    with pytest.raises(RuntimeError), BagWriter(path) as w:
+        w.write_cmd(0.0, Command(0, 0))
+        raise RuntimeError("robot unplugged")
+    assert not path.exists()
+    assert list(tmp_path.iterdir()) == []
