@@ -12,7 +12,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Literal
+from typing import Any, Literal
 
 import numpy as np
 
@@ -225,6 +225,9 @@ class Observation:
     obstacles: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))  # (N, 2) world [m]
     render: Callable[[], np.ndarray] | None = None  # returns an HxWx3 uint8 RGB frame
     scene: SceneDescription | None = None  # simulator ground truth (oracle only)
+    # simulator ground truth for the `ground_truth` detector (sim.world.CameraTruth): boxes
+    # from segmentation of the rendered frame or from projection; None on a robot
+    truth: Any = None
     _image: np.ndarray | None = field(default=None, repr=False)
 
     def image(self) -> np.ndarray | None:
