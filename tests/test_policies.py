@@ -1,0 +1,161 @@
+"""The dwa and vlm_social_nav policies on hand-made observations (no simulator)."""
+
+from __future__ import annotations
+
+import json
+from typing import ClassVar
+
+import numpy as np
+import pytest
+
+from vlm_social_nav.perception.base import register_detector
+from vlm_social_nav.policies.base import make_policy, policy_names
+from vlm_social_nav.types import (
+    Detection,
+    Observation,
+    PersonState,
+    RobotState,
+    SceneDescription,
+)
+
+BOX = (140.0, 40.0, 180.0, 220.0)  # a tall box: a near person, above the advisor's gate
+
+
+class FixedDetector:
+    """Returns the detections set by the test, like a perfect perception model would."""
+
+    name = "test_fixed"
+    detections: ClassVar[list[Detection]] = []
+
+    def detect(self, obs: Observation) -> list[Detection]:
+        return list(self.detections)
+
+
+register_detector("test_fixed")(lambda **options: FixedDetector())
+
+
+def observation(t: float, scene: SceneDescription | None, v: float = 0.4) -> Observation:
+    return Observation(t=t, state=RobotState(0.0, 0.0, 0.0, v, 0.0), goal=(8.0, 0.0), scene=scene)
+
+
+def approaching() -> SceneDescription:
+    return SceneDescription(people=(PersonState(3.5, 0.2, -1.0, 0.0, 0.25),))
+
+
+def gesturing() -> SceneDescription:
+    return SceneDescription(people=(PersonState(3.0, 0.0, 0.0, 0.0, 0.25, gesturing=True),))
+
+
+@pytest.fixture
+def cues():
+    FixedDetector.detections = []
+    yield FixedDetector
+    FixedDetector.detections = []
+
+
+def test_both_policies_are_registered():
+    assert {"dwa", "vlm_social_nav"} <= set(policy_names())
+
+
+def test_dwa_heads_for_the_goal_and_logs_nothing_social():
+    policy = make_policy("dwa")
+    command = policy.act(observation(0.0, None, v=0.2))
+    assert command.v > 0.2 and abs(command.w) < 1e-9
+    assert policy.step_info() == {"detections": [], "advice": None, "queries": []}
+
+
+def test_no_cue_no_query_same_command_as_dwa(cues):
+    social = make_policy("vlm_social_nav", detector="test_fixed")
+    dwa = make_policy("dwa")
+    for i in range(5):
+        obs = observation(0.1 * i, gesturing())
+        assert social.act(obs) == dwa.act(obs)
+        assert social.step_info()["advice"] is None
+        assert social.step_info()["queries"] == []
+    assert social.stats()["queries"] == 0
+    social.close()
+
+
+def test_stop_gesture_makes_the_robot_brake(cues):
+    cues.detections = [Detection("person", BOX), Detection("gesture", BOX)]
+    social = make_policy("vlm_social_nav", detector="test_fixed")
+    dwa = make_policy("dwa")
+    obs = observation(0.0, gesturing())
+    braking = social.act(obs)
+    info = social.step_info()
+    assert braking.v < dwa.act(obs).v
+    assert info["advice"]["behavior"] == {"direction": "straight", "speed": "stop"}
+    assert info["advice"]["answer"] == "Move straight with stop"
+    assert [e["event"] for e in info["queries"]][-1] == "query_answered"
+    assert [d["kind"] for d in info["detections"]] == ["person", "gesture"]
+    json.dumps(info)  # JSON-able for episode.json
+    social.close()
+
+
+def test_approaching_person_makes_the_robot_keep_right(cues):
+    cues.detections = [Detection("person", BOX)]
+    social = make_policy("vlm_social_nav", detector="test_fixed")
+    dwa = make_policy("dwa")
+    obs = observation(0.0, approaching())
+    command = social.act(obs)
+    assert social.step_info()["advice"]["behavior"]["direction"] == "right"
+    assert command.w < dwa.act(obs).w - 0.05  # w < 0 turns right
+    social.close()
+
+
+def test_left_hand_rules_reach_the_oracle(cues):
+    cues.detections = [Detection("person", BOX)]
+    social = make_policy("vlm_social_nav", detector="test_fixed", prompt={"rules": "left-hand"})
+    command = social.act(observation(0.0, approaching()))
+    assert social.step_info()["advice"]["behavior"]["direction"] == "left"
+    assert command.w > 0.05
+    social.close()
+
+
+def test_advice_survives_reset_only_until_reset(cues):
+    cues.detections = [Detection("gesture", BOX)]
+    social = make_policy("vlm_social_nav", detector="test_fixed")
+    social.act(observation(0.0, gesturing()))
+    social.reset(seed=1)
+    cues.detections = []
+    social.act(observation(0.0, gesturing()))
+    assert social.step_info()["advice"] is None
+    assert social.stats()["queries"] == 0
+    social.close()
+
+
+def test_a_failing_vlm_means_plain_dwa(cues):
+    cues.detections = [Detection("gesture", BOX)]
+    social = make_policy("vlm_social_nav", detector="test_fixed")  # the oracle needs a scene
+    dwa = make_policy("dwa")
+    for i in range(3):
+        obs = observation(0.1 * i, None)
+        assert social.act(obs) == dwa.act(obs)
+    assert social.stats()["failures"]["error"] >= 1
+    social.close()
+
+
+def test_configs_as_dicts_and_obstacles_are_used(cues):
+    policy = make_policy("dwa", planner={"v_samples": 11, "w_samples": 21})
+    assert policy.planner_config.v_samples == 11
+    wall = np.array([[0.5, y] for y in np.linspace(-1.0, 1.0, 21)])
+    obs = Observation(0.0, RobotState(0, 0, 0, 0.3, 0), (8.0, 0.0), obstacles=wall)
+    assert policy.act(obs).v < 0.3  # a wall 0.5 m ahead: brake
+
+
+@pytest.mark.parametrize(
+    ("name", "options", "match"),
+    [
+        ("dwa", {"vlm": "oracle"}, "unknown option"),
+        ("dwa", {"planner": 3}, "planner"),
+        ("dwa", {"planner": {"v_samples": -1}}, "planner"),
+        ("vlm_social_nav", {"mode": "async"}, "mode"),
+        ("vlm_social_nav", {"vlm": "nonsense:x", "detector": "test_fixed"}, "scheme"),
+        ("vlm_social_nav", {"detector": "nope"}, "detector"),
+        ("vlm_social_nav", {"advisor": {"bogus": 1}}, "advisor"),
+        ("vlm_social_nav", {"colour": "red"}, "unknown option"),
+    ],
+)
+def test_bad_options_are_clear_errors(name, options, match):
+    with pytest.raises(ValueError, match=match):
+        make_policy(name, **options)
