@@ -72,7 +72,7 @@ SLOT_CONSTANT_WORDS = ("maintain", "keep", "same")
 _DIRECTION_WORD = r"(left|straight|right|forwards?|ahead)"
 _FORMAT = re.compile(
     r"\bmove\s+(?:to\s+(?:the|your)\s+)?" + _DIRECTION_WORD + r"\b(?:\s+side)?"
-    r"\s+(?:with|and|while|at)\s+((?:(?!move\b)[a-z]+\s*){1,4})"
+    r"\s+(?:with|and|while|at)\s+((?:(?!move\b)[a-z]+\s*){1,6})"
 )
 _NEGATION_BEFORE = re.compile(r"\b(?:not|dont|never|no|without)\s+(?:to\s+)?$")
 _COMPILED_DIRECTIONS = {k: [re.compile(p) for p in v] for k, v in DIRECTION_SYNONYMS.items()}

@@ -1,0 +1,219 @@
+"""The JSONL query log and the `replay:FILE.jsonl` backend that answers from it.
+
+The advisor (`social.advisor`, `AdvisorConfig.log_path`) appends one JSON object per finished
+query, in the order the queries were started:
+
+    {"t": 12.3,                  # clock time the query was started [s] (obs.t)
+     "t_done": 15.1,             # clock time it was answered or given up [s]
+     "backend": "openai:gpt-4o", # the backend's name
+     "prompt": "Task: ...",      # the exact prompt
+     "image_sha256": "ab12...",  # image_sha256() of the frame, null without a camera
+     "image_file": null,         # "<sha256>.png" beside the log when images are logged
+     "key": "cd34...",           # query_key(prompt, image_sha256)
+     "answer": "Move right with slow down",   # raw text, null when none came back
+     "behavior": {"direction": "right", "speed": "slow down"},   # or null
+     "latency_s": 2.8,           # the backend's reported latency [s], null when unknown
+     "error": null,              # null, or a failure kind: timeout, http_error,
+                                 # connection_error, unparseable, error
+     "message": null}            # the failure's one-line message (never an API key)
+
+`replay:` answers deterministically. With `match="key"` (the default) each query is looked up
+by `key` = sha256 of the prompt and the image hash, and successive queries with the same key
+get that key's records in their logged order (the last one repeats when they run out), so a
+re-run that asks the same questions gets the same answers whatever the order, and a query the
+log never saw is a `ReplayMissError` error. With `match="order"` the records are returned in file
+order, whatever the question (for re-runs whose frames differ in the last bit, e.g. rendered
+on another GPU). Each answer comes back with its logged latency: reported, not slept, on
+simulated time; slept only with `realtime=True` on a real clock. A logged failure without an
+answer is raised again as the same kind of `VLMError`.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import queue
+import threading
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from vlm_social_nav.vlm.base import (
+    VLMConnectionError,
+    VLMError,
+    VLMHTTPError,
+    VLMReply,
+    VLMRequest,
+    VLMTimeout,
+    register_backend,
+)
+
+
+class ReplayMissError(VLMError):
+    """The replay log holds no answer for this question."""
+
+    kind = "replay_miss"
+
+
+ERRORS_BY_KIND: dict[str, type[VLMError]] = {
+    "timeout": VLMTimeout,
+    "http_error": VLMHTTPError,
+    "connection_error": VLMConnectionError,
+    "replay_miss": ReplayMissError,
+}
+
+
+def image_sha256(image: np.ndarray | None) -> str | None:
+    """A hash of the frame's shape, dtype and pixels (independent of any file encoding)."""
+    if image is None:
+        return None
+    array = np.ascontiguousarray(image)
+    digest = hashlib.sha256(f"{array.shape}|{array.dtype}|".encode())
+    digest.update(memoryview(array).cast("B"))
+    return digest.hexdigest()
+
+
+def query_key(prompt: str, image_hash: str | None) -> str:
+    """The replay key of a question: sha256 of the prompt and the image hash."""
+    return hashlib.sha256(f"{prompt}\n{image_hash or 'no-image'}".encode()).hexdigest()
+
+
+def _write_png(path: Path, image: np.ndarray) -> None:
+    import imageio.v3 as iio
+
+    if path.exists():
+        return
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    iio.imwrite(tmp, np.asarray(image, dtype=np.uint8), extension=".png")
+    os.replace(tmp, path)
+
+
+class QueryLog:
+    """Appends query records to a JSONL file from a writer thread, so callers never wait on disk.
+
+    Each record is one line written whole and flushed; `images=True` also saves each frame once
+    as `<log stem>.images/<sha256>.png` (written to a temp file, then renamed).
+    """
+
+    def __init__(self, path: str | os.PathLike[str], images: bool = False) -> None:
+        self.path = Path(path)
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        self.image_dir = self.path.with_name(f"{self.path.stem}.images") if images else None
+        if self.image_dir is not None:
+            self.image_dir.mkdir(parents=True, exist_ok=True)
+        self._queue: queue.Queue[tuple[dict[str, Any], np.ndarray | None] | None] = queue.Queue()
+        self._file = self.path.open("a", encoding="utf-8")
+        self._thread = threading.Thread(target=self._run, name="vsn-query-log", daemon=True)
+        self._thread.start()
+
+    def image_file(self, image_hash: str | None) -> str | None:
+        """The file name an image will have (relative to the log's folder), or None."""
+        if self.image_dir is None or image_hash is None:
+            return None
+        return f"{self.image_dir.name}/{image_hash}.png"
+
+    def write(self, record: dict[str, Any], image: np.ndarray | None = None) -> None:
+        """Queue one record (and its frame when images are logged); returns at once."""
+        self._queue.put((record, image if self.image_dir is not None else None))
+
+    def _run(self) -> None:
+        while True:
+            item = self._queue.get()
+            if item is None:
+                return
+            record, image = item
+            if image is not None and record.get("image_file"):
+                try:
+                    _write_png(self.path.parent / record["image_file"], image)
+                except Exception as exc:  # a full disk must not stop the log
+                    record = {**record, "image_file": None, "image_error": str(exc)}
+            self._file.write(json.dumps(record, allow_nan=False, default=str) + "\n")
+            self._file.flush()
+
+    def close(self) -> None:
+        """Write everything queued, then close the file."""
+        if self._thread.is_alive():
+            self._queue.put(None)
+            self._thread.join()
+        self._file.close()
+
+
+def read_log(path: str | os.PathLike[str]) -> list[dict[str, Any]]:
+    """The records of a query log; a truncated last line (a crash mid-write) is skipped."""
+    path = Path(path)
+    try:
+        lines = path.read_text(encoding="utf-8").splitlines()
+    except OSError as exc:
+        raise ValueError(f"replay log {str(path)!r} cannot be read: {exc}") from exc
+    records = []
+    for number, line in enumerate(lines, start=1):
+        if not line.strip():
+            continue
+        try:
+            record = json.loads(line)
+        except json.JSONDecodeError:
+            if number == len(lines):
+                break
+            raise ValueError(f"replay log {str(path)!r} line {number}: not valid JSON") from None
+        if not isinstance(record, dict) or "answer" not in record or "key" not in record:
+            raise ValueError(
+                f"replay log {str(path)!r} line {number}: a query record needs the fields "
+                "'key' and 'answer' (see vlm_social_nav.vlm.replay)"
+            )
+        records.append(record)
+    return records
+
+
+class ReplayVLM:
+    """Answers from a query log, deterministically (see the module docstring)."""
+
+    def __init__(self, path: str, match: str = "key", realtime: bool = False) -> None:
+        if match not in ("key", "order"):
+            raise ValueError(f"replay option match={match!r}: allowed are 'key', 'order'")
+        self.name = f"replay:{path}"
+        self.match = match
+        self.realtime = realtime
+        self.records = read_log(path)
+        self._by_key: dict[str, list[dict[str, Any]]] = {}
+        for record in self.records:
+            self._by_key.setdefault(record["key"], []).append(record)
+        self._used: dict[str, int] = {}
+        self._lock = threading.Lock()
+
+    def _next_record(self, key: str) -> dict[str, Any]:
+        with self._lock:
+            bucket = "" if self.match == "order" else key
+            records = self.records if self.match == "order" else self._by_key.get(key)
+            if not records:
+                raise ReplayMissError(
+                    f"{self.name}: no recorded answer for this prompt and image (key {key[:12]})"
+                )
+            index = self._used.get(bucket, 0)
+            self._used[bucket] = index + 1
+            return records[min(index, len(records) - 1)]
+
+    def query(self, request: VLMRequest) -> VLMReply:
+        record = self._next_record(query_key(request.prompt, image_sha256(request.image)))
+        latency = float(record.get("latency_s") or 0.0)
+        if self.realtime and not request.simulated:
+            time.sleep(latency)
+        if record.get("answer") is None:
+            error = ERRORS_BY_KIND.get(str(record.get("error")), VLMError)(
+                f"replayed failure: {record.get('message') or record.get('error')}"
+            )
+            error.latency_s = latency  # type: ignore[attr-defined]
+            raise error
+        return VLMReply(text=str(record["answer"]), latency_s=latency)
+
+
+@register_backend("replay")
+def make_replay(arg: str, match: str = "key", realtime: bool = False) -> ReplayVLM:
+    """`replay:FILE.jsonl`: a query log written by the advisor."""
+    if not arg:
+        raise ValueError("VLM spec 'replay:FILE.jsonl' needs the path of a query log")
+    if not Path(arg).is_file():
+        raise ValueError(f"replay log {arg!r} not found")
+    return ReplayVLM(arg, match=match, realtime=realtime)
