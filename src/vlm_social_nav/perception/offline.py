@@ -13,6 +13,7 @@ clear message that says which file to obtain and where to put it.
 
 from __future__ import annotations
 
+import contextlib
 import os
 import shutil
 import sys
@@ -80,10 +81,12 @@ def setup_ultralytics_offline(cache_dir: str | Path | None = None) -> Path:
 
 
 def import_yolo() -> Any:
-    """Set ultralytics up offline, then return its `YOLO` class."""
+    """Set ultralytics up offline, then return its `YOLO` class (its log goes to stderr)."""
     setup_ultralytics_offline()
     try:
-        from ultralytics import YOLO
+        # its logger binds to the sys.stdout of import time: send it to stderr, keep stdout clean
+        with contextlib.redirect_stdout(sys.stderr):
+            from ultralytics import YOLO
     except ModuleNotFoundError as exc:
         raise ModuleNotFoundError(
             f"YOLO perception needs ultralytics ({exc}): pip install 'vlm-social-nav[yolo]'"
