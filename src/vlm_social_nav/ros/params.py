@@ -4,6 +4,10 @@ Every field of `RosNodeConfig`, including every planner (`DWAConfig`) and adviso
 (`AdvisorConfig`) field, is a ROS parameter with the package's default. Nested fields are named
 by their path: `planner/alpha` in ROS 1 (private `~planner/alpha`), `planner.alpha` in ROS 2.
 Both nodes share this module; only the lookup function differs.
+
+Mappings (`vlm_options`, `planner/extra_weights`, `advisor/scoring/speed_delta`, ...) are
+dicts in ROS 1 and JSON strings in ROS 2 (typed parameters cannot hold a dict); a JSON string
+is accepted in ROS 1 too.
 """
 
 from __future__ import annotations
@@ -19,9 +23,6 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
 from vlm_social_nav.planner import DWAConfig
 from vlm_social_nav.social.advisor import AdvisorConfig
-
-# Fields whose value is a free-form mapping: a dict in ROS 1, a JSON string in ROS 2.
-MAPPING_FIELDS = ("vlm_options", "detector_options")
 
 
 class TopicsConfig(BaseModel):
@@ -134,7 +135,7 @@ def flatten(config: BaseModel, sep: str = "/") -> dict[str, Any]:
 
     def walk(prefix: str, value: Any) -> None:
         children = _children(value)
-        if children is None or prefix.split(sep)[-1] in MAPPING_FIELDS:
+        if children is None:
             flat[prefix] = _plain(value)
             return
         for name, child in children.items():
@@ -171,8 +172,8 @@ def config_from_lookup(
     values = {}
     for name, default in parameter_defaults(sep).items():
         value = lookup(name, default)
-        if name.split(sep)[-1] in MAPPING_FIELDS and isinstance(value, str):
-            value = _parse_mapping(name, value, source)
+        if isinstance(default, dict | list) and isinstance(value, str):
+            value = _parse_json(name, value, type(default), source)
         values[name] = value
     return config_from_flat(values, sep, source)
 
@@ -194,13 +195,14 @@ def config_from_flat(
         raise ValueError(f"{source}: {problems}") from None
 
 
-def _parse_mapping(name: str, text: str, source: str) -> dict[str, Any]:
+def _parse_json(name: str, text: str, kind: type, source: str) -> Any:
+    what = "a JSON object" if kind is dict else "a JSON list"
     try:
-        value = json.loads(text) if text.strip() else {}
+        value = json.loads(text) if text.strip() else kind()
     except json.JSONDecodeError as exc:
-        raise ValueError(f"{source}: parameter {name!r} must be a JSON object: {exc}") from None
-    if not isinstance(value, dict):
-        raise ValueError(f"{source}: parameter {name!r} must be a JSON object, got {text!r}")
+        raise ValueError(f"{source}: parameter {name!r} must be {what}: {exc}") from None
+    if not isinstance(value, kind):
+        raise ValueError(f"{source}: parameter {name!r} must be {what}, got {text!r}")
     return value
 
 
@@ -212,16 +214,26 @@ ROS2_PARAMS_FILE = Path(__file__).with_name("ros2_params.yaml")
 def ros2_parameter_defaults() -> dict[str, Any]:
     """ROS 2 parameter names ('planner.alpha') and declarable defaults.
 
-    ROS 2 parameters are typed and cannot be None or a mapping: mappings become JSON strings,
+    ROS 2 parameters are typed: mappings, empty lists and mixed lists become JSON strings;
     None-valued fields are left undeclared (the package default applies).
     """
     out = {}
     for name, value in parameter_defaults(".").items():
-        if name.split(".")[-1] in MAPPING_FIELDS:
-            out[name] = json.dumps(value)
-        elif value is not None:
-            out[name] = value
+        if value is None:
+            continue
+        if isinstance(value, dict) or (isinstance(value, list) and not _uniform_list(value)):
+            value = json.dumps(value, sort_keys=True)
+        out[name] = value
     return out
+
+
+def _uniform_list(value: list[Any]) -> bool:
+    """A list ROS 2 can type: non-empty, all bool, all int, all float or all str."""
+    return (
+        bool(value)
+        and len({type(v) for v in value}) == 1
+        and (type(value[0]) in (bool, int, float, str))
+    )
 
 
 def ros2_params_yaml() -> str:

@@ -1,0 +1,97 @@
+"""vlm_social_nav.ros.params: every node, planner and advisor setting as a ROS parameter."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+import yaml
+
+from vlm_social_nav.planner import DWAConfig
+from vlm_social_nav.ros import params
+from vlm_social_nav.social.advisor import AdvisorConfig
+
+
+def test_every_planner_and_advisor_field_is_a_parameter() -> None:
+    names = set(params.parameter_defaults())
+    for field in DWAConfig.model_fields:
+        assert any(n == f"planner/{field}" or n.startswith(f"planner/{field}/") for n in names)
+    for field in AdvisorConfig.model_fields:
+        assert any(n == f"advisor/{field}" or n.startswith(f"advisor/{field}/") for n in names)
+    assert {"topics/cmd_vel", "frames/world", "sensor_timeout_s", "planner/limits/max_speed"} <= (
+        names
+    )
+
+
+def test_defaults_round_trip_to_the_package_defaults() -> None:
+    config = params.config_from_lookup(lambda name, default: default)
+    assert config == params.RosNodeConfig()
+    assert config.planner == DWAConfig() and config.advisor == AdvisorConfig()
+
+
+def test_lookup_overrides_nested_fields_ros1_style() -> None:
+    given = {
+        "planner/alpha": 2.5,
+        "planner/limits/max_speed": 0.4,
+        "advisor/prompt/rules": "left-hand",
+        "topics/cmd_vel": "/mobile_base/commands/velocity",
+        "vlm_options": {"base_url": "http://127.0.0.1:8000/v1"},
+    }
+    config = params.config_from_lookup(lambda name, default: given.get(name, default))
+    assert config.planner.alpha == 2.5 and config.planner.limits.max_speed == 0.4
+    assert config.advisor.prompt.rules == "left-hand"
+    assert config.topics.cmd_vel == "/mobile_base/commands/velocity"
+    options = config.policy_options()
+    assert options["mode"] == "thread"  # the VLM never runs on the control thread
+    assert options["planner"].limits.max_speed == 0.4
+    assert options["vlm_options"] == {"base_url": "http://127.0.0.1:8000/v1"}
+
+
+def test_ros2_style_dotted_names_and_json_mappings() -> None:
+    given = {
+        "planner.gamma": 3.0,
+        "detector_options": json.dumps({"weights": "/models/yolov8m.pt"}),
+        "advisor.scoring.speed_delta": json.dumps(
+            {"slow down": -0.2, "speed up": 0.1, "constant": 0.0}
+        ),
+    }
+    config = params.config_from_lookup(lambda n, d: given.get(n, d), sep=".")
+    assert config.planner.gamma == 3.0
+    assert config.detector_options == {"weights": "/models/yolov8m.pt"}
+    assert config.advisor.scoring.speed_delta["slow down"] == -0.2
+
+
+def test_bad_values_name_the_parameter() -> None:
+    with pytest.raises(ValueError, match=r"planner/alpha"):
+        params.config_from_lookup(lambda n, d: -1.0 if n == "planner/alpha" else d)
+    with pytest.raises(ValueError, match=r"rate_hz"):
+        params.config_from_lookup(lambda n, d: 0.0 if n == "rate_hz" else d)
+    with pytest.raises(ValueError, match=r"vlm_options.*JSON object"):
+        params.config_from_lookup(lambda n, d: "[1, 2" if n == "vlm_options" else d)
+    with pytest.raises(ValueError, match=r"unknown parameter.*planner/alpah"):
+        params.config_from_flat({"planner/alpah": 1.0})
+
+
+def test_ros2_parameters_are_typed_and_the_shipped_yaml_is_current() -> None:
+    defaults = params.ros2_parameter_defaults()
+    for name, value in defaults.items():
+        assert value is not None, name
+        assert isinstance(value, bool | int | float | str | list), name
+        if isinstance(value, list):
+            assert value and len({type(v) for v in value}) == 1, name
+    shipped = params.ROS2_PARAMS_FILE.read_text()
+    assert shipped == params.ros2_params_yaml(), "regenerate ros2_params.yaml (docs/ros.md)"
+    loaded = yaml.safe_load(shipped)[params.ROS2_NODE_NAME]["ros__parameters"]
+    flat = {}
+
+    def walk(prefix: str, node: object) -> None:
+        if isinstance(node, dict):
+            for key, child in node.items():
+                walk(f"{prefix}.{key}" if prefix else key, child)
+        else:
+            flat[prefix] = node
+
+    walk("", loaded)
+    assert flat == defaults
+    config = params.config_from_lookup(lambda n, d: flat.get(n, d), sep=".")
+    assert config == params.RosNodeConfig()
