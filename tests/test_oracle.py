@@ -6,6 +6,7 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
+from vlm_social_nav.social.answer import parse_answer
 from vlm_social_nav.types import Behavior, DoorState, PersonState, SceneDescription
 from vlm_social_nav.vlm.base import VLMError, VLMRequest, make_backend
 from vlm_social_nav.vlm.oracle import OracleBackend, OracleConfig, closest_approach, oracle_behavior
@@ -76,7 +77,6 @@ def test_thresholds_are_config_fields():
 
 
 def test_backend_answers_in_vlm_format_through_the_real_parser():
-    answer = pytest.importorskip("vlm_social_nav.social.answer")
     backend = make_backend("oracle")
     for s, expected in [
         (scene(person(4.0, 0.0, vx=-1.0)), Behavior("right", "slow down")),
@@ -85,7 +85,7 @@ def test_backend_answers_in_vlm_format_through_the_real_parser():
     ]:
         reply = backend.query(VLMRequest(prompt="any", scene=s))
         assert reply.text.startswith("Move ")
-        assert answer.parse_answer(reply.text) == expected
+        assert parse_answer(reply.text) == expected
 
 
 def test_spec_and_options():
