@@ -1,0 +1,205 @@
+"""The egocentric RGB camera: offscreen rendering, segmentation and pinhole projection.
+
+Rendering goes through `mujoco.Renderer` (EGL or OSMesa, chosen by MUJOCO_GL before mujoco
+is imported), created on the first frame, so an episode that never looks costs nothing.
+The same pinhole model (square pixels, vertical field of view `fovy`) projects world points
+into the image, which is how ground-truth boxes are made without rendering.
+
+Pixel coordinates: x to the right, y down, (0, 0) the top-left corner of the image; a box is
+(x1, y1, x2, y2) in continuous edge coordinates, so a one-pixel box has width 1.
+"""
+
+from __future__ import annotations
+
+import math
+
+import mujoco
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field
+
+
+class CameraConfig(BaseModel):
+    """Defaults: a ZED 2i on a TurtleBot 2 mast, downscaled to 320x240."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    width: int = Field(320, ge=16, le=4096, description="image width [px]")
+    height: int = Field(240, ge=16, le=4096, description="image height [px]")
+    fovy: float = Field(70.0, gt=1.0, lt=179.0, description="vertical field of view [deg]")
+    mount_height: float = Field(0.75, gt=0.0, description="lens height above the floor [m]")
+    mount_forward: float = Field(0.10, description="lens ahead of the robot's centre [m]")
+    pitch: float = Field(0.0, ge=-60.0, le=60.0, description="downward tilt [deg]")
+    min_box_px: float = Field(
+        2.0, ge=0.0, description="ground-truth boxes smaller than this (width or height) [px]"
+    )
+    min_pixels: int = Field(
+        12, ge=1, description="segmentation: fewest visible pixels for a detection [px]"
+    )
+    antialias_samples: int = Field(
+        0, ge=0, le=16, description="multisample anti-aliasing (0: off, about 3x faster)"
+    )
+
+    @property
+    def focal(self) -> float:
+        """Focal length [px] (square pixels)."""
+        return (self.height / 2) / math.tan(math.radians(self.fovy) / 2)
+
+    @property
+    def fovx(self) -> float:
+        """Horizontal field of view [deg]."""
+        return math.degrees(2 * math.atan((self.width / 2) / self.focal))
+
+
+def project_points(
+    points: np.ndarray, cam_pos: np.ndarray, cam_mat: np.ndarray, config: CameraConfig
+) -> tuple[np.ndarray, np.ndarray]:
+    """World points (N, 3) -> pixel coordinates (N, 2) and depth along the optical axis (N,).
+
+    `cam_mat` is MuJoCo's camera frame (columns: image right, image up, backward).
+    """
+    local = (np.asarray(points, dtype=float) - cam_pos) @ cam_mat
+    depth = -local[:, 2]
+    safe = np.where(depth > 1e-9, depth, np.nan)
+    u = config.width / 2 + config.focal * local[:, 0] / safe
+    v = config.height / 2 - config.focal * local[:, 1] / safe
+    return np.stack([u, v], axis=1), depth
+
+
+def projected_box(
+    points: np.ndarray, cam_pos: np.ndarray, cam_mat: np.ndarray, config: CameraConfig,
+    near: float = 0.05,
+) -> tuple[float, float, float, float] | None:
+    """The image box of a point set, clipped to the image; None when nothing is in view.
+
+    Points behind the near plane are dropped (a body partly behind the camera is boxed by
+    its visible part's points).
+    """
+    pix, depth = project_points(points, cam_pos, cam_mat, config)
+    pix = pix[depth > near]
+    if len(pix) == 0:
+        return None
+    x1, y1 = np.min(pix, axis=0)
+    x2, y2 = np.max(pix, axis=0)
+    x1, x2 = max(0.0, float(x1)), min(float(config.width), float(x2))
+    y1, y2 = max(0.0, float(y1)), min(float(config.height), float(y2))
+    if x2 - x1 < config.min_box_px or y2 - y1 < config.min_box_px:
+        return None
+    return (x1, y1, x2, y2)
+
+
+def segmentation_box(
+    seg: np.ndarray, geom_ids: np.ndarray, min_pixels: int
+) -> tuple[float, float, float, float] | None:
+    """The box around the pixels whose geom id is in `geom_ids`; None if too few."""
+    mask = np.isin(seg, geom_ids)
+    if int(mask.sum()) < min_pixels:
+        return None
+    rows = np.flatnonzero(mask.any(axis=1))
+    cols = np.flatnonzero(mask.any(axis=0))
+    return (float(cols[0]), float(rows[0]), float(cols[-1] + 1), float(rows[-1] + 1))
+
+
+def sphere_silhouette(
+    center: np.ndarray, radius: float, cam_pos: np.ndarray, samples: int = 16
+) -> np.ndarray:
+    """Points (samples, 3) on the circle where the view cone touches a sphere.
+
+    Its projection is the sphere's exact image outline (an ellipse off the optical axis), so
+    their pixel bounds are the sphere's box up to the polygon's sampling error.
+    """
+    to_center = center - cam_pos
+    dist = float(np.linalg.norm(to_center))
+    if dist <= radius:
+        return center[None, :]
+    d = to_center / dist
+    helper = np.array([0.0, 0.0, 1.0]) if abs(d[2]) < 0.9 else np.array([1.0, 0.0, 0.0])
+    e1 = np.cross(d, helper)
+    e1 /= np.linalg.norm(e1)
+    e2 = np.cross(d, e1)
+    ring_center = center - (radius**2 / dist) * d
+    ring_radius = radius * math.sqrt(1.0 - (radius / dist) ** 2)
+    # circumscribe the polygon so the sampled outline contains the true one
+    ring_radius /= math.cos(math.pi / samples)
+    a = np.linspace(0.0, 2 * math.pi, samples, endpoint=False)
+    return ring_center + ring_radius * (np.cos(a)[:, None] * e1 + np.sin(a)[:, None] * e2)
+
+
+_SPHERE, _CAPSULE = int(mujoco.mjtGeom.mjGEOM_SPHERE), int(mujoco.mjtGeom.mjGEOM_CAPSULE)
+_BOX_SIGNS = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)])
+
+
+def geom_sample_points(
+    model: mujoco.MjModel, data: mujoco.MjData, geom_ids: np.ndarray, cam_pos: np.ndarray
+) -> np.ndarray:
+    """Points (N, 3) whose projection bounds the image outline of the given geoms.
+
+    Boxes: their 8 corners. Spheres and capsules: the silhouette circles of their end
+    spheres (a capsule's outline is the hull of its two end spheres). Other shapes: the
+    corners of a box of their size.
+    """
+    out = []
+    for g in geom_ids:
+        pos = data.geom_xpos[g]
+        mat = data.geom_xmat[g].reshape(3, 3)
+        size = model.geom_size[g]
+        kind = int(model.geom_type[g])
+        if kind in (_SPHERE, _CAPSULE):
+            half = size[1] if kind == _CAPSULE else 0.0
+            axis = mat[:, 2]
+            for end in (pos + half * axis, pos - half * axis):
+                out.append(sphere_silhouette(end, float(size[0]), cam_pos))
+        else:
+            out.append(pos + (_BOX_SIGNS * size[:3]) @ mat.T)
+    return np.concatenate(out, axis=0) if out else np.zeros((0, 3))
+
+
+class Camera:
+    """The offscreen renderer of the robot's camera named `camera_name` in the model."""
+
+    def __init__(self, model: mujoco.MjModel, config: CameraConfig, camera_name: str = "ego"):
+        self.model = model
+        self.config = config
+        self.camera_id = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_CAMERA, camera_name)
+        if self.camera_id < 0:
+            raise ValueError(f"the model has no camera named {camera_name!r}")
+        self._renderer: mujoco.Renderer | None = None
+        self.frames_rendered = 0
+
+    def _get_renderer(self) -> mujoco.Renderer:
+        if self._renderer is None:
+            self._renderer = mujoco.Renderer(
+                self.model, height=self.config.height, width=self.config.width
+            )
+        return self._renderer
+
+    def render(self, data: mujoco.MjData) -> np.ndarray:
+        """An HxWx3 uint8 RGB frame of the current state of `data`."""
+        renderer = self._get_renderer()
+        renderer.update_scene(data, camera=self.camera_id)
+        self.frames_rendered += 1
+        return renderer.render().copy()
+
+    def render_segmentation(self, data: mujoco.MjData) -> np.ndarray:
+        """HxW int32 geom ids per pixel (-1 where no geom is seen)."""
+        renderer = self._get_renderer()
+        renderer.enable_segmentation_rendering()
+        try:
+            renderer.update_scene(data, camera=self.camera_id)
+            seg = renderer.render()
+        finally:
+            renderer.disable_segmentation_rendering()
+        ids = seg[:, :, 0].astype(np.int32)
+        ids[seg[:, :, 1] != int(mujoco.mjtObj.mjOBJ_GEOM)] = -1
+        return ids
+
+    def pose(self, data: mujoco.MjData) -> tuple[np.ndarray, np.ndarray]:
+        """Camera position (3,) and frame (3, 3) in the world, from the current kinematics."""
+        return (
+            data.cam_xpos[self.camera_id].copy(),
+            data.cam_xmat[self.camera_id].reshape(3, 3).copy(),
+        )
+
+    def close(self) -> None:
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None

@@ -1,0 +1,231 @@
+"""Pedestrians: navground behaviours steering along waypoints, with scripted events.
+
+Each pedestrian owns a `navground.core` behaviour (SocialForce by default, ORCA as an
+option) with omnidirectional kinematics. Every tick it sees the robot and the other
+pedestrians as neighbours and the map's box edges as line obstacles, and returns a velocity
+that we integrate. A small state machine on top plays the scenario's script:
+
+    delay --(start_delay elapsed)--> walk --(event fires)--> wait | gesture --(duration)--> walk
+    walk --(last waypoint reached, no loop)--> done
+
+An event fires once, while walking, at a time or when the robot comes within a distance.
+While gesturing the pedestrian stands, turns to face the robot and raises the right hand.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+from navground import core
+from pydantic import BaseModel, ConfigDict, Field
+
+from vlm_social_nav.sim.humanoid import STRIDE
+
+
+class PedestrianConfig(BaseModel):
+    """How simulated people walk (shared by all pedestrians of a world)."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    horizon: float = Field(5.0, gt=0.0, description="navground behaviour horizon [s]")
+    safety_margin: float = Field(0.1, ge=0.0, description="navground safety margin [m]")
+    max_speed_factor: float = Field(
+        1.3, ge=1.0, description="top speed as a multiple of the preferred speed"
+    )
+    max_accel: float = Field(1.5, gt=0.0, description="walking acceleration limit [m/s^2]")
+    turn_rate: float = Field(4.0, gt=0.0, description="how fast the body turns [rad/s]")
+    waypoint_tolerance: float = Field(0.4, gt=0.0, description="waypoint reached within [m]")
+    see_robot: bool = Field(True, description="the robot is a neighbour pedestrians avoid")
+    gesture_raise_time: float = Field(0.5, gt=0.0, description="time to raise the arm [s]")
+    gesture_visible: float = Field(
+        0.8, gt=0.0, le=1.0, description="arm raised at least this much counts as gesturing"
+    )
+
+
+@dataclass
+class ScriptedEvent:
+    """One event of the script, with its random values already drawn for this episode."""
+
+    action: str  # "wait" | "gesture"
+    at_time: float | None  # [s]
+    robot_within: float | None  # [m]
+    duration: float  # [s], inf: until the end
+    fired: bool = False
+
+
+@dataclass
+class Pedestrian:
+    """The state of one simulated person."""
+
+    id: int
+    position: np.ndarray  # (2,) world [m]
+    waypoints: list[tuple[float, float]]
+    speed: float  # preferred walking speed [m/s]
+    radius: float  # [m]
+    start_delay: float  # [s]
+    loop: bool
+    events: list[ScriptedEvent]
+    behavior: core.Behavior
+    velocity: np.ndarray = field(default_factory=lambda: np.zeros(2))  # [m/s]
+    yaw: float = 0.0  # [rad]
+    mode: str = "delay"  # delay | walk | wait | gesture | done
+    mode_until: float = 0.0  # [s]
+    target_index: int = 0
+    phase: float = 0.0  # gait phase [rad]
+    amplitude: float = 0.0  # gait amplitude in [0, 1]
+    gesture: float = 0.0  # arm raise blend in [0, 1]
+
+
+def make_behavior(name: str, radius: float, speed: float, config: PedestrianConfig):
+    """A navground behaviour for a walking person."""
+    behavior = core.Behavior.make_type(name)
+    if behavior is None:
+        raise ValueError(f"navground has no behaviour {name!r}: use SocialForce or ORCA")
+    kinematics = core.Kinematics.make_type("Omni")
+    kinematics.max_speed = speed * config.max_speed_factor
+    kinematics.max_angular_speed = 10.0
+    behavior.kinematics = kinematics
+    behavior.radius = radius
+    behavior.optimal_speed = speed
+    behavior.horizon = config.horizon
+    behavior.safety_margin = config.safety_margin
+    return behavior
+
+
+def line_obstacles(edges: list[tuple[float, float, float, float]]) -> list:
+    return [core.LineSegment((x1, y1), (x2, y2)) for x1, y1, x2, y2 in edges]
+
+
+def _turn_towards(yaw: float, target: float, max_step: float) -> float:
+    delta = math.remainder(target - yaw, 2 * math.pi)
+    return yaw + max(-max_step, min(max_step, delta))
+
+
+class Crowd:
+    """All pedestrians of a world, stepped together."""
+
+    def __init__(self, pedestrians: list[Pedestrian], obstacles: list, config: PedestrianConfig):
+        self.pedestrians = pedestrians
+        self.config = config
+        for ped in pedestrians:
+            ped.behavior.environment_state.line_obstacles = obstacles
+
+    def step(
+        self, t: float, dt: float, robot_xy: np.ndarray, robot_velocity: np.ndarray,
+        robot_radius: float,
+    ) -> list[dict]:
+        """Advance everyone from time t to t + dt; returns the script events that happened."""
+        events: list[dict] = []
+        now = t + dt
+        for ped in self.pedestrians:
+            events.extend(self._update_mode(ped, now, robot_xy))
+        snapshot = [(p.position.copy(), p.velocity.copy(), p.radius) for p in self.pedestrians]
+        for ped in self.pedestrians:
+            self._move(ped, dt, snapshot, robot_xy, robot_velocity, robot_radius)
+            events.extend(self._check_waypoint(ped, now))
+        return events
+
+    # -- the script ------------------------------------------------------------------------
+    def _update_mode(self, ped: Pedestrian, now: float, robot_xy: np.ndarray) -> list[dict]:
+        out: list[dict] = []
+        if ped.mode == "delay" and now >= ped.start_delay:
+            ped.mode = "walk"
+            out.append({"t": round(now, 6), "ped": ped.id, "event": "walk"})
+        if ped.mode in ("wait", "gesture") and now >= ped.mode_until:
+            out.append({"t": round(now, 6), "ped": ped.id, "event": "resume"})
+            ped.mode = "walk"
+        if ped.mode == "walk":
+            distance = float(np.hypot(*(robot_xy - ped.position)))
+            for event in ped.events:
+                if event.fired:
+                    continue
+                due = (event.at_time is not None and now >= event.at_time) or (
+                    event.robot_within is not None and distance <= event.robot_within
+                )
+                if due:
+                    event.fired = True
+                    ped.mode = event.action
+                    ped.mode_until = now + event.duration
+                    out.append({"t": round(now, 6), "ped": ped.id, "event": event.action,
+                                "duration": event.duration})
+                    break
+        return out
+
+    def _check_waypoint(self, ped: Pedestrian, now: float) -> list[dict]:
+        if ped.mode != "walk":
+            return []
+        target = np.asarray(ped.waypoints[ped.target_index])
+        if np.hypot(*(target - ped.position)) > self.config.waypoint_tolerance:
+            return []
+        if ped.target_index + 1 < len(ped.waypoints):
+            ped.target_index += 1
+        elif ped.loop:
+            ped.target_index = 0
+        else:
+            ped.mode = "done"
+            return [{"t": round(now, 6), "ped": ped.id, "event": "arrived"}]
+        return []
+
+    # -- motion ----------------------------------------------------------------------------
+    def _move(
+        self, ped: Pedestrian, dt: float, snapshot: list, robot_xy: np.ndarray,
+        robot_velocity: np.ndarray, robot_radius: float,
+    ) -> None:
+        cfg = self.config
+        if ped.mode == "walk":
+            desired = self._desired_velocity(ped, dt, snapshot, robot_xy, robot_velocity,
+                                             robot_radius)
+        else:
+            desired = np.zeros(2)
+        change = desired - ped.velocity
+        limit = cfg.max_accel * dt
+        norm = float(np.hypot(*change))
+        if norm > limit:
+            change *= limit / norm
+        ped.velocity = ped.velocity + change
+        ped.position = ped.position + ped.velocity * dt
+        speed = float(np.hypot(*ped.velocity))
+        if ped.mode == "gesture":
+            to_robot = robot_xy - ped.position
+            ped.yaw = _turn_towards(ped.yaw, math.atan2(to_robot[1], to_robot[0]),
+                                    cfg.turn_rate * dt)
+        elif speed > 0.1:
+            ped.yaw = _turn_towards(ped.yaw, math.atan2(ped.velocity[1], ped.velocity[0]),
+                                    cfg.turn_rate * dt)
+        ped.phase = (ped.phase + 2 * math.pi * speed * dt / STRIDE) % (2 * math.pi)
+        target_amplitude = min(1.0, speed / 1.2)
+        ped.amplitude += (target_amplitude - ped.amplitude) * min(1.0, dt / 0.3)
+        raise_step = dt / cfg.gesture_raise_time
+        if ped.mode == "gesture":
+            ped.gesture = min(1.0, ped.gesture + raise_step)
+        else:
+            ped.gesture = max(0.0, ped.gesture - raise_step)
+
+    def _desired_velocity(
+        self, ped: Pedestrian, dt: float, snapshot: list, robot_xy: np.ndarray,
+        robot_velocity: np.ndarray, robot_radius: float,
+    ) -> np.ndarray:
+        behavior = ped.behavior
+        behavior.position = tuple(ped.position)
+        behavior.velocity = tuple(ped.velocity)
+        behavior.orientation = ped.yaw
+        target = ped.waypoints[ped.target_index]
+        behavior.target = core.Target(position=target, position_tolerance=0.05)
+        neighbors = [
+            core.Neighbor(position=tuple(pos), radius=radius, velocity=tuple(vel))
+            for other, (pos, vel, radius) in zip(self.pedestrians, snapshot, strict=True)
+            if other is not ped
+        ]
+        if self.config.see_robot:
+            neighbors.append(core.Neighbor(position=tuple(robot_xy), radius=robot_radius,
+                                           velocity=tuple(robot_velocity)))
+        state = behavior.environment_state
+        state.neighbors = neighbors
+        twist = behavior.compute_cmd(dt, frame=core.Frame.absolute)
+        return np.array(twist.velocity[:2], dtype=float)
+
+    # -- views -----------------------------------------------------------------------------
+    def gesturing(self, ped: Pedestrian) -> bool:
+        return ped.mode == "gesture" and ped.gesture >= self.config.gesture_visible

@@ -1,0 +1,323 @@
+"""Scenario files: the map, the robot's task, the pedestrians and their scripted events.
+
+A scenario is a YAML file validated by the pydantic schema below (`extra="forbid"`, so a typo
+is an error, not a silently ignored key). `load_scenario(name_or_path)` loads one of the
+packaged scenarios (`sim/scenarios/*.yaml`) by name, or any file by path; every error names
+the file, the field path and what is allowed.
+
+Ranges: a field typed `Range` accepts a number (fixed value) or `[low, high]` (drawn uniformly
+per episode from the episode's seed).
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Annotated, Any, Literal
+
+import yaml
+from pydantic import (
+    BaseModel,
+    BeforeValidator,
+    ConfigDict,
+    Field,
+    ValidationError,
+    field_validator,
+    model_validator,
+)
+
+SCENARIO_DIR = Path(__file__).parent / "scenarios"
+PEDESTRIAN_BEHAVIORS = ("SocialForce", "ORCA")
+EXPECTED_BEHAVIORS = (
+    "pass_right",
+    "stop_on_gesture",
+    "pass_behind_or_stop",
+    "yield_at_door",
+    "none",
+)
+
+
+def _as_range(value: Any) -> Any:
+    """A number means a fixed value; a two-element list is a uniform range [low, high]."""
+    if isinstance(value, bool):
+        raise ValueError("expected a number or [low, high], got a boolean")
+    if isinstance(value, int | float):
+        return (float(value), float(value))
+    if isinstance(value, list | tuple):
+        if len(value) != 2:
+            raise ValueError(f"expected a number or [low, high], got a list of {len(value)}")
+        return tuple(value)
+    return value
+
+
+def _check_range(value: tuple[float, float]) -> tuple[float, float]:
+    low, high = value
+    if not (math.isfinite(low) and math.isfinite(high)) or low > high:
+        raise ValueError(f"expected finite low <= high, got [{low}, {high}]")
+    return value
+
+
+Range = Annotated[tuple[float, float], BeforeValidator(_as_range)]
+Point = tuple[float, float]
+
+
+class _Spec(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+class WallSpec(_Spec):
+    """A straight wall: a box of `thickness` centred on the segment (x1, y1) - (x2, y2)."""
+
+    segment: tuple[float, float, float, float] = Field(description="x1, y1, x2, y2 [m]")
+    thickness: float = Field(0.1, gt=0.0, le=2.0, description="wall thickness [m]")
+
+    @field_validator("segment")
+    @classmethod
+    def _nonzero(cls, v: tuple[float, float, float, float]) -> tuple[float, float, float, float]:
+        if math.hypot(v[2] - v[0], v[3] - v[1]) < 1e-6:
+            raise ValueError("segment has zero length: the two end points must differ")
+        return v
+
+
+class BoxSpec(_Spec):
+    """A box obstacle (a pillar, a table, a cabinet), standing on the floor."""
+
+    center: Point = Field(description="x, y [m]")
+    size: tuple[float, float] = Field(description="full length along x, y before yaw [m]")
+    yaw: float = Field(0.0, description="rotation about z [rad]")
+    height: float = Field(1.0, gt=0.0, le=5.0, description="[m]")
+
+    @field_validator("size")
+    @classmethod
+    def _positive(cls, v: tuple[float, float]) -> tuple[float, float]:
+        if min(v) <= 0:
+            raise ValueError("both sizes must be > 0")
+        return v
+
+
+class DoorSpec(_Spec):
+    """A door gap in a wall, with a visible frame (two posts and a lintel).
+
+    The walls on both sides are listed in `map.walls`; the door adds its frame and describes
+    the door zone that the metrics and the oracle use.
+    """
+
+    center: Point = Field(description="centre of the gap, x, y [m]")
+    width: float = Field(gt=0.5, le=3.0, description="clear gap between the posts [m]")
+    yaw: float = Field(0.0, description="direction of the wall through the door [rad]")
+    zone_depth: float = Field(
+        1.5, gt=0.0, le=5.0, description="door zone half-depth on each side of the wall [m]"
+    )
+
+
+class MapSpec(_Spec):
+    walls: list[WallSpec] = Field(default_factory=list)
+    boxes: list[BoxSpec] = Field(default_factory=list)
+    doors: list[DoorSpec] = Field(default_factory=list)
+
+
+class RobotSpec(_Spec):
+    start: tuple[float, float, float] = Field(description="x [m], y [m], theta [rad]")
+    goal: Point = Field(description="x, y [m]")
+    goal_tolerance: float = Field(0.3, gt=0.0, le=2.0, description="[m]")
+
+
+class TriggerSpec(_Spec):
+    """When an event fires: at a time, or when the robot comes within a distance."""
+
+    at_time: Range | None = Field(None, description="episode time [s]")
+    robot_within: Range | None = Field(None, description="robot-pedestrian distance [m]")
+
+    @model_validator(mode="after")
+    def _exactly_one(self) -> TriggerSpec:
+        if (self.at_time is None) == (self.robot_within is None):
+            raise ValueError("give exactly one of 'at_time' or 'robot_within'")
+        for name in ("at_time", "robot_within"):
+            value = getattr(self, name)
+            if value is not None:
+                _check_range(value)
+                if value[0] < 0:
+                    raise ValueError(f"'{name}' must be >= 0")
+        return self
+
+
+class EventSpec(_Spec):
+    """A scripted interruption of the walk: wait, or stop and show the stop gesture.
+
+    After `duration` seconds the pedestrian resumes walking its waypoints (`duration: null`
+    means never). Each event fires once.
+    """
+
+    action: Literal["wait", "gesture"] = Field(description="'wait' or 'gesture' (stop + hand up)")
+    when: TriggerSpec
+    duration: Range | None = Field((3.0, 3.0), description="[s]; null: until the end")
+
+    @field_validator("duration")
+    @classmethod
+    def _positive(cls, v: tuple[float, float] | None) -> tuple[float, float] | None:
+        if v is not None and (_check_range(v)[0] <= 0):
+            raise ValueError("duration must be > 0")
+        return v
+
+
+class PedestrianSpec(_Spec):
+    start: Point = Field(description="x, y [m]")
+    waypoints: list[Point] = Field(min_length=1, description="visited in order [m]")
+    speed: Range = Field((1.0, 1.2), description="preferred walking speed [m/s]")
+    radius: float = Field(0.25, ge=0.15, le=0.5, description="body radius [m]")
+    behavior: Literal["SocialForce", "ORCA"] = Field("SocialForce")
+    start_delay: Range = Field((0.0, 0.0), description="stands still this long first [s]")
+    loop: bool = Field(False, description="walk the waypoints forever")
+    events: list[EventSpec] = Field(default_factory=list)
+
+    @field_validator("speed")
+    @classmethod
+    def _speed(cls, v: tuple[float, float]) -> tuple[float, float]:
+        _check_range(v)
+        if v[0] <= 0 or v[1] > 2.5:
+            raise ValueError("walking speed must be in (0, 2.5] m/s")
+        return v
+
+    @field_validator("start_delay")
+    @classmethod
+    def _delay(cls, v: tuple[float, float]) -> tuple[float, float]:
+        if _check_range(v)[0] < 0:
+            raise ValueError("start_delay must be >= 0")
+        return v
+
+
+class CrowdSpec(_Spec):
+    """Randomised pedestrians added per seed (open-crowd scenes for demonstration data)."""
+
+    count: tuple[int, int] = Field(description="number of pedestrians, [low, high] inclusive")
+    area: tuple[float, float, float, float] = Field(description="xmin, ymin, xmax, ymax [m]")
+    speed: Range = Field((0.7, 1.3), description="[m/s]")
+    waypoints: int = Field(4, ge=1, le=20, description="random waypoints per pedestrian, looped")
+    min_separation: float = Field(
+        1.0, ge=0.0, le=5.0, description="between starts and from the robot's start [m]"
+    )
+    behavior: Literal["SocialForce", "ORCA"] = Field("SocialForce")
+
+    @model_validator(mode="after")
+    def _valid(self) -> CrowdSpec:
+        if not (0 <= self.count[0] <= self.count[1] <= 30):
+            raise ValueError("count must satisfy 0 <= low <= high <= 30")
+        if self.area[0] >= self.area[2] or self.area[1] >= self.area[3]:
+            raise ValueError("area must have xmin < xmax and ymin < ymax")
+        _check_range(self.speed)
+        if self.speed[0] <= 0 or self.speed[1] > 2.5:
+            raise ValueError("speed must be in (0, 2.5] m/s")
+        return self
+
+
+class RandomizationSpec(_Spec):
+    robot_start_jitter: tuple[float, float, float] = Field(
+        (0.0, 0.0, 0.0), description="uniform +- on x [m], y [m], theta [rad]"
+    )
+    robot_goal_jitter: tuple[float, float] = Field(
+        (0.0, 0.0), description="uniform +- on the goal's x, y [m]"
+    )
+    pedestrian_start_jitter: tuple[float, float] = Field(
+        (0.0, 0.0), description="uniform +- on each pedestrian's start x, y [m]"
+    )
+
+    @field_validator("robot_start_jitter", "robot_goal_jitter", "pedestrian_start_jitter")
+    @classmethod
+    def _nonneg(cls, v: tuple[float, ...]) -> tuple[float, ...]:
+        if min(v) < 0:
+            raise ValueError("jitter half-widths must be >= 0")
+        return v
+
+
+class Scenario(_Spec):
+    name: str = Field(min_length=1)
+    description: str = ""
+    expected: Literal[
+        "pass_right", "stop_on_gesture", "pass_behind_or_stop", "yield_at_door", "none"
+    ] = Field(description="the social behaviour the protocol expects (read by the metrics)")
+    timeout: float = Field(gt=0.0, le=3600.0, description="episode time limit [s]")
+    map: MapSpec = Field(default_factory=MapSpec)
+    robot: RobotSpec
+    pedestrians: list[PedestrianSpec] = Field(default_factory=list)
+    crowd: CrowdSpec | None = None
+    randomization: RandomizationSpec = Field(default_factory=RandomizationSpec)
+
+
+# -- loading -------------------------------------------------------------------------------
+
+
+def scenario_names() -> list[str]:
+    """Names of the packaged scenarios."""
+    return sorted(p.stem for p in SCENARIO_DIR.glob("*.yaml"))
+
+
+def _model_at(model: type[BaseModel], loc: tuple[Any, ...]) -> type[BaseModel] | None:
+    """The pydantic model class found by following an error location from `model`."""
+    current: Any = model
+    for part in loc:
+        if isinstance(part, int):
+            continue
+        if not (isinstance(current, type) and issubclass(current, BaseModel)):
+            return None
+        info = current.model_fields.get(part)
+        if info is None:
+            return None
+        current = _inner_model(info.annotation)
+    return current if isinstance(current, type) and issubclass(current, BaseModel) else None
+
+
+def _inner_model(annotation: Any) -> Any:
+    if isinstance(annotation, type) and issubclass(annotation, BaseModel):
+        return annotation
+    for arg in getattr(annotation, "__args__", ()):
+        found = _inner_model(arg)
+        if found is not None:
+            return found
+    return None
+
+
+def format_validation_error(source: str, error: ValidationError) -> str:
+    """One line per problem: 'FILE: field PATH: MESSAGE (allowed ...)'."""
+    lines = []
+    for item in error.errors():
+        loc = tuple(p for p in item["loc"] if p not in ("function-after",))
+        path = ".".join(str(p) for p in loc) or "<top level>"
+        message = item["msg"]
+        if item["type"] == "extra_forbidden":
+            parent = _model_at(Scenario, loc[:-1])
+            if parent is not None:
+                message += f"; allowed keys: {', '.join(parent.model_fields)}"
+        elif item["type"] == "missing":
+            message = "required field is missing"
+        lines.append(f"{source}: field '{path}': {message}")
+    return "\n".join(lines)
+
+
+def parse_scenario(data: Any, source: str = "<scenario>") -> Scenario:
+    """Validate a mapping as a scenario; ValueError names `source`, the field and the rule."""
+    if not isinstance(data, dict):
+        raise ValueError(f"{source}: expected a mapping of scenario fields at the top level")
+    try:
+        return Scenario.model_validate(data)
+    except ValidationError as exc:
+        raise ValueError(format_validation_error(source, exc)) from None
+
+
+def load_scenario(name_or_path: str | Path) -> Scenario:
+    """Load a packaged scenario by name (see `scenario_names()`) or a YAML file by path."""
+    path = Path(name_or_path)
+    if not path.suffix and not path.exists():
+        candidate = SCENARIO_DIR / f"{name_or_path}.yaml"
+        if not candidate.exists():
+            raise ValueError(
+                f"unknown scenario {str(name_or_path)!r}: give a path to a YAML file or one of "
+                f"{scenario_names()}"
+            )
+        path = candidate
+    if not path.is_file():
+        raise ValueError(f"{path}: scenario file not found")
+    try:
+        data = yaml.safe_load(path.read_text())
+    except yaml.YAMLError as exc:
+        raise ValueError(f"{path}: invalid YAML: {exc}") from None
+    return parse_scenario(data, source=str(path))
