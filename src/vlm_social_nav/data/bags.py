@@ -373,6 +373,8 @@ def read_bag(
             kind = topics.kind_of(conn.topic)
             if kind in wanted:
                 selected.append(conn)
+        if not selected:  # rosbags reads every connection when given none
+            return
         for conn, stamp, raw in reader.messages(connections=selected):
             kind = topics.kind_of(conn.topic)
             msg = reader.deserialize(raw, conn.msgtype)

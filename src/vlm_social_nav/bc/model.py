@@ -1,0 +1,85 @@
+"""The BC network: a small PyTorch MLP, features -> (v, w), and its weights file.
+
+Output: tanh-squashed and scaled to the robot's limits, so a prediction is always a command
+the robot can execute (v in [min_speed, max_speed], |w| <= max_yaw_rate).
+
+Weights file (`torch.save`, loaded with `weights_only=True`): {"format": "vsn-bc-1",
+"config": BCModelConfig as a dict, "state_dict": ..., "meta": {...how it was trained}}.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import torch
+from pydantic import BaseModel, ConfigDict, Field
+from torch import nn
+
+from vlm_social_nav.bc.features import FeatureConfig
+from vlm_social_nav.types import RobotLimits
+
+FORMAT = "vsn-bc-1"
+_LIMITS = RobotLimits()
+
+
+class BCModelConfig(BaseModel):
+    """Network shape, its input features and the output limits."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    features: FeatureConfig = Field(default_factory=FeatureConfig)
+    hidden: tuple[int, ...] = Field((128, 128), description="hidden layer widths")
+    min_speed: float = Field(_LIMITS.min_speed, description="lowest output v [m/s]")
+    max_speed: float = Field(_LIMITS.max_speed, description="highest output v [m/s]")
+    max_yaw_rate: float = Field(_LIMITS.max_yaw_rate, description="highest output |w| [rad/s]")
+
+
+class BCNet(nn.Module):
+    def __init__(self, config: BCModelConfig):
+        super().__init__()
+        self.config = config
+        layers: list[nn.Module] = []
+        width = config.features.size
+        for h in config.hidden:
+            layers += [nn.Linear(width, h), nn.ReLU()]
+            width = h
+        layers.append(nn.Linear(width, 2))
+        self.mlp = nn.Sequential(*layers)
+        lo, hi = config.min_speed, config.max_speed
+        self.register_buffer("v_mid", torch.tensor((hi + lo) / 2))
+        self.register_buffer("v_half", torch.tensor((hi - lo) / 2))
+        self.register_buffer("w_max", torch.tensor(config.max_yaw_rate))
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        """(B, features) -> (B, 2) [v m/s, w rad/s]."""
+        y = torch.tanh(self.mlp(x))
+        return torch.stack([self.v_mid + self.v_half * y[:, 0], self.w_max * y[:, 1]], dim=1)
+
+
+def save_model(net: BCNet, path: str | Path, meta: dict[str, Any] | None = None) -> None:
+    """Write the weights file atomically (temp file, then rename)."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.name}.partial")
+    payload = {"format": FORMAT, "config": net.config.model_dump(mode="json"),
+               "state_dict": net.state_dict(), "meta": meta or {}}
+    torch.save(payload, tmp)
+    tmp.replace(path)
+
+
+def load_model(path: str | Path) -> tuple[BCNet, dict[str, Any]]:
+    """Load a weights file written by `save_model`; ValueError names a bad or missing file."""
+    path = Path(path)
+    if not path.is_file():
+        raise ValueError(f"BC weights {path} do not exist (train some with `vsn bc train`)")
+    try:
+        payload = torch.load(path, map_location="cpu", weights_only=True)
+    except Exception as exc:
+        raise ValueError(f"BC weights {path} cannot be read: {exc}") from exc
+    if not isinstance(payload, dict) or payload.get("format") != FORMAT:
+        raise ValueError(f"BC weights {path}: not a {FORMAT} file (missing 'format' field)")
+    net = BCNet(BCModelConfig(**payload["config"]))
+    net.load_state_dict(payload["state_dict"])
+    net.eval()
+    return net, dict(payload.get("meta", {}))

@@ -1,0 +1,67 @@
+"""The `bc` policy: the behaviour-cloning baseline of the paper's Table I.
+
+An MLP trained on demonstrations (`vsn bc collect` + `vsn bc train`) maps the downsampled scan
+and the goal in the robot frame to (v, w). It knows nothing of people or gestures beyond what
+the scan shows, like the paper's BC trained on SCAND.
+
+Weights: `bc_weights=PATH`, or the default model shipped in the package
+(`vlm_social_nav/bc/default_bc.pt`, reproduced by the commands in docs/eval.md).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from vlm_social_nav.policies.base import register_policy
+from vlm_social_nav.types import Command, Observation
+
+DEFAULT_WEIGHTS = Path(__file__).resolve().parent.parent / "bc" / "default_bc.pt"
+
+
+class BCPolicy:
+    """Observation -> features -> MLP -> Command."""
+
+    name = "bc"
+
+    def __init__(self, bc_weights: str | Path | None = None) -> None:
+        import torch
+
+        from vlm_social_nav.bc.model import load_model
+
+        self._torch = torch
+        self.weights = Path(bc_weights) if bc_weights is not None else DEFAULT_WEIGHTS
+        self.net, self.meta = load_model(self.weights)
+        self.features = self.net.config.features
+        self._last: dict[str, Any] = {}
+
+    def reset(self, seed: int | None = None) -> None:
+        self._last = {}
+
+    def act(self, obs: Observation) -> Command:
+        from vlm_social_nav.bc.features import features
+
+        x = features(obs.state, obs.goal, obs.scan, obs.obstacles, self.features)
+        with self._torch.no_grad():
+            y = self.net(self._torch.from_numpy(np.asarray(x, np.float32))[None])[0]
+        return Command(float(y[0]), float(y[1]))
+
+    def step_info(self) -> dict[str, Any]:
+        return {"detections": [], "advice": None, "queries": []}
+
+    def stats(self) -> dict[str, Any]:
+        return {"weights": self.weights.name, "samples": self.meta.get("samples")}
+
+    def close(self) -> None:
+        pass
+
+
+@register_policy("bc")
+def make_bc_policy(**options: Any) -> BCPolicy:
+    """Options: `bc_weights` (path of a weights file from `vsn bc train`)."""
+    unknown = sorted(set(options) - {"bc_weights"})
+    if unknown:
+        raise ValueError(f"unknown option(s) {unknown} for policy 'bc': allowed are ['bc_weights']")
+    return BCPolicy(**options)
