@@ -1,0 +1,26 @@
+"""The DWA local planner with pluggable critics (paper section III, eq. 1 and 4).
+
+    from vlm_social_nav.planner import DWAConfig, DWAPlanner, Plan
+    plan = DWAPlanner(DWAConfig()).plan(state, goal, obstacles, advice=None)
+    plan.command  # types.Command
+
+Imports only `vlm_social_nav.types` and `vlm_social_nav.social.scoring` of the package.
+"""
+
+from vlm_social_nav.planner.config import DWAConfig
+from vlm_social_nav.planner.critics import CRITICS, Critic, PlanContext, register_critic
+from vlm_social_nav.planner.dwa import DWAPlanner, Plan
+from vlm_social_nav.planner.window import DynamicWindow, dynamic_window, sample_window
+
+__all__ = [
+    "CRITICS",
+    "Critic",
+    "DWAConfig",
+    "DWAPlanner",
+    "DynamicWindow",
+    "Plan",
+    "PlanContext",
+    "dynamic_window",
+    "register_critic",
+    "sample_window",
+]

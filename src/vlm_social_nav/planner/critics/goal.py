@@ -1,0 +1,29 @@
+"""Goal critic (C_goal, paper eq. 1): progress toward the goal along the trajectory.
+
+C_goal = (min_t |p_t - g| - |p_0 - g|) / (max_speed * horizon), about [-1, 1]: the closest
+approach to the goal, relative to where the robot is now, normalised by the farthest the robot
+can travel in the horizon. The closest approach (not the end point) lets a trajectory that
+passes through the goal win instead of one that circles near it.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from vlm_social_nav.planner.critics.base import Critic, register_critic
+from vlm_social_nav.planner.rollout import Trajectories
+
+
+@register_critic("goal")
+class GoalCritic(Critic):
+    weight_field = "alpha"
+
+    def score(self, trajectories: Trajectories) -> np.ndarray:
+        ctx = self.context
+        gx, gy = ctx.goal
+        dx = trajectories.x - gx
+        dy = trajectories.y - gy
+        closest = np.sqrt(np.min(dx * dx + dy * dy, axis=1))  # (K,)
+        d0 = np.hypot(ctx.state.x - gx, ctx.state.y - gy)
+        reach = ctx.config.limits.max_speed * ctx.config.steps * ctx.config.dt
+        return (closest - d0) / reach

@@ -1,0 +1,198 @@
+"""DWAPlanner: the dynamic window approach with pluggable critics (paper eq. 1, section III).
+
+One planning cycle, top to bottom:
+1. dynamic window: the velocities reachable within one control period;
+2. candidates: a v_samples x w_samples grid over the window;
+3. rollout: every candidate integrated over the horizon (one numpy computation);
+4. critics: each scores all candidates; inf marks an inadmissible one;
+5. choice: the admissible candidate of least weighted total cost, or else the safe stop.
+
+Safe stop (no admissible candidate): the command is the window's speed nearest 0 (the hardest
+braking allowed), with the angular velocity of that row that keeps the most clearance along
+the trajectory plus ahead of its end (a probe of `free_space_probe` metres): while the robot can
+not yet stop, it brakes along the freest arc; once it can, it turns in place toward free space.
+The command is always a grid candidate, so it is finite and inside the limits and the window.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from vlm_social_nav.planner.config import DWAConfig
+from vlm_social_nav.planner.critics import Critic, PlanContext, make_critic
+from vlm_social_nav.planner.critics.obstacle import ObstacleCritic
+from vlm_social_nav.planner.rollout import Trajectories, rollout_grid
+from vlm_social_nav.planner.window import DynamicWindow, dynamic_window, window_samples
+from vlm_social_nav.types import Advice, Command, RobotState
+
+
+@dataclass(frozen=True)
+class Plan:
+    """The result of one planning cycle, with everything needed to draw or debug it."""
+
+    command: Command
+    rollout: Trajectories  # the candidates and their rollouts
+    best_index: int  # index of the chosen candidate
+    admissible: np.ndarray  # (K,) bool
+    costs: dict[str, np.ndarray]  # critic name -> (K,) unweighted cost, inf = inadmissible
+    weights: dict[str, float]  # critic name -> weight
+    total: np.ndarray  # (K,) weighted sum, inf where inadmissible
+    window: DynamicWindow
+    safe_stop: bool  # True when no candidate was admissible
+
+    @property
+    def candidates(self) -> np.ndarray:
+        """(K, 2) [v, w] of every candidate."""
+        return self.rollout.candidates
+
+    @property
+    def trajectories(self) -> np.ndarray:
+        """(K, T, 3) [x, y, theta] world frame, at t = dt ... T dt."""
+        return self.rollout.poses
+
+    @property
+    def trajectory(self) -> np.ndarray:
+        """(T, 3) the chosen candidate's rollout."""
+        return self.trajectories[self.best_index]
+
+
+class DWAPlanner:
+    """Local planner: `plan(state, goal, obstacles, advice)` -> `Plan` with a `Command`."""
+
+    def __init__(self, config: DWAConfig | None = None) -> None:
+        self.config = config if config is not None else DWAConfig()
+        self.critics: list[Critic] = [
+            make_critic(name, self.config) for name in self.config.critics
+        ]
+
+    def plan(
+        self,
+        state: RobotState,
+        goal: Sequence[float] | np.ndarray,
+        obstacles: np.ndarray | None = None,
+        advice: Advice | None = None,
+    ) -> Plan:
+        """Choose the velocity command for the next control period.
+
+        `goal` is (x, y) and `obstacles` an (N, 2) array of points, both world frame [m];
+        `advice` the social advice (None: no social cost).
+        """
+        cfg = self.config
+        _check_state(state)
+        goal_xy = _check_goal(goal)
+        points = _check_obstacles(obstacles)
+        _check_advice(advice)
+
+        window = dynamic_window(state, cfg.limits, cfg.dt)
+        v_values, w_values = window_samples(window, cfg.v_samples, cfg.w_samples)
+        trajectories = rollout_grid(state, v_values, w_values, cfg.dt, cfg.steps)
+        candidates = trajectories.candidates
+        context = PlanContext(state, goal_xy, points, advice, cfg, window, trajectories)
+
+        costs: dict[str, np.ndarray] = {}
+        total = np.zeros(len(candidates))
+        for critic in self.critics:
+            critic.prepare(context)
+            cost = np.asarray(critic.score(trajectories), dtype=float)
+            cost = np.where(np.isnan(cost), np.inf, cost)  # a broken critic vetoes, never NaN
+            costs[critic.name] = cost
+            if critic.weight != 0:
+                total += critic.weight * np.where(np.isfinite(cost), cost, 0.0)
+        admissible = np.ones(len(candidates), dtype=bool)
+        for cost in costs.values():
+            admissible &= np.isfinite(cost)
+        total = np.where(admissible, total, np.inf)
+
+        safe_stop = not np.any(admissible)
+        best = self._safe_stop(context) if safe_stop else int(np.argmin(total))
+        v, w = candidates[best]
+        return Plan(
+            command=Command(v=float(v), w=float(w)),
+            rollout=trajectories,
+            best_index=best,
+            admissible=admissible,
+            costs=costs,
+            weights={critic.name: critic.weight for critic in self.critics},
+            total=total,
+            window=window,
+            safe_stop=safe_stop,
+        )
+
+    def _safe_stop(self, context: PlanContext) -> int:
+        """Index of the safe-stop candidate (see the module docstring)."""
+        cfg = self.config
+        trajectories = context.trajectories
+        v = trajectories.v
+        v_stop = v[np.argmin(np.abs(v))]
+        row = np.flatnonzero(v == v_stop)
+        field = context.obstacle_field
+        clearance = field.distance_xy(trajectories.x[row], trajectories.y[row]).min(axis=1)
+        heading = trajectories.theta[row, -1]
+        probe_x = trajectories.x[row, -1] + cfg.free_space_probe * np.cos(heading)
+        probe_y = trajectories.y[row, -1] + cfg.free_space_probe * np.sin(heading)
+        score = clearance + field.distance_xy(probe_x, probe_y)
+        best = np.flatnonzero(score >= score.max() - 1e-9)
+        nearest_w = np.argmin(np.abs(trajectories.w[row[best]] - context.state.w))
+        return int(row[best[nearest_w]])
+
+    @property
+    def obstacle_critic(self) -> ObstacleCritic | None:
+        for critic in self.critics:
+            if isinstance(critic, ObstacleCritic):
+                return critic
+        return None
+
+
+def _check_state(state: RobotState) -> None:
+    values = {"x": state.x, "y": state.y, "theta": state.theta, "v": state.v, "w": state.w}
+    bad = [name for name, value in values.items() if not math.isfinite(value)]
+    if bad:
+        raise ValueError(f"DWAPlanner.plan: state.{bad[0]}={values[bad[0]]!r} must be finite")
+
+
+def _check_goal(goal: Sequence[float] | np.ndarray) -> np.ndarray:
+    try:
+        goal_xy = np.asarray(goal, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"DWAPlanner.plan: goal must be (x, y) in metres, got {goal!r}") from exc
+    if goal_xy.shape != (2,) or not np.all(np.isfinite(goal_xy)):
+        raise ValueError(
+            f"DWAPlanner.plan: goal must be two finite numbers (x, y) [m], got {goal!r}"
+        )
+    return goal_xy
+
+
+def _check_obstacles(obstacles: np.ndarray | None) -> np.ndarray:
+    if obstacles is None:
+        return np.zeros((0, 2))
+    try:
+        points = np.asarray(obstacles, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise ValueError("DWAPlanner.plan: obstacles must be an (N, 2) array of floats") from exc
+    if points.size == 0:
+        return np.zeros((0, 2))
+    if points.ndim != 2 or points.shape[1] != 2:
+        raise ValueError(
+            f"DWAPlanner.plan: obstacles must be an (N, 2) array of world-frame points [m], "
+            f"got shape {points.shape}"
+        )
+    finite = np.all(np.isfinite(points), axis=1)
+    if not np.all(finite):
+        rows = np.flatnonzero(~finite)[:5].tolist()
+        raise ValueError(f"DWAPlanner.plan: obstacles contain NaN or inf at rows {rows}")
+    return points
+
+
+def _check_advice(advice: Advice | None) -> None:
+    if advice is None:
+        return
+    for name in ("v_h", "w_h", "weight"):
+        value = getattr(advice, name)
+        if not (isinstance(value, (int, float)) and math.isfinite(value)):
+            raise ValueError(f"DWAPlanner.plan: advice.{name}={value!r} must be a finite number")
+    if not 0.0 <= advice.weight <= 1.0:
+        raise ValueError(f"DWAPlanner.plan: advice.weight={advice.weight!r} must be in [0, 1]")
