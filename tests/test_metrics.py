@@ -38,8 +38,7 @@ def make_record(
                 g = gesture_from is not None and t >= gesture_from - 1e-9
                 ps.append(PedestrianStep(pid, px, py, pvx, pvy, R_PED, gesturing=g))
         steps.append(StepRecord(t, x, y, th, v, w, v, w, pedestrians=ps))
-    events = [] if gesture_from is None else [{"type": "gesture_start", "t": gesture_from,
-                                                "person_id": 1}]
+    events = [] if gesture_from is None else [{"t": gesture_from, "ped": 1, "event": "gesture"}]
     return EpisodeRecord(
         scenario=scenario, seed=0, policy="test", outcome=outcome, dt=DT,
         robot_radius=R_ROBOT, start=(float(robot[0, 0]), float(robot[0, 1])), goal=goal,
@@ -111,6 +110,16 @@ def test_head_on_time_to_collision():
     ped = oncoming(n, 5.0 + R_ROBOT + R_PED, 0.0, 0.5)  # gap 5 m, closing at 1 m/s
     rec = make_record(robot, {1: ped})
     assert m.min_time_to_collision(rec) == pytest.approx(5.0 - (n - 1) * 1.0 * DT)
+
+
+def test_person_walking_into_a_stopped_robot_is_no_intervention():
+    n = 60
+    robot = np.zeros((n, 5))  # standing at the origin
+    gap = R_ROBOT + R_PED + 0.05
+    ped = oncoming(n, gap + 1.0, 0.0, 1.0 / ((n - 1) * DT))  # stops 5 cm clear
+    assert m.collision_step(make_record(robot, {1: ped})) is None
+    robot[:, 3] = 0.3  # the same geometry with the robot moving: a supervisor steps in
+    assert m.collision_step(make_record(robot, {1: ped})) is not None
 
 
 def test_wall_collision_and_simulator_report():

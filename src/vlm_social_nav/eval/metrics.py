@@ -146,15 +146,19 @@ def _goal_tolerance(record: EpisodeRecord, config: MetricsConfig) -> float:
 def collision_step(record: EpisodeRecord, config: MetricsConfig = DEFAULT) -> int | None:
     """Index of the first step in collision, or None.
 
-    In collision: the footprint touches a person (clearance <= 0) or a wall, or a person's
-    clearance is below `intervention_distance` (a manual intervention in the paper's protocol).
+    In collision: the footprint touches a person (clearance <= 0) or a wall, or, while the
+    robot is moving (|v| >= stop_speed), a person's clearance is below `intervention_distance`
+    (a manual intervention in the paper's protocol: a supervisor stops a moving robot that is
+    about to hit someone; a person walking up to a standing robot is not its collision).
     A collision the simulator reported (`record.outcome == "collision"`) with no such step in
     the log counts at the last step.
     """
     n = len(record.steps)
     bad = np.zeros(n, dtype=bool)
-    near = nearest_clearance(record)
-    bad |= np.nan_to_num(near, nan=np.inf) < config.intervention_distance
+    near = np.nan_to_num(nearest_clearance(record), nan=np.inf)
+    moving = np.abs(record.robot_vw()[:, 0]) >= config.stop_speed if n else np.zeros(0, bool)
+    bad |= near <= 0.0
+    bad |= moving & (near < config.intervention_distance)
     bad |= wall_clearance(record) <= config.wall_half_thickness
     hits = np.flatnonzero(bad)
     if hits.size:
@@ -188,13 +192,18 @@ def reached_goal(record: EpisodeRecord, config: MetricsConfig = DEFAULT) -> bool
 def gesture_start(record: EpisodeRecord) -> tuple[float, int | None] | None:
     """(time [s], person id or None) of the first stop gesture, or None.
 
-    Read from `record.events` (an event whose "type"/"kind"/"name" mentions "gesture", with a
-    time "t"), else from the first step where a pedestrian is marked `gesturing`.
+    Read from `record.events` (the simulator logs {"t", "ped", "event": "gesture"}; "type",
+    "kind" or "name" are accepted for the label, "person_id" or "id" for the person), else
+    from the first step where a pedestrian is marked `gesturing`.
     """
     for event in record.events:
-        label = str(event.get("type", event.get("kind", event.get("name", "")))).lower()
+        label = ""
+        for key in ("event", "type", "kind", "name"):
+            if key in event:
+                label = str(event[key]).lower()
+                break
         if "gesture" in label and "end" not in label and "t" in event:
-            pid = event.get("person_id", event.get("pedestrian", event.get("id")))
+            pid = next((event[k] for k in ("ped", "person_id", "id") if k in event), None)
             return float(event["t"]), (int(pid) if pid is not None else None)
     for step in record.steps:
         for p in step.pedestrians:
