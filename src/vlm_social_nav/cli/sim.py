@@ -38,6 +38,14 @@ def run_command(
     video: Annotated[
         bool, typer.Option("--video", help="also write DIR/episode.mp4 (Fig. 4 style)")
     ] = False,
+    bag: Annotated[
+        Path | None,
+        typer.Option(
+            "--bag",
+            help="also record the episode as a rosbag2 directory BAG (must not exist): "
+            "scan, odom, image, cmd_vel, advice (docs/ros.md)",
+        ),
+    ] = None,
 ) -> None:
     """Run one episode and write DIR/episode.json (and DIR/episode.mp4 with --video).
 
@@ -62,11 +70,23 @@ def run_command(
     except ValueError as exc:
         fail(f"--vlm {vlm!r}: {one_line(exc)}" if vlm is not None else one_line(exc))
 
+    if bag is not None:
+        from vlm_social_nav.ros.record import BagRecorder
+
+        try:
+            policy_obj = BagRecorder(policy_obj, bag)
+        except ValueError as exc:
+            policy_obj.close()
+            fail(f"--bag {bag}: {one_line(exc)}")
     out.mkdir(parents=True, exist_ok=True)
     video_path = out / "episode.mp4" if video else None
     runner = EpisodeRunner(scenario_obj, policy_obj, render_video=video, video_path=video_path)
     try:
         record = runner.run(seed)
+    except BaseException:
+        if bag is not None:
+            policy_obj.abort()  # no half-written bag
+        raise
     finally:
         policy_obj.close()
     record.save(out / "episode.json")
