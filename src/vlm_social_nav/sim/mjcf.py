@@ -172,7 +172,7 @@ def build_mjcf(
     <global offwidth="{mount.image_width}" offheight="{mount.image_height}"/>
     <quality shadowsize="0" offsamples="{mount.antialias_samples}"/>
     <map znear="0.005" zfar="8"/>
-    <headlight ambient="0.45 0.45 0.45" diffuse="0.55 0.55 0.55" specular="0.05 0.05 0.05"/>
+    <headlight ambient="0.45 0.45 0.45" diffuse="0.35 0.35 0.35" specular="0.05 0.05 0.05"/>
   </visual>
   <default>
     <geom contype="0" conaffinity="0"/>
@@ -186,7 +186,9 @@ def build_mjcf(
   </asset>
   <worldbody>
     <light name="sun" directional="true" castshadow="false" pos="{cx:.3f} {cy:.3f} 10"
-           dir="0.3 0.2 -1" diffuse="0.5 0.5 0.5"/>
+           dir="0.3 0.2 -1" diffuse="0.45 0.45 0.45"/>
+    <light name="fill" directional="true" castshadow="false" dir="-0.3 0.9 -0.5"
+           diffuse="0.25 0.25 0.25" specular="0 0 0"/>
     <geom name="floor" type="plane" pos="{cx:.3f} {cy:.3f} 0"
           size="{floor_half:.1f} {floor_half:.1f} 0.1" material="floor"/>
     {statics}

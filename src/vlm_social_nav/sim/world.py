@@ -176,7 +176,7 @@ class World:
             for su, sn in ((1, 1), (-1, 1), (-1, -1), (1, -1))
         ]
         return {"id": i, "center": [cx, cy], "width": door.width, "yaw": door.yaw,
-                "normal": [nx, ny], "depth": depth, "polygon": [list(p) for p in polygon]}
+                "normal": [nx, ny], "zone_depth": depth, "polygon": [list(p) for p in polygon]}
 
     # -- episode -----------------------------------------------------------------------------
     def reset(self, seed: int) -> Observation:
@@ -297,6 +297,11 @@ class World:
     @property
     def goal(self) -> tuple[float, float]:
         return self._goal
+
+    @property
+    def robot_radius(self) -> float:
+        """The robot's footprint radius [m] (from the limits)."""
+        return self.config.limits.radius
 
     @property
     def start(self) -> tuple[float, float]:
