@@ -9,7 +9,15 @@ import pytest
 
 from vlm_social_nav.ros.adapter import STOP, PolicyAdapter
 from vlm_social_nav.ros.params import RosNodeConfig
-from vlm_social_nav.types import Command, LaserScan, Observation, RobotState
+from vlm_social_nav.types import (
+    Command,
+    Detection,
+    LaserScan,
+    Observation,
+    PersonState,
+    RobotState,
+    SceneDescription,
+)
 
 
 class Plan:
@@ -150,3 +158,19 @@ def test_camera_frames_are_decoded_only_when_looked_at_and_only_while_fresh(
     _feed(adapter, 1.5)
     adapter.tick(1.5)  # the frame is 1.5 s old > image_timeout_s = 1.0
     assert adapter.policy.seen[-1].render is None and decoded == [1]
+
+
+def test_simulator_truth_reaches_the_observation_only_while_fresh(adapter: PolicyAdapter) -> None:
+    scene = SceneDescription(people=(PersonState(2.0, 0.0, -1.0, 0.0, 0.25),))
+    person = Detection("person", (10.0, 10.0, 40.0, 150.0))
+    adapter.on_goal((5.0, 5.0))
+    _feed(adapter, 0.0)
+    adapter.tick(0.1)
+    assert adapter.policy.seen[-1].scene is None and adapter.policy.seen[-1].truth is None
+    adapter.on_truth(scene, [person], 0.1)
+    adapter.tick(0.2)
+    obs = adapter.policy.seen[-1]
+    assert obs.scene == scene and obs.truth.from_projection() == [person]
+    _feed(adapter, 1.0)
+    adapter.tick(1.0)  # the truth is 0.9 s old > sensor_timeout_s
+    assert adapter.policy.seen[-1].scene is None and adapter.policy.seen[-1].truth is None

@@ -32,6 +32,7 @@ from vlm_social_nav.types import (
     Advice,
     Behavior,
     Command,
+    Detection,
     DoorState,
     PersonState,
     RobotState,
@@ -241,12 +242,18 @@ def test_advice_record_from_advice_and_from_step_info_dict() -> None:
     assert odd["latency_s"] is None and odd["x"] == 1.0
 
 
-def test_scene_json_round_trip() -> None:
+def test_scene_and_truth_json_round_trip() -> None:
     scene = SceneDescription(
         people=(PersonState(2.0, 0.5, -1.0, 0.0, 0.25, gesturing=True, person_id=3),),
         doors=(DoorState(4.0, 0.0, 0.9),),
     )
     assert convert.scene_from_json(convert.scene_to_json(scene)) == scene
+    detections = [Detection("person", (1.0, 2.0, 30.0, 140.0), 1.0, 3)]
+    got_scene, got = convert.truth_from_json(convert.truth_to_json(scene, detections))
+    assert got_scene == scene and got == detections
+    relayed = convert.RelayedTruth(tuple(got))
+    assert relayed.from_projection() == relayed.from_segmentation() == detections
+    assert convert.truth_from_json(convert.truth_to_json(None, [])) == (None, [])
 
 
 def test_plan_marker_lines_show_chosen_and_sampled_candidates() -> None:

@@ -17,17 +17,23 @@ from __future__ import annotations
 import logging
 import math
 import threading
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
 from vlm_social_nav.policies.base import Policy
-from vlm_social_nav.ros.convert import MarkerLine, advice_record, plan_marker_lines
+from vlm_social_nav.ros.convert import (
+    MarkerLine,
+    RelayedTruth,
+    advice_record,
+    plan_marker_lines,
+)
 from vlm_social_nav.ros.params import RosNodeConfig
 from vlm_social_nav.types import (
     Command,
+    Detection,
     LaserScan,
     Observation,
     RobotState,
@@ -66,7 +72,7 @@ class PolicyAdapter:
         self._scan: _Stamped | None = None
         self._odom: _Stamped | None = None
         self._image: _Stamped | None = None  # (decoder callable) -> HxWx3 RGB
-        self._scene: _Stamped | None = None
+        self._truth: _Stamped | None = None  # (scene, RelayedTruth)
         self._goal: tuple[float, float] | None = None
         self._goal_reached = False
         self.last: TickResult | None = None
@@ -85,9 +91,12 @@ class PolicyAdapter:
         with self._lock:
             self._image = _Stamped(decode, t)
 
-    def on_scene(self, scene: SceneDescription, t: float) -> None:
+    def on_truth(
+        self, scene: SceneDescription | None, detections: Sequence[Detection], t: float
+    ) -> None:
+        """Simulator ground truth (simulation only): for the oracle and ground_truth detector."""
         with self._lock:
-            self._scene = _Stamped(scene, t)
+            self._truth = _Stamped((scene, RelayedTruth(tuple(detections))), t)
 
     def on_goal(self, goal: tuple[float, float]) -> None:
         """A new goal starts a new episode: the policy's advice and histories are cleared."""
@@ -104,7 +113,7 @@ class PolicyAdapter:
     def tick(self, now: float) -> TickResult:
         with self._lock:
             goal, scan, odom = self._goal, self._scan, self._odom
-            image, scene = self._image, self._scene
+            image, truth = self._image, self._truth
         timeout = self.config.sensor_timeout_s
         if goal is None:
             return self._stop("no_goal", now)
@@ -120,6 +129,9 @@ class PolicyAdapter:
             return self._stop("goal_reached", now)
 
         fresh_image = image is not None and now - image.t <= self.config.image_timeout_s
+        scene, relayed = None, None
+        if truth is not None and now - truth.t <= timeout:
+            scene, relayed = truth.value
         obs = Observation(
             t=now,
             state=state,
@@ -127,7 +139,8 @@ class PolicyAdapter:
             scan=scan.value,
             obstacles=robot_to_world(scan.value.points(), state),
             render=image.value if fresh_image else None,
-            scene=scene.value if scene is not None and now - scene.t <= timeout else None,
+            scene=scene,
+            truth=relayed,
         )
         try:
             command = self.policy.act(obs)

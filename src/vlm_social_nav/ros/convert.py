@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import json
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass
 from typing import Any
 
@@ -22,6 +22,7 @@ import numpy as np
 from vlm_social_nav.types import (
     Advice,
     Command,
+    Detection,
     DoorState,
     LaserScan,
     PersonState,
@@ -277,16 +278,61 @@ def _jsonable(value: Any) -> Any:
 
 
 def scene_to_json(scene: SceneDescription) -> str:
-    """Simulator ground truth as JSON, for the `scene_topic` (simulation only, for the oracle)."""
     return json.dumps(asdict(scene), sort_keys=True)
 
 
 def scene_from_json(text: str) -> SceneDescription:
-    data = json.loads(text)
+    return _scene_from_dict(json.loads(text))
+
+
+def _scene_from_dict(data: dict[str, Any]) -> SceneDescription:
     return SceneDescription(
         people=tuple(PersonState(**p) for p in data.get("people", [])),
         doors=tuple(DoorState(**d) for d in data.get("doors", [])),
     )
+
+
+def truth_to_json(scene: SceneDescription | None, detections: Sequence[Detection]) -> str:
+    """Simulator ground truth for the `truth` topic (simulation only): the scene, for the
+    `oracle` VLM, and the camera's true detections, for the `ground_truth` detector."""
+    return json.dumps(
+        {
+            "scene": None if scene is None else asdict(scene),
+            "detections": [
+                {"kind": d.kind, "box": list(d.box), "score": d.score, "track_id": d.track_id}
+                for d in detections
+            ],
+        },
+        sort_keys=True,
+    )
+
+
+def truth_from_json(text: str) -> tuple[SceneDescription | None, list[Detection]]:
+    data = json.loads(text)
+    scene = None if data.get("scene") is None else _scene_from_dict(data["scene"])
+    detections = [
+        Detection(
+            kind=d["kind"],
+            box=tuple(float(c) for c in d["box"]),
+            score=float(d["score"]),
+            track_id=d.get("track_id"),
+        )
+        for d in data.get("detections", [])
+    ]
+    return scene, detections
+
+
+@dataclass(frozen=True)
+class RelayedTruth:
+    """`Observation.truth` built from the truth topic: the `ground_truth` detector's source."""
+
+    detections: tuple[Detection, ...]
+
+    def from_projection(self) -> list[Detection]:
+        return list(self.detections)
+
+    def from_segmentation(self) -> list[Detection]:
+        return list(self.detections)
 
 
 # -- trajectory markers ------------------------------------------------------------------------

@@ -42,10 +42,10 @@ class TopicsConfig(BaseModel):
     markers: str = Field(
         "~trajectories", description="visualization_msgs/MarkerArray, candidate and chosen paths"
     )
-    scene: str = Field(
+    truth: str = Field(
         "",
-        description="std_msgs/String, simulator ground truth as JSON for the `oracle` VLM and the "
-        "`ground_truth` detector; simulation only, empty = not subscribed",
+        description="std_msgs/String, simulator ground truth as JSON (scene and detections) for "
+        "the `oracle` VLM and the `ground_truth` detector; simulation only, empty = off",
     )
 
 

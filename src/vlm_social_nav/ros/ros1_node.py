@@ -100,9 +100,9 @@ class Ros1PolicyNode:
             self.subscribers.append(
                 rospy.Subscriber(topics.scan, LaserScan, self._on_scan, queue_size=1)
             )
-        if topics.scene:
+        if topics.truth:
             self.subscribers.append(
-                rospy.Subscriber(topics.scene, String, self._on_scene, queue_size=1)
+                rospy.Subscriber(topics.truth, String, self._on_truth, queue_size=1)
             )
         self.ticks: dict[str, int] = {}
         self._closed = False
@@ -127,8 +127,9 @@ class Ros1PolicyNode:
     def _on_image(self, msg: Any) -> None:
         self.adapter.on_image(lambda: convert.image_from_msg(msg), self._now())
 
-    def _on_scene(self, msg: Any) -> None:
-        self.adapter.on_scene(convert.scene_from_json(msg.data), self._now())
+    def _on_truth(self, msg: Any) -> None:
+        scene, detections = convert.truth_from_json(msg.data)
+        self.adapter.on_truth(scene, detections, self._now())
 
     def _on_goal(self, msg: Any) -> None:
         frame = msg.header.frame_id.lstrip("/")

@@ -67,6 +67,7 @@ vlm_social_nav:
         max_yaw_rate: 1.92
         min_speed: 0.0
         radius: 0.177
+      lookahead_samples: 12
       obstacle_influence: 0.5
       safety_margin: 0.03
       speed_weight: 0.3
@@ -86,6 +87,6 @@ vlm_social_nav:
       markers: ~trajectories
       odom: /odom
       scan: /scan
-      scene: ''
+      truth: ''
     vlm: openai:gpt-4o
     vlm_options: '{}'
