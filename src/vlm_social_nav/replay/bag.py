@@ -1,0 +1,362 @@
+"""`vsn replay-bag`: the whole vlm_social_nav policy, tick by tick, on a recorded ROS bag.
+
+A teleoperated bag (SCAND-style: camera image, laser scan, odometry and the operator's
+velocity command) is played through the policy as if the robot were driving: at every tick of
+`dt` seconds of bag time the policy sees the latest image, scan and odometry, the detector
+looks at the image, the advisor may ask the VLM, and the planner proposes a command. That
+command is written beside the command the human gave at that moment, and the run is
+summarised by how often the two agree.
+
+Choices where the data say nothing:
+- Goal: a bag has none, so the goal of each tick is where the robot actually was
+  `goal_lookahead_s` later (the odometry pose then, or the last pose): the planner is asked to
+  go where the human went, and the comparison is about how it gets there.
+- Obstacles: the latest scan (if not older than `max_staleness_s`), placed in the odometry
+  frame with the pose of that tick (the scan is taken to be at the base's origin).
+- The advisor runs in its "simulated" mode on bag time: a VLM answer is used `latency_s` of
+  bag time after the query, as the robot would have received it; the replay is reproducible.
+- Agreement: direction is left / straight / right from the angular velocity (|w| below
+  `straight_threshold` is straight); speed compares linear velocities within
+  `speed_tolerance`, and as a class (stop, slow down, constant, speed up, relative to the
+  odometry's current speed) so the VLM's own answer can be compared with the human too.
+
+Streams are read in one time-ordered pass (the odometry in a first, small pass for the goals),
+so a long bag is not held in memory. Raw `sensor_msgs/Image` is read by `data.bags`;
+`sensor_msgs/CompressedImage` (SCAND's cameras) is decoded here (JPEG / PNG, with imageio).
+"""
+
+from __future__ import annotations
+
+import heapq
+import json
+import math
+import os
+from collections.abc import Iterator, Sequence
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field
+
+from vlm_social_nav.data.bags import BagMessage, TopicMap, list_topics, read_bag, read_streams
+from vlm_social_nav.policies.base import Policy
+from vlm_social_nav.types import SPEEDS, Command, LaserScan, Observation, RobotState, robot_to_world
+
+# SCAND's Jackal bags (names as published with the dataset; check yours with `--list`).
+SCAND_JACKAL_TOPICS = (
+    "image=/camera/rgb/image_raw/compressed,odom=/jackal_velocity_controller/odom,"
+    "cmd_vel=/cmd_vel,scan=/scan"
+)
+COMPRESSED_IMAGE = "sensor_msgs/msg/CompressedImage"
+RAW_IMAGE = "sensor_msgs/msg/Image"
+STAMP_EPS_S = 1e-6  # a message stamped within this of a tick belongs to it [s]
+
+
+class BagReplayConfig(BaseModel):
+    """Ticking, goals and agreement thresholds of a bag replay."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    dt: float = Field(0.1, gt=0, description="replay tick = the policy's control period [s]")
+    goal_lookahead_s: float = Field(
+        3.0, gt=0, description="the goal is the recorded pose this much later [s]"
+    )
+    start_s: float = Field(0.0, ge=0, description="skip this much of the bag's start [s]")
+    duration_s: float | None = Field(None, gt=0, description="replay at most this long [s]")
+    max_staleness_s: float = Field(
+        0.5, gt=0, description="older image, scan or command messages are not used [s]"
+    )
+    straight_threshold: float = Field(
+        0.1, ge=0, description="|w| below this is 'straight' [rad/s]"
+    )
+    speed_tolerance: float = Field(
+        0.1, ge=0, description="two speeds within this agree; also the 'constant' band [m/s]"
+    )
+    stop_threshold: float = Field(0.05, ge=0, description="a speed below this is 'stop' [m/s]")
+
+
+@dataclass
+class ReplayTick:
+    """One tick of the replay: where the robot was, what the policy did, what the human did."""
+
+    t: float  # bag time since the bag's first message [s]
+    x: float  # odometry pose [m]
+    y: float
+    theta: float  # [rad]
+    v: float  # odometry velocity [m/s]
+    w: float  # [rad/s]
+    goal: tuple[float, float]  # the recorded pose goal_lookahead_s later [m]
+    plan_v: float  # the planner's command [m/s]
+    plan_w: float  # [rad/s]
+    human_v: float | None  # the recorded teleoperation command, None when none is recent
+    human_w: float | None
+    has_image: bool = False
+    has_scan: bool = False
+    detections: list[dict[str, Any]] = field(default_factory=list)
+    advice: dict[str, Any] | None = None
+    queries: list[dict[str, Any]] = field(default_factory=list)
+
+
+# -- agreement (pure functions) ---------------------------------------------------------------
+
+
+def direction_class(w: float, straight_threshold: float) -> str:
+    """left / straight / right from an angular velocity [rad/s] (w > 0 turns left)."""
+    if abs(w) < straight_threshold:
+        return "straight"
+    return "left" if w > 0 else "right"
+
+
+def speed_class(v_cmd: float, v_now: float, tolerance: float, stop_threshold: float) -> str:
+    """The VLM's speed vocabulary for a commanded speed relative to the current one."""
+    if abs(v_cmd) < stop_threshold:
+        return "stop"
+    if v_cmd < v_now - tolerance:
+        return "slow down"
+    if v_cmd > v_now + tolerance:
+        return "speed up"
+    return "constant"
+
+
+def _rate(hits: list[bool]) -> float | None:
+    return float(np.mean(hits)) if hits else None
+
+
+def agreement(ticks: Sequence[ReplayTick], config: BagReplayConfig) -> dict[str, Any]:
+    """How the planner's commands and the VLM's advice compare with the human's commands."""
+    c = config
+    with_human = [k for k in ticks if k.human_v is not None and k.human_w is not None]
+
+    def compare(subset: list[ReplayTick]) -> dict[str, Any]:
+        dv = [abs(k.plan_v - k.human_v) for k in subset]
+        dw = [abs(k.plan_w - k.human_w) for k in subset]
+        return {
+            "ticks": len(subset),
+            "direction_agreement": _rate([
+                direction_class(k.plan_w, c.straight_threshold)
+                == direction_class(k.human_w, c.straight_threshold) for k in subset
+            ]),
+            "speed_agreement": _rate([d <= c.speed_tolerance for d in dv]),
+            "speed_class_agreement": _rate([
+                speed_class(k.plan_v, k.v, c.speed_tolerance, c.stop_threshold)
+                == speed_class(k.human_v, k.v, c.speed_tolerance, c.stop_threshold)
+                for k in subset
+            ]),
+            "mean_abs_dv": float(np.mean(dv)) if dv else None,
+            "mean_abs_dw": float(np.mean(dw)) if dw else None,
+        }  # fmt: skip
+
+    advised = [k for k in with_human if k.advice and k.advice.get("behavior")]
+    advice_direction = [
+        k.advice["behavior"]["direction"] == direction_class(k.human_w, c.straight_threshold)
+        for k in advised
+    ]
+    advice_speed = [
+        k.advice["behavior"]["speed"]
+        == speed_class(k.human_v, k.v, c.speed_tolerance, c.stop_threshold)
+        for k in advised
+    ]
+    human_speeds = [speed_class(k.human_v, k.v, c.speed_tolerance, c.stop_threshold)
+                    for k in with_human]  # fmt: skip
+    return {
+        "ticks": len(ticks),
+        "ticks_with_human_command": len(with_human),
+        "ticks_with_advice": sum(1 for k in ticks if k.advice),
+        "planner_vs_human": compare(with_human),
+        "planner_vs_human_with_advice": compare(advised),
+        "advice_vs_human": {
+            "ticks": len(advised),
+            "direction_agreement": _rate(advice_direction),
+            "speed_class_agreement": _rate(advice_speed),
+        },
+        "human_speed_classes": {s: human_speeds.count(s) for s in SPEEDS},
+    }
+
+
+# -- reading the bag --------------------------------------------------------------------------
+
+
+def decode_compressed(data: bytes | np.ndarray) -> np.ndarray:
+    """A sensor_msgs/CompressedImage payload (JPEG, PNG) as HxWx3 uint8 RGB."""
+    import imageio.v3 as iio
+
+    from vlm_social_nav.replay.video import as_rgb
+
+    return as_rgb(iio.imread(bytes(np.asarray(data, dtype=np.uint8))))
+
+
+def _compressed_images(path: Path, topic: str) -> Iterator[BagMessage]:
+    """The raw payloads of a CompressedImage topic in time order (decoded lazily by the tick)."""
+    from rosbags.highlevel import AnyReader
+    from rosbags.typesys import Stores, get_typestore
+
+    with AnyReader([path], default_typestore=get_typestore(Stores.ROS2_HUMBLE)) as reader:
+        conns = [c for c in reader.connections if c.topic == topic]
+        for conn, stamp, raw in reader.messages(connections=conns):
+            msg = reader.deserialize(raw, conn.msgtype)
+            yield BagMessage(t=stamp * 1e-9, topic=topic, kind="compressed_image",
+                             data=np.asarray(msg.data, dtype=np.uint8).copy())  # fmt: skip
+
+
+def check_topics(path: Path, topics: TopicMap) -> dict[str, str]:
+    """Message type per needed stream; ValueError listing the bag's topics when one is missing.
+
+    Odometry and the command are required, the image and the scan are used when present.
+    """
+    try:
+        available = list_topics(path)
+    except Exception as exc:
+        raise ValueError(f"cannot read bag {path}: {exc}") from exc
+    found = {}
+    for kind in ("odom", "cmd_vel", "image", "scan"):
+        name = getattr(topics, kind)
+        if name in available:
+            found[kind] = available[name][0]
+    missing = [k for k in ("odom", "cmd_vel") if k not in found]
+    if missing:
+        listing = ", ".join(f"{n} ({t})" for n, (t, _) in sorted(available.items()))
+        raise ValueError(
+            f"bag {path}: no {' or '.join(f'{k} topic {getattr(topics, k)!r}' for k in missing)}"
+            f"; map them with --topics KIND=/topic,...; the bag has: {listing}"
+        )
+    if "image" in found and found["image"] not in (RAW_IMAGE, COMPRESSED_IMAGE):
+        raise ValueError(
+            f"bag {path}: image topic {topics.image!r} is {found['image']}; supported are "
+            f"{RAW_IMAGE} and {COMPRESSED_IMAGE}"
+        )
+    return found
+
+
+def pose_at(times: np.ndarray, states: list[RobotState], t: float) -> tuple[float, float]:
+    """The recorded (x, y) at the first odometry stamp >= t (the last one past the end)."""
+    i = min(int(np.searchsorted(times, t)), len(states) - 1)
+    return states[i].x, states[i].y
+
+
+# -- the replay -------------------------------------------------------------------------------
+
+
+def replay_bag(
+    path: str | Path,
+    policy: Policy,
+    topics: TopicMap | None = None,
+    config: BagReplayConfig | None = None,
+    max_ticks: int | None = None,
+) -> tuple[list[ReplayTick], dict[str, Any]]:
+    """Run `policy` on every tick of the bag; return the ticks and the agreement summary."""
+    p = Path(path)
+    if not p.exists():
+        raise ValueError(f"bag {p} does not exist")
+    topics = topics or TopicMap()
+    c = config or BagReplayConfig()
+    types = check_topics(p, topics)
+
+    odom_streams = read_streams(p, topics, kinds=["odom"])
+    odom_times, odom_states = odom_streams.get("odom")
+    if not len(odom_states):
+        raise ValueError(f"bag {p}: odometry topic {topics.odom!r} has no messages")
+
+    kinds = ["odom", "cmd_vel"] + [k for k in ("scan",) if k in types]
+    streams = [read_bag(p, topics, kinds=kinds)]
+    if types.get("image") == RAW_IMAGE:
+        streams.append(read_bag(p, topics, kinds=["image"]))
+    elif types.get("image") == COMPRESSED_IMAGE:
+        streams.append(_compressed_images(p, topics.image))
+    messages = heapq.merge(*streams, key=lambda m: m.t)
+
+    latest: dict[str, tuple[float, Any]] = {}  # kind -> (stamp, value) of the newest message
+    ticks: list[ReplayTick] = []
+    t_bag0 = t_first = t_next = t_end = math.nan
+    k = 0  # tick index: tick k is at t_first + k * dt (no drift from adding dt up)
+    policy.reset()
+
+    def done() -> bool:
+        return t_next > t_end or (max_ticks is not None and len(ticks) >= max_ticks)
+
+    def run_tick() -> None:
+        if "odom" in latest:  # no pose yet: nothing to plan from
+            ticks.append(_tick(t_next, t_bag0, latest, policy, c, odom_times, odom_states))
+
+    for msg in messages:
+        if math.isnan(t_bag0):
+            t_bag0 = msg.t
+            t_first = t_next = t_bag0 + c.start_s
+            t_end = t_first + c.duration_s + STAMP_EPS_S if c.duration_s is not None else math.inf
+        while msg.t > t_next + STAMP_EPS_S and not done():  # a tick sees messages up to its time
+            run_tick()
+            k += 1
+            t_next = t_first + k * c.dt
+        if done():
+            break
+        latest[msg.kind] = (msg.t, msg.data)
+    else:
+        if not math.isnan(t_next) and not done():
+            run_tick()  # the last messages of the bag
+    summary = agreement(ticks, c)
+    stats = getattr(policy, "stats", None)
+    summary["policy"] = stats() if callable(stats) else {}
+    return ticks, summary
+
+
+def _fresh(latest: dict[str, tuple[float, Any]], kind: str, t: float, max_age: float) -> Any:
+    if kind not in latest:
+        return None
+    stamp, data = latest[kind]
+    return data if t - stamp <= max_age + STAMP_EPS_S else None
+
+
+def _tick(
+    t: float,
+    t_bag0: float,
+    latest: dict[str, tuple[float, Any]],
+    policy: Policy,
+    c: BagReplayConfig,
+    odom_times: np.ndarray,
+    odom_states: list[RobotState],
+) -> ReplayTick:
+    state: RobotState = latest["odom"][1]
+    goal = pose_at(odom_times, odom_states, t + c.goal_lookahead_s)
+    scan: LaserScan | None = _fresh(latest, "scan", t, c.max_staleness_s)
+    obstacles = robot_to_world(scan.points(), state) if scan is not None else np.zeros((0, 2))
+    image = _fresh(latest, "image", t, c.max_staleness_s)
+    if image is None and (payload := _fresh(latest, "compressed_image", t, c.max_staleness_s)) \
+            is not None:  # fmt: skip
+        render = lambda payload=payload: decode_compressed(payload)  # noqa: E731
+    else:
+        render = None if image is None else (lambda image=image: image)
+    obs = Observation(t=t - t_bag0, state=state, goal=goal, scan=scan, obstacles=obstacles,
+                      render=render)  # fmt: skip
+    command: Command = policy.act(obs)
+    human: Command | None = _fresh(latest, "cmd_vel", t, c.max_staleness_s)
+    info = policy.step_info()
+    return ReplayTick(
+        t=round(t - t_bag0, 6), x=state.x, y=state.y, theta=state.theta, v=state.v, w=state.w,
+        goal=goal, plan_v=float(command.v), plan_w=float(command.w),
+        human_v=None if human is None else human.v, human_w=None if human is None else human.w,
+        has_image=render is not None, has_scan=scan is not None,
+        detections=info.get("detections", []), advice=info.get("advice"),
+        queries=info.get("queries", []),
+    )  # fmt: skip
+
+
+def save_replay(ticks: Sequence[ReplayTick], summary: dict[str, Any], out_dir: str | Path) -> None:
+    """DIR/ticks.jsonl (one tick per line) and DIR/summary.json, each written atomically."""
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    tmp = out / ".ticks.jsonl.partial"
+    with open(tmp, "w") as f:
+        for k in ticks:
+            f.write(json.dumps(asdict(k), default=_json_default) + "\n")
+    os.replace(tmp, out / "ticks.jsonl")
+    tmp = out / ".summary.json.partial"
+    tmp.write_text(json.dumps(summary, indent=1, default=_json_default))
+    os.replace(tmp, out / "summary.json")
+
+
+def _json_default(value: Any) -> Any:
+    if isinstance(value, np.generic):
+        return value.item()
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    raise TypeError(f"not JSON serialisable: {type(value).__name__}")
