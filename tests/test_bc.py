@@ -140,6 +140,12 @@ def test_training_learns_and_the_policy_drives(tmp_path):
     assert isinstance(left, Command) and left.w > right.w
     for cmd in (left, right):
         assert 0.0 <= cmd.v <= model.max_speed and abs(cmd.w) <= model.max_yaw_rate
+    # the numpy form gives the same commands without torch
+    npz = tmp_path / "bc.npz"
+    train_bc(paths, npz, model, train)
+    twin = make_policy("bc", bc_weights=str(npz))
+    obs = Observation(t=0.0, state=here, goal=(4.0, 2.5), scan=scan)
+    assert twin.act(obs).w == pytest.approx(left.w, abs=1e-5)
     # the same run twice gives the same weights
     train_bc(paths, tmp_path / "bc2.pt", model, train)
     net2, _ = load_model(tmp_path / "bc2.pt")

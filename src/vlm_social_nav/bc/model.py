@@ -3,8 +3,7 @@
 Output: tanh-squashed and scaled to the robot's limits, so a prediction is always a command
 the robot can execute (v in [min_speed, max_speed], |w| <= max_yaw_rate).
 
-Weights file (`torch.save`, loaded with `weights_only=True`): {"format": "vsn-bc-1",
-"config": BCModelConfig as a dict, "state_dict": ..., "meta": {...how it was trained}}.
+Weights files: `.pt` (torch) or `.npz` (numpy, readable without torch); see bc/weights.py.
 """
 
 from __future__ import annotations
@@ -17,9 +16,9 @@ from pydantic import BaseModel, ConfigDict, Field
 from torch import nn
 
 from vlm_social_nav.bc.features import FeatureConfig
+from vlm_social_nav.bc.weights import FORMAT, save_npz
 from vlm_social_nav.types import RobotLimits
 
-FORMAT = "vsn-bc-1"
 _LIMITS = RobotLimits()
 
 
@@ -58,9 +57,13 @@ class BCNet(nn.Module):
 
 
 def save_model(net: BCNet, path: str | Path, meta: dict[str, Any] | None = None) -> None:
-    """Write the weights file atomically (temp file, then rename)."""
+    """Write the weights file atomically (temp file, then rename); `.npz` for the numpy form."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
+    if path.suffix == ".npz":
+        state = {k: v.detach().numpy() for k, v in net.state_dict().items()}
+        save_npz(path, net.config.model_dump(mode="json"), state, meta or {})
+        return
     tmp = path.with_name(f".{path.name}.partial")
     payload = {"format": FORMAT, "config": net.config.model_dump(mode="json"),
                "state_dict": net.state_dict(), "meta": meta or {}}

@@ -4,8 +4,9 @@ An MLP trained on demonstrations (`vsn bc collect` + `vsn bc train`) maps the do
 and the goal in the robot frame to (v, w). It knows nothing of people or gestures beyond what
 the scan shows, like the paper's BC trained on SCAND.
 
-Weights: `bc_weights=PATH`, or the default model shipped in the package
-(`vlm_social_nav/bc/default_bc.pt`, reproduced by the commands in docs/eval.md).
+Weights: `bc_weights=PATH` (.pt or .npz from `vsn bc train`), or the default model shipped in
+the package (`vlm_social_nav/bc/default_bc.npz`, reproduced by the commands in docs/eval.md).
+Inference runs with numpy (bc/weights.py), so the policy needs no torch.
 """
 
 from __future__ import annotations
@@ -13,12 +14,10 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
 from vlm_social_nav.policies.base import register_policy
 from vlm_social_nav.types import Command, Observation
 
-DEFAULT_WEIGHTS = Path(__file__).resolve().parent.parent / "bc" / "default_bc.pt"
+DEFAULT_WEIGHTS = Path(__file__).resolve().parent.parent / "bc" / "default_bc.npz"
 
 
 class BCPolicy:
@@ -27,13 +26,10 @@ class BCPolicy:
     name = "bc"
 
     def __init__(self, bc_weights: str | Path | None = None) -> None:
-        import torch
+        from vlm_social_nav.bc.weights import load_weights
 
-        from vlm_social_nav.bc.model import load_model
-
-        self._torch = torch
         self.weights = Path(bc_weights) if bc_weights is not None else DEFAULT_WEIGHTS
-        self.net, self.meta = load_model(self.weights)
+        self.net, self.meta = load_weights(self.weights)
         self.features = self.net.config.features
         self._last: dict[str, Any] = {}
 
@@ -44,8 +40,7 @@ class BCPolicy:
         from vlm_social_nav.bc.features import features
 
         x = features(obs.state, obs.goal, obs.scan, obs.obstacles, self.features)
-        with self._torch.no_grad():
-            y = self.net(self._torch.from_numpy(np.asarray(x, np.float32))[None])[0]
+        y = self.net(x[None])[0]
         return Command(float(y[0]), float(y[1]))
 
     def step_info(self) -> dict[str, Any]:
