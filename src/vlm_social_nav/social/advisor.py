@@ -189,6 +189,7 @@ class SocialAdvisor:
     # -- state -------------------------------------------------------------------------------
     def reset(self) -> None:
         """Forget the advice, the query in flight (abandoned), the statistics and the events."""
+        self._log_in_flight()
         self._query: _Query | None = None
         self._current: _Current | None = None
         self._last_query_t = -math.inf
@@ -203,7 +204,8 @@ class SocialAdvisor:
         self._active_ticks = 0
 
     def close(self) -> None:
-        """Flush the query log. A query still in flight is abandoned."""
+        """Flush the query log. A query still in flight is abandoned (and logged as such)."""
+        self._log_in_flight()
         self._query = None
         if self._log is not None:
             self._log.close()
@@ -421,6 +423,16 @@ class SocialAdvisor:
         }
         with contextlib.suppress(Exception):  # the log must never stop the robot
             self._log.write(record, query.request.image)
+
+    def _log_in_flight(self) -> None:
+        """Log a query cut off by reset() or close(), so that a replay asks it too.
+
+        In simulated mode its answer is already known and is logged with it.
+        """
+        query = getattr(self, "_query", None)
+        if query is not None:
+            t_end = query.release_t if math.isfinite(query.release_t) else query.t_start
+            self._write_log(query, t_end, None, "in_flight", "cut off by reset() or close()")
 
     # -- reporting ---------------------------------------------------------------------------
     def drain_events(self) -> list[dict[str, Any]]:

@@ -14,7 +14,8 @@ query, in the order the queries were started:
      "behavior": {"direction": "right", "speed": "slow down"},   # or null
      "latency_s": 2.8,           # the backend's reported latency [s], null when unknown
      "error": null,              # null, or a failure kind: timeout, http_error,
-                                 # connection_error, unparseable, error
+                                 # connection_error, unparseable, error, or in_flight
+                                 # (cut off by the advisor's reset() or close())
      "message": null}            # the failure's one-line message (never an API key)
 
 `replay:` answers deterministically. With `match="key"` (the default) each query is looked up
