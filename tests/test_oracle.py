@@ -7,9 +7,16 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from vlm_social_nav.social.answer import parse_answer
+from vlm_social_nav.social.prompt import build_prompt
 from vlm_social_nav.types import Behavior, DoorState, PersonState, SceneDescription
 from vlm_social_nav.vlm.base import VLMError, VLMRequest, make_backend
-from vlm_social_nav.vlm.oracle import OracleBackend, OracleConfig, closest_approach, oracle_behavior
+from vlm_social_nav.vlm.oracle import (
+    OracleBackend,
+    OracleConfig,
+    closest_approach,
+    ego_speed,
+    oracle_behavior,
+)
 
 
 def person(x, y, vx=0.0, vy=0.0, gesturing=False, pid=0):
@@ -117,4 +124,24 @@ def test_always_a_valid_behavior(people):
     s = scene(*[person(x, y, vx, vy, g, i) for i, (x, y, vx, vy, g) in enumerate(people)])
     behavior, name = oracle_behavior(s)
     assert isinstance(behavior, Behavior)
-    assert name in {"gesture", "doorway", "crossing", "approach", "default"}
+    assert name in {"gesture", "doorway", "crossing", "approach", "resume", "default"}
+
+
+def test_resume_after_a_stop_when_the_way_is_clear():
+    clear = scene(person(4.0, 0.0, vx=1.0))  # walking away: no hazard
+    assert oracle_behavior(clear, speed=0.0) == (Behavior("straight", "speed up"), "resume")
+    assert oracle_behavior(clear, speed=0.5) == (Behavior("straight", "constant"), "default")
+    assert oracle_behavior(clear, speed=None)[1] == "default"
+    gesture = scene(person(3.0, 0.0, gesturing=True))
+    assert oracle_behavior(gesture, speed=0.0) == (Behavior("straight", "stop"), "gesture")
+
+
+def test_reads_the_ego_speed_from_the_papers_prompt():
+    for v in (0.0, 0.05, 0.28, 0.7):
+        assert ego_speed(build_prompt(v, 0.0)) == pytest.approx(v, abs=0.005)
+    assert ego_speed("no ego state here") is None
+    backend = make_backend("oracle")
+    stopped = backend.query(VLMRequest(prompt=build_prompt(0.0, 0.0), scene=scene()))
+    moving = backend.query(VLMRequest(prompt=build_prompt(0.5, 0.0), scene=scene()))
+    assert parse_answer(stopped.text) == Behavior("straight", "speed up")
+    assert parse_answer(moving.text) == Behavior("straight", "constant")

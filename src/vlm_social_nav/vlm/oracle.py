@@ -24,14 +24,22 @@ only people the camera would see count, see `OracleConfig.view_half_angle_deg`):
    path, coming toward the robot faster than `approach_min_speed`
    -> "Move right with slow down" (keep right), "Move left with slow down" with the
    `left-hand` rule set.
-5. `default`: "Move straight with constant".
+5. `resume`: nothing of the above, and the prompt's ego state says the robot moves slower than
+   `resume_speed` -> "Move straight with speed up". The paper's preferred speed is
+   v_h = v_t + delta_s, so at a standstill "constant" would mean "stay stopped" for as long as
+   a cue (a door, a person walking away) stays in view; a careful VLM reading "linear
+   velocity: 0.00" with a clear way ahead says "speed up".
+6. `default`: "Move straight with constant".
 
-Velocities in the scene are the people's own velocities expressed in the robot frame.
+Like a VLM, the oracle reads the ego state from the prompt ("- linear velocity: 0.28", paper
+Fig. 3); the image is replaced by the scene. Velocities in the scene are the people's own
+velocities expressed in the robot frame.
 """
 
 from __future__ import annotations
 
 import math
+import re
 from typing import Literal
 
 import numpy as np
@@ -85,6 +93,9 @@ class OracleConfig(BaseModel):
     )
     approach_min_speed: float = Field(
         0.1, ge=0, description="minimum speed toward the robot of an approaching person [m/s]"
+    )
+    resume_speed: float = Field(
+        0.2, ge=0, description="below this ego speed, with no hazard, answer 'speed up' [m/s]"
     )
     latency_s: float = Field(
         0.0,
@@ -163,16 +174,29 @@ RULES = (
     ("approach", _approach),
 )
 
+_EGO_SPEED = re.compile(r"linear velocity:\s*([-+]?\d+(?:\.\d*)?)", re.IGNORECASE)
+
+
+def ego_speed(prompt: str) -> float | None:
+    """The linear velocity [m/s] stated in the prompt's ego state, or None if there is none."""
+    match = _EGO_SPEED.search(prompt)
+    return float(match.group(1)) if match else None
+
 
 def oracle_behavior(
-    scene: SceneDescription, config: OracleConfig | None = None
+    scene: SceneDescription, config: OracleConfig | None = None, speed: float | None = None
 ) -> tuple[Behavior, str]:
-    """The expected behaviour for the scene and the name of the rule that decided it."""
+    """The expected behaviour for the scene and the name of the rule that decided it.
+
+    `speed` is the robot's linear velocity from the prompt [m/s] (None: unknown).
+    """
     config = config or OracleConfig()
     for name, rule in RULES:
         behavior = rule(scene, config)
         if behavior is not None:
             return behavior, name
+    if speed is not None and speed < config.resume_speed:
+        return Behavior("straight", "speed up"), "resume"
     return Behavior("straight", "constant"), "default"
 
 
@@ -191,7 +215,8 @@ class OracleBackend:
                 "the oracle backend needs request.scene (simulator ground truth); "
                 "on a robot use a real VLM ('openai:MODEL', 'hf:PATH')"
             )
-        behavior, self.last_rule = oracle_behavior(request.scene, self.config)
+        speed = ego_speed(request.prompt)
+        behavior, self.last_rule = oracle_behavior(request.scene, self.config, speed)
         return VLMReply(text=behavior.as_text(), latency_s=self.config.latency_s)
 
 
