@@ -126,6 +126,7 @@ class _Query:
     reply: VLMReply | None = None
     error: BaseException | None = None
     release_t: float = math.inf  # simulated mode: when the outcome becomes visible
+    image_hash: str | None = None  # for the query log, computed by the worker
 
 
 @dataclass
@@ -297,6 +298,8 @@ class SocialAdvisor:
 
     def _run_query(self, query: _Query) -> None:
         """Runs on the worker thread (thread mode) or inline (simulated mode)."""
+        if self._log is not None:  # hash the frame here, not on the control thread
+            query.image_hash = image_sha256(query.request.image)
         try:
             query.reply = self.backend.query(query.request)
         except Exception as exc:  # any backend failure is a failed query, never a crash
@@ -396,9 +399,11 @@ class SocialAdvisor:
     ) -> None:
         if self._log is None:
             return
-        # On the control thread only in simulated mode or at a finished query; the hash of a
-        # 320x240 frame takes about 0.1 ms, the file is written by the log's own thread.
-        image_hash = image_sha256(query.request.image)
+        # The worker hashed the frame (unless it was cut off first); the log's own thread
+        # writes the file.
+        image_hash = query.image_hash
+        if image_hash is None and query.request.image is not None:
+            image_hash = image_sha256(query.request.image)
         reply = query.reply
         latency = reply.latency_s if reply is not None else None
         if latency is None and query.error is not None:
