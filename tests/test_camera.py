@@ -1,0 +1,93 @@
+"""The egocentric camera: frames render offscreen, on demand, and agree with the projection."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from vlm_social_nav.sim.camera import CameraConfig, project_points, segmentation_box
+from vlm_social_nav.sim.scenario import parse_scenario
+from vlm_social_nav.sim.world import World, WorldConfig
+from vlm_social_nav.types import Command
+
+
+def room(pedestrians=(), start=(0.0, 0.0, 0.0)):
+    walls = [{"segment": [-5, 3, 8, 3]}, {"segment": [-5, -3, 8, -3]},
+             {"segment": [-5, -3, -5, 3]}, {"segment": [8, -3, 8, 3]}]
+    return parse_scenario({
+        "name": "camera_room", "expected": "none", "timeout": 10.0, "map": {"walls": walls},
+        "robot": {"start": list(start), "goal": [4.0, 0.0]}, "pedestrians": list(pedestrians),
+    })
+
+
+STANDING = {"start": [3.0, 0.3], "waypoints": [[-3.0, 0.3]], "start_delay": 100.0}
+
+
+def test_projection_of_points_in_front_of_the_camera():
+    world = World(room())
+    world.reset(0)
+    cam = world.config.camera
+    pos, mat = world.camera.pose(world.data)
+    assert pos == pytest.approx([cam.mount_forward, 0.0, cam.mount_height])
+    ahead = pos + np.array([2.0, 0.0, 0.0])
+    left_up = pos + np.array([2.0, 0.5, 0.25])
+    pix, depth = project_points(np.stack([ahead, left_up]), pos, mat, cam)
+    assert pix[0] == pytest.approx([cam.width / 2, cam.height / 2])
+    assert pix[1] == pytest.approx([cam.width / 2 - cam.focal * 0.25,
+                                    cam.height / 2 - cam.focal * 0.125])
+    assert depth == pytest.approx([2.0, 2.0])
+    assert cam.fovx == pytest.approx(2 * np.degrees(np.arctan(160 / cam.focal)))
+
+
+def test_frames_render_only_on_demand_and_are_not_blank():
+    world = World(room([STANDING]))
+    obs = world.reset(0)
+    for _ in range(5):
+        obs = world.step(Command(0.2, 0.0))
+    assert world.camera.frames_rendered == 0 and world.camera._renderer is None
+    assert not obs.has_image
+    frame = obs.image()
+    assert obs.has_image and obs.image() is frame  # cached: one render per observation
+    assert world.camera.frames_rendered == 1
+    assert frame.shape == (240, 320, 3) and frame.dtype == np.uint8
+    assert float(frame.std()) > 10.0  # floor, walls, sky and a person: not one colour
+    small = World(room(), WorldConfig(camera=CameraConfig(width=160, height=120)))
+    assert small.reset(0).image().shape == (120, 160, 3)
+    world.close()
+
+
+def test_person_pixels_are_where_the_projection_says():
+    with_person = World(room([STANDING]))
+    obs = with_person.reset(0)
+    frame = obs.image()
+    seg = with_person.render_segmentation()
+    mask = np.isin(seg, with_person.person_geoms(0))
+    assert mask.sum() > 300
+    (projected,) = [d for d in obs.truth.from_projection() if d.kind == "person"]
+    x1, y1, x2, y2 = projected.box
+    rows, cols = np.nonzero(mask)
+    inside = (cols >= x1 - 1) & (cols < x2 + 1) & (rows >= y1 - 1) & (rows < y2 + 1)
+    assert inside.mean() == 1.0
+    seg_box = segmentation_box(seg, with_person.person_geoms(0), 1)
+    np.testing.assert_allclose(seg_box, projected.box, atol=2.0)
+    # the RGB frame differs from the empty room exactly around the person
+    empty = World(room()).reset(0).image()
+    changed = np.any(np.abs(frame.astype(int) - empty.astype(int)) > 30, axis=2)
+    rows, cols = np.nonzero(changed)
+    assert changed.sum() > 0.8 * mask.sum()
+    within = (cols >= x1 - 2) & (cols < x2 + 2) & (rows >= y1 - 2) & (rows < y2 + 2)
+    assert within.mean() > 0.98
+
+
+@pytest.mark.parametrize("pitch", [-10.0, 15.0])
+def test_tilted_camera_render_and_projection_agree(pitch: float):
+    world = World(room([STANDING]), WorldConfig(camera={"pitch": pitch}))
+    obs = world.reset(0)
+    (projected,) = obs.truth.from_projection()
+    (segmented,) = obs.truth.from_segmentation()
+    np.testing.assert_allclose(segmented.box, projected.box, atol=2.0)
+    level = World(room([STANDING])).reset(0).truth.from_projection()[0]
+    centre = (projected.box[1] + projected.box[3]) / 2
+    level_centre = (level.box[1] + level.box[3]) / 2
+    # looking down moves the person up in the image, looking up moves it down
+    assert (centre < level_centre) == (pitch > 0)
