@@ -13,9 +13,11 @@ import shutil
 import signal
 import socket
 import subprocess
+import sys
 import threading
 import time
 from collections.abc import Callable, Iterator
+from pathlib import Path
 from types import SimpleNamespace
 from typing import Any
 
@@ -297,3 +299,103 @@ def test_a_slow_vlm_never_stalls_the_control_loop(ros_master: dict[str, str]) ->
     finally:
         robot.close()
         node.shutdown()
+
+
+# -- the simulator plays the robot over real ROS topics ---------------------------------------
+EPISODE_WALL_S = 240.0  # bound on the whole episode in wall-clock time
+NODE_START_S = 90.0  # bound on the node process's start-up (imports, policy)
+
+
+def test_the_simulator_as_the_robot_reaches_the_goal(
+    ros_master: dict[str, str], tmp_path: Path
+) -> None:
+    """`python -m vlm_social_nav.ros.ros1_node` (what `vsn-ros1` runs) drives the simulated
+    robot: the world publishes odometry, scans, camera frames and its ground truth, steps with
+    each cmd_vel it receives, and the node's parameters come from the ROS parameter server."""
+    from vlm_social_nav.sim.scenario import load_scenario
+    from vlm_social_nav.sim.world import World
+
+    name, topics = "vsn_sim", _topics("sim")
+    scenario = load_scenario("frontal_approach")
+    max_speed = 0.5
+    rospy.set_param(
+        f"/{name}",
+        {
+            "topics": {**topics.model_dump(), "truth": "/sim/truth"},
+            "vlm": "oracle",
+            "detector": "ground_truth",
+            "sensor_timeout_s": 1.0,
+            "goal_tolerance_m": scenario.robot.goal_tolerance,
+            "planner": {"limits": {"max_speed": max_speed}},
+        },
+    )
+    cmd, advice = Inbox(topics.cmd_vel, Twist), Inbox(topics.advice, String)
+    pubs = {
+        "odom": rospy.Publisher(topics.odom, Odometry, queue_size=1),
+        "scan": rospy.Publisher(topics.scan, LaserScan, queue_size=1),
+        "image": rospy.Publisher(topics.image, Image, queue_size=1),
+        "truth": rospy.Publisher("/sim/truth", String, queue_size=1),
+        "goal": rospy.Publisher(topics.goal, PoseStamped, queue_size=1, latch=True),
+    }
+    log = open(tmp_path / "node.log", "w")  # noqa: SIM115 (closed below)
+    node = subprocess.Popen(
+        [sys.executable, "-m", "vlm_social_nav.ros.ros1_node", f"__name:={name}"],
+        env=ros_master, stdout=log, stderr=subprocess.STDOUT,
+    )  # fmt: skip
+    world = World(scenario)
+    try:
+        obs = world.reset(seed=0)
+        wait_for(
+            lambda: (
+                node.poll() is not None
+                or (pubs["odom"].get_num_connections() > 0 and cmd.sub.get_num_connections() > 0)
+            ),
+            "the node to come up",
+            timeout=NODE_START_S,
+        )
+        assert node.poll() is None, (tmp_path / "node.log").read_text()[-3000:]
+        pubs["goal"].publish(convert.fill_pose(PoseStamped(), world.goal, 0.0, "odom"))
+        deadline = time.monotonic() + EPISODE_WALL_S
+        commands = []
+
+        def publish_sensors(obs: Observation) -> float:
+            t, sent = rospy.get_time(), time.monotonic()
+            pubs["odom"].publish(
+                convert.fill_odom(Odometry(), obs.state, t, "odom", "base_footprint")
+            )
+            pubs["scan"].publish(convert.fill_scan(LaserScan(), obs.scan, t, "base_footprint"))
+            pubs["truth"].publish(
+                String(data=convert.truth_to_json(obs.scene, obs.truth.from_projection()))
+            )
+            pubs["image"].publish(convert.fill_image(Image(), obs.image(), t, "camera"))
+            return sent
+
+        while not (world.at_goal() or world.collision() or world.timed_out()):
+            assert time.monotonic() < deadline, "episode took too long in wall-clock time"
+            assert node.poll() is None, (tmp_path / "node.log").read_text()[-3000:]
+            sent = publish_sensors(obs)
+            reply = wait_for(lambda sent=sent: cmd.since(sent + 0.02), "the node's cmd_vel")[-1]
+            commands.append((reply.linear.x, reply.angular.z))
+            obs = world.step(Command(reply.linear.x, reply.angular.z))
+        assert world.at_goal() and not world.collision()
+        assert max(v for v, _ in commands) <= max_speed + 1e-9  # read from the parameter server
+        answers = [json.loads(m.data) for m in advice.since(0)]
+        assert any(a.get("active") and a["behavior"].startswith("Move ") for a in answers)
+        for _ in range(50):  # the robot at the goal keeps reporting: the node stops it
+            publish_sensors(obs)
+            time.sleep(0.1)
+            if (_advice(advice) or {}).get("reason") == "goal_reached":
+                break
+        assert _advice(advice)["reason"] == "goal_reached"
+        assert cmd.last().linear.x == 0.0 and cmd.last().angular.z == 0.0
+    finally:
+        world.close()
+        node.send_signal(signal.SIGINT)
+        try:
+            node.wait(timeout=15)
+        except subprocess.TimeoutExpired:
+            node.kill()
+            node.wait(timeout=10)
+        log.close()
+        for pub in pubs.values():
+            pub.unregister()
