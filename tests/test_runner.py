@@ -1,0 +1,128 @@
+"""Episodes in the MuJoCo world: outcomes, complete and reproducible records, social behaviour."""
+
+from __future__ import annotations
+
+import json
+
+import imageio.v2 as imageio
+import numpy as np
+import pytest
+
+from vlm_social_nav.eval.record import EpisodeRecord
+from vlm_social_nav.eval.runner import EpisodeRunner, run_episode
+from vlm_social_nav.policies.base import make_policy
+from vlm_social_nav.sim.scenario import load_scenario
+
+SCENARIOS = ("frontal_approach", "frontal_gesture", "intersection", "narrow_doorway")
+
+
+def episode_json(record: EpisodeRecord, tmp_path, name: str) -> bytes:
+    path = tmp_path / f"{name}.json"
+    record.save(path)
+    return path.read_bytes()
+
+
+@pytest.mark.parametrize("scenario", SCENARIOS)
+def test_each_scenario_runs_to_an_outcome_with_dwa(scenario):
+    record = run_episode(scenario, "dwa", seed=0)
+    assert record.outcome in ("success", "collision", "timeout")
+    assert record.scenario == scenario and record.policy == "dwa" and record.seed == 0
+    last = record.steps[-1]
+    goal_distance = np.hypot(last.x - record.goal[0], last.y - record.goal[1])
+    if record.outcome == "success":
+        assert goal_distance <= record.goal_tolerance
+    if record.outcome == "timeout":
+        assert last.t >= record.timeout - 1e-6
+    assert last.t <= record.timeout + 1e-6
+    assert (last.cmd_v, last.cmd_w) == (0.0, 0.0)  # the final state: the robot is stopped
+    times = record.times()
+    assert np.allclose(np.diff(times), record.dt)
+    assert record.steps[0].t == 0.0
+    assert all(s.pedestrians for s in record.steps)
+    assert record.walls and record.expected
+
+
+def test_the_record_is_complete_and_round_trips(tmp_path):
+    record = run_episode("frontal_gesture", make_policy("vlm_social_nav"), seed=2)
+    scenario = load_scenario("frontal_gesture")
+    assert record.expected == scenario.expected
+    assert record.timeout == scenario.timeout
+    assert record.goal_tolerance == scenario.robot.goal_tolerance
+    assert record.robot_radius > 0 and record.dt == 0.1
+    assert np.hypot(record.start[0] - record.steps[0].x, record.start[1] - record.steps[0].y) == 0
+    assert any(e for e in record.events)  # the scripted gesture fired
+    assert any(s.detections for s in record.steps)
+    assert any(s.advice for s in record.steps)
+    events = [e["event"] for s in record.steps for e in s.queries]
+    assert "query_started" in events and "query_answered" in events
+    assert record.info["policy"]["vlm"] == "oracle"
+    path = tmp_path / "episode.json"
+    record.save(path)
+    again = EpisodeRecord.load(path)
+    assert json.dumps(again.to_dict(), sort_keys=True) == json.dumps(
+        json.loads(path.read_text()), sort_keys=True
+    )
+
+
+@pytest.mark.parametrize("policy", ["dwa", "vlm_social_nav"])
+def test_same_seed_same_episode_json_different_seeds_differ(policy, tmp_path):
+    first = episode_json(run_episode("frontal_gesture", policy, seed=5), tmp_path, "a")
+    second = episode_json(run_episode("frontal_gesture", policy, seed=5), tmp_path, "b")
+    other = episode_json(run_episode("frontal_gesture", policy, seed=6), tmp_path, "c")
+    assert first == second
+    assert first != other
+
+
+def test_the_oracle_makes_the_robot_stop_for_the_gesture():
+    dwa = run_episode("frontal_gesture", "dwa", seed=1)
+    social = run_episode("frontal_gesture", "vlm_social_nav", seed=1)
+
+    def speeds_while_gesturing(record):
+        return [s.v for s in record.steps if any(p.gesturing for p in s.pedestrians)]
+
+    assert speeds_while_gesturing(social), "the scripted gesture never showed"
+    assert min(speeds_while_gesturing(social)) < 0.02  # it stops
+    assert min(speeds_while_gesturing(dwa) or [1.0]) > 0.05  # plain DWA does not
+    answers = {e.get("answer") for s in social.steps for e in s.queries}
+    assert "Move straight with stop" in answers
+
+
+def test_the_oracle_makes_the_robot_keep_right_in_a_frontal_approach():
+    def lateral_offset_when_passing(record):
+        """Robot y minus person y when the person is abreast (the corridor runs along x)."""
+        offsets = [
+            s.y - s.pedestrians[0].y for s in record.steps if abs(s.x - s.pedestrians[0].x) < 0.5
+        ]
+        return float(np.mean(offsets))
+
+    for seed in (0, 1):
+        social = run_episode("frontal_approach", "vlm_social_nav", seed=seed)
+        assert social.outcome == "success"
+        assert lateral_offset_when_passing(social) < -0.3  # passes with the person on its left
+        answers = {e.get("answer") for s in social.steps for e in s.queries}
+        assert "Move right with slow down" in answers
+
+
+def test_video_of_a_short_run(tmp_path):
+    short = load_scenario("frontal_approach").model_copy(update={"timeout": 1.5})
+    runner = EpisodeRunner(short, "vlm_social_nav", render_video=True,
+                           video_path=tmp_path / "episode.mp4")
+    record = runner.run(3)
+    runner.close()
+    assert record.outcome == "timeout"
+    frames = list(imageio.get_reader(tmp_path / "episode.mp4").iter_data())
+    assert len(frames) == len(record.steps)
+    assert frames[0].shape[2] == 3 and frames[0].std() > 5
+    assert runner.timing["steps"] == len(record.steps)
+    # Rendering for the video changes nothing in the episode itself.
+    plain = run_episode(short, "vlm_social_nav", seed=3)
+    assert plain.to_dict() == record.to_dict()
+
+
+def test_bad_arguments():
+    with pytest.raises(ValueError, match="video_path"):
+        EpisodeRunner("frontal_approach", "dwa", render_video=True)
+    with pytest.raises(ValueError, match="policy"):
+        run_episode("frontal_approach", "no_such_policy", seed=0)
+    with pytest.raises((ValueError, FileNotFoundError)):
+        run_episode("no_such_scenario", "dwa", seed=0)
