@@ -5,9 +5,11 @@ default configuration (numbers in docs/planner.md): brute force (every pose agai
 point), scipy's cKDTree, and a Euclidean distance transform of a local occupancy grid. The
 grid is about 20 times faster than the tree, but approximate: a grid value g and the true
 distance d differ by at most h*sqrt(2) (h = cell size; the query and the obstacle point each
-snap to their cell centre). `ObstacleField` therefore answers from the grid and asks the tree
-only for the few queries whose grid value is within that error of the collision threshold, so
-every collision decision is exact.
+snap to their cell centre). The obstacle critic therefore takes the grid's answer and asks
+the tree (`ObstacleField.exact_xy`) only where the grid cannot decide: a sample within that
+error of the collision threshold, on a candidate not already surely colliding elsewhere. A
+grid value below the threshold minus the error is a collision for sure, one above the
+threshold plus the error is free for sure, so every collision decision is exact.
 """
 
 from __future__ import annotations
@@ -37,67 +39,77 @@ def nearest_distance_kdtree(points: np.ndarray, queries: np.ndarray) -> np.ndarr
 
 
 class ObstacleField:
-    """Distances to the nearest obstacle point around `center`, capped at `cap`.
+    """Distances to the nearest obstacle point for queries in a box, capped at `cap`.
 
-    Answers are exact below `exact_below` and within `error` (= h*sqrt(2)) above it. Queries
-    farther than `reach` from the centre (infinity norm) fall back to the exact tree.
+    `distance_xy` answers from a grid over the box [lo, hi] (widened by cap), within `error`
+    (= h*sqrt(2)) of the true distance; queries outside the box go to the exact tree.
+    `exact_xy` always asks the tree: callers use it for the few queries whose grid answer is
+    too close to a threshold to decide.
     """
 
     def __init__(
         self,
         points: np.ndarray,
-        center: tuple[float, float],
-        reach: float,
+        lo: tuple[float, float],
+        hi: tuple[float, float],
         cap: float,
         resolution: float,
-        exact_below: float,
     ) -> None:
         self.points = points
-        self.center = np.asarray(center, dtype=float)
-        self.reach = reach
+        self.lo = np.asarray(lo, dtype=float)
+        self.hi = np.asarray(hi, dtype=float)
         self.cap = cap
         self.resolution = resolution
-        self.exact_below = exact_below
         self.error = resolution * math.sqrt(2.0)
         self._tree: cKDTree | None = None
         self.exact_queries = 0  # how many queries went to the tree (for benchmarks)
 
-        half = reach + cap + resolution
-        self.origin = self.center - half
-        self.cells = int(math.ceil(2.0 * half / resolution)) + 1
-        # the queries the grid answers: within `reach` of the centre, in cell units
-        self.inner_lo = (half - reach) / resolution
-        self.inner_hi = (half + reach) / resolution
+        margin = cap + resolution
+        self.origin = self.lo - margin
+        self.shape = tuple(
+            int(n) for n in np.ceil((self.hi + margin - self.origin) / resolution) + 1
+        )
+        # the queries the grid answers, in cell units: the box itself
+        self.inner_lo = margin / resolution
+        self.inner_hi = (self.hi - self.origin) / resolution
         self.grid = self._distance_grid()
+
+    @classmethod
+    def covering(
+        cls, points: np.ndarray, x: np.ndarray, y: np.ndarray, cap: float, resolution: float
+    ) -> ObstacleField:
+        """A field whose box is the bounding box of the queries (x, y)."""
+        return cls(points, (x.min(), y.min()), (x.max(), y.max()), cap, resolution)
 
     def _distance_grid(self) -> np.ndarray | None:
         """EDT of the occupancy grid [m], capped, flattened; None when no point lies inside it."""
         if len(self.points) == 0:
             return None
         ij = np.floor((self.points - self.origin) / self.resolution).astype(np.int64)
-        inside = np.all((ij >= 0) & (ij < self.cells), axis=1)
+        inside = np.all((ij >= 0) & (ij < self.shape), axis=1)
         if not np.any(inside):
             return None
-        free = np.ones((self.cells, self.cells), dtype=bool)
+        free = np.ones(self.shape, dtype=bool)
         free[ij[inside, 0], ij[inside, 1]] = False
         edt = ndimage.distance_transform_edt(free, sampling=self.resolution)
         return np.minimum(edt, self.cap).ravel()
 
-    def _exact(self, queries: np.ndarray) -> np.ndarray:
-        self.exact_queries += len(queries)
+    def exact_xy(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+        """Exact distance [m], capped at cap, for 1-D coordinate arrays."""
+        self.exact_queries += len(x)
         if len(self.points) == 0:
-            return np.full(len(queries), self.cap)
+            return np.full(len(x), self.cap)
         if self._tree is None:
             self._tree = cKDTree(self.points)
-        distance, _ = self._tree.query(queries, distance_upper_bound=self.cap)
+        distance, _ = self._tree.query(np.stack([x, y], axis=1), distance_upper_bound=self.cap)
         return np.minimum(distance, self.cap)
 
     def distance(self, queries: np.ndarray) -> np.ndarray:
-        """Distance [m] from each query (..., 2) to the nearest obstacle point, capped at cap."""
+        """`distance_xy` for queries (..., 2)."""
         return self.distance_xy(queries[..., 0], queries[..., 1])
 
     def distance_xy(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
-        """`distance` for queries given as two same-shaped coordinate arrays [m]."""
+        """Distance [m] to the nearest obstacle point, within `error`, capped at cap."""
         shape = np.shape(x)
         x = np.ravel(x)
         y = np.ravel(y)
@@ -106,19 +118,17 @@ class ObstacleField:
         inv = 1.0 / self.resolution
         u = (x - self.origin[0]) * inv
         w = (y - self.origin[1]) * inv
-        lo, hi = self.inner_lo, self.inner_hi
-        all_inner = u.min() >= lo and u.max() < hi and w.min() >= lo and w.max() < hi
-        inner = None if all_inner else (u >= lo) & (u < hi) & (w >= lo) & (w < hi)
-        if self.grid is None:
-            out = np.full(len(x), self.cap)
-        elif inner is None:
-            out = self.grid[u.astype(np.intp) * self.cells + w.astype(np.intp)]
-        else:
-            out = np.full(len(x), self.cap)
-            out[inner] = self.grid[u[inner].astype(np.intp) * self.cells + w[inner].astype(np.intp)]
-        refine = out < self.exact_below + self.error
-        if inner is not None:
-            refine |= ~inner
-        if np.any(refine):
-            out[refine] = self._exact(np.stack([x[refine], y[refine]], axis=1))
+        lo, (hi_u, hi_w) = self.inner_lo, self.inner_hi
+        columns = self.shape[1]
+        if u.min() >= lo and u.max() <= hi_u and w.min() >= lo and w.max() <= hi_w:
+            if self.grid is None:
+                return np.full(shape, self.cap)
+            out = self.grid[u.astype(np.intp) * columns + w.astype(np.intp)]
+            return out.reshape(shape)
+        inner = (u >= lo) & (u <= hi_u) & (w >= lo) & (w <= hi_w)
+        out = np.full(len(x), self.cap)
+        if self.grid is not None:
+            out[inner] = self.grid[u[inner].astype(np.intp) * columns + w[inner].astype(np.intp)]
+        outer = ~inner
+        out[outer] = self.exact_xy(x[outer], y[outer])
         return out.reshape(shape)

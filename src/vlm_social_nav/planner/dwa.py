@@ -8,9 +8,11 @@ One planning cycle, top to bottom:
 5. choice: the admissible candidate of least weighted total cost, or else the safe stop.
 
 Safe stop (no admissible candidate): the command is the window's speed nearest 0 (the hardest
-braking allowed), with the angular velocity of that row that keeps the most clearance along
-the trajectory plus ahead of its end (a probe of `free_space_probe` metres): while the robot can
-not yet stop, it brakes along the freest arc; once it can, it turns in place toward free space.
+braking allowed), with the angular velocity of that row whose rollout runs longest before
+touching an obstacle, then (ties) has the most room: the clearances summed along that free
+run plus the clearance `free_space_probe` metres ahead of its end. While the robot cannot yet stop it brakes along
+the freest arc; at v = 0 (e.g. when it already touches something) it turns in place toward
+free space.
 The command is always a grid candidate, so it is finite and inside the limits and the window.
 """
 
@@ -127,17 +129,20 @@ class DWAPlanner:
         cfg = self.config
         trajectories = context.trajectories
         v = trajectories.v
-        v_stop = v[np.argmin(np.abs(v))]
-        row = np.flatnonzero(v == v_stop)
-        field = context.obstacle_field
-        clearance = field.distance_xy(trajectories.x[row], trajectories.y[row]).min(axis=1)
-        heading = trajectories.theta[row, -1]
-        probe_x = trajectories.x[row, -1] + cfg.free_space_probe * np.cos(heading)
-        probe_y = trajectories.y[row, -1] + cfg.free_space_probe * np.sin(heading)
-        score = clearance + field.distance_xy(probe_x, probe_y)
-        best = np.flatnonzero(score >= score.max() - 1e-9)
-        nearest_w = np.argmin(np.abs(trajectories.w[row[best]] - context.state.w))
-        return int(row[best[nearest_w]])
+        row = np.flatnonzero(v == v[np.argmin(np.abs(v))])  # the hardest braking allowed
+        x, y, theta = trajectories.x[row], trajectories.y[row], trajectories.theta[row, -1]
+        field = context.obstacle_field(x, y)
+        distance = field.distance_xy(x, y)
+        blocked = distance < cfg.limits.radius + cfg.safety_margin
+        free_steps = np.where(blocked.any(axis=1), np.argmax(blocked, axis=1), blocked.shape[1])
+        probe_x = x[:, -1] + cfg.free_space_probe * np.cos(theta)
+        probe_y = y[:, -1] + cfg.free_space_probe * np.sin(theta)
+        before_hit = np.arange(distance.shape[1]) < free_steps[:, None]
+        room = np.sum(distance * before_hit, axis=1) + field.distance_xy(probe_x, probe_y)
+        # longest free run first, then the most room, then the least change of w
+        change = np.abs(trajectories.w[row] - context.state.w)
+        order = np.lexsort((change, -room, -free_steps))
+        return int(row[order[0]])
 
     @property
     def obstacle_critic(self) -> ObstacleCritic | None:

@@ -38,20 +38,19 @@ class PlanContext:
     trajectories: Trajectories
     _field: ObstacleField | None = field(default=None, repr=False)
 
-    @property
-    def obstacle_field(self) -> ObstacleField:
-        """The distance field around the robot, built on first use and shared by all users."""
+    def obstacle_field(self, x: np.ndarray, y: np.ndarray) -> ObstacleField:
+        """The distance field, built on first use to cover the queries (x, y), then shared.
+
+        Later queries outside that box still get exact answers (from the tree).
+        """
         if self._field is None:
             cfg = self.config
-            speed = max(abs(self.window.v_min), abs(self.window.v_max))
-            reach = max(speed * cfg.steps * cfg.dt, cfg.lookahead_length) + cfg.grid_resolution
-            self._field = ObstacleField(
+            self._field = ObstacleField.covering(
                 self.obstacles,
-                center=(self.state.x, self.state.y),
-                reach=reach,
+                x,
+                y,
                 cap=cfg.limits.radius + cfg.obstacle_influence + cfg.safety_margin,
                 resolution=cfg.grid_resolution,
-                exact_below=cfg.limits.radius + cfg.safety_margin,
             )
         return self._field
 

@@ -25,6 +25,7 @@ from __future__ import annotations
 import numpy as np
 
 from vlm_social_nav.planner.critics.base import Critic, register_critic
+from vlm_social_nav.planner.distance import ObstacleField
 from vlm_social_nav.planner.rollout import Trajectories
 
 
@@ -48,27 +49,73 @@ class ObstacleCritic(Critic):
         continuation = np.clip(cfg.lookahead_length - horizon_length, 0.0, to_goal)  # (K,) [m]
         step_c = continuation / extra
 
-        # samples: the rollout (K, T), then the straight continuation (K, extra)
+        # samples: the rollout (K, T) and its straight continuation (K, extra)
         s = step_c[:, None] * np.arange(1, extra + 1)
         heading = trajectories.theta[:, -1:]
-        x = np.concatenate([trajectories.x, trajectories.x[:, -1:] + s * np.cos(heading)], axis=1)
-        y = np.concatenate([trajectories.y, trajectories.y[:, -1:] + s * np.sin(heading)], axis=1)
-        spacing = np.concatenate(
-            [np.repeat(step[:, None], steps, axis=1), np.repeat(step_c[:, None], extra, axis=1)],
+        x_c = trajectories.x[:, -1:] + s * np.cos(heading)
+        y_c = trajectories.y[:, -1:] + s * np.sin(heading)
+        x = np.concatenate([trajectories.x, x_c], axis=1)
+        y = np.concatenate([trajectories.y, y_c], axis=1)
+        field = ctx.obstacle_field(x, y)
+        base = cfg.limits.radius + cfg.safety_margin
+        threshold = np.concatenate(
+            [
+                np.broadcast_to((base + 0.5 * step)[:, None], (len(x), steps)),
+                np.broadcast_to((base + 0.5 * step_c)[:, None], (len(x), extra)),
+            ],
             axis=1,
         )
-        distance = ctx.obstacle_field.distance_xy(x, y)
-        clearance = distance - (cfg.limits.radius + cfg.safety_margin) - 0.5 * spacing
+        clearance = field.distance_xy(x, y) - threshold  # within field.error of the truth
+        inadmissible = _colliding(clearance, x, y, threshold, steps, field)
         self.clearance = clearance.min(axis=1)
         cost = np.clip(1.0 - self.clearance / cfg.obstacle_influence, 0.0, 1.0)
 
-        hit = clearance < 0.0
-        inadmissible = np.any(hit[:, :steps], axis=1)
         if cfg.braking_check:
+            # Within the rollout the collision veto already implies the braking rule; only
+            # a stop longer than the rollout needs the continuation.
             stop_distance = step + speed**2 / (2.0 * cfg.limits.max_accel)
-            length = np.cumsum(spacing, axis=1)  # path length at each sample [m]
-            first = np.argmax(hit, axis=1)
-            rows = np.arange(len(hit))
-            free = np.where(hit.any(axis=1), length[rows, first] - spacing[rows, first], np.inf)
-            inadmissible |= stop_distance > free
+            long_stop = np.flatnonzero(stop_distance > horizon_length + 1e-12)
+            if len(long_stop):
+                free = _free_length(clearance[long_stop], step[long_stop], step_c[long_stop], steps)
+                inadmissible[long_stop] |= stop_distance[long_stop] > free
         return np.where(inadmissible, np.inf, cost)
+
+
+def _free_length(
+    clearance: np.ndarray, step: np.ndarray, step_c: np.ndarray, steps: int
+) -> np.ndarray:
+    """(k,) path length before the first sample with clearance < 0 (inf if none) [m].
+
+    Sample j < steps lies at (j + 1) * step on the rollout, sample j >= steps at
+    steps * step + (j - steps + 1) * step_c on the continuation.
+    """
+    hit = clearance < 0.0  # exact on the rollout, within field.error on the continuation
+    first = np.argmax(hit, axis=1)
+    on_rollout = first < steps
+    before = np.where(on_rollout, first * step, steps * step + (first - steps) * step_c)
+    return np.where(hit.any(axis=1), before, np.inf)
+
+
+def _colliding(
+    clearance: np.ndarray,
+    x: np.ndarray,
+    y: np.ndarray,
+    threshold: np.ndarray,
+    steps: int,
+    field: ObstacleField,
+) -> np.ndarray:
+    """(K,) True where a sample of the first `steps` has a negative exact clearance.
+
+    The grid decides where it can; the tree answers only the undecided samples of candidates
+    that are not surely colliding already.
+    """
+    c = clearance[:, :steps]
+    sure = np.any(c < -field.error, axis=1)
+    undecided = (np.abs(c) <= field.error) & ~sure[:, None]
+    colliding = sure.copy()
+    if np.any(undecided):
+        rows, cols = np.nonzero(undecided)
+        exact = field.exact_xy(x[rows, cols], y[rows, cols]) - threshold[rows, cols]
+        clearance[rows, cols] = exact  # the caller's array: later uses see the exact value
+        colliding[rows[exact < 0.0]] = True
+    return colliding
