@@ -95,3 +95,28 @@ def test_ros2_parameters_are_typed_and_the_shipped_yaml_is_current() -> None:
     assert flat == defaults
     config = params.config_from_lookup(lambda n, d: flat.get(n, d), sep=".")
     assert config == params.RosNodeConfig()
+
+
+def test_ros2_topic_names() -> None:
+    assert params.ros2_topic("~advice") == "~/advice"
+    assert params.ros2_topic("~/advice") == "~/advice"
+    assert params.ros2_topic("/cmd_vel") == "/cmd_vel"
+
+
+def test_ros2_node_and_launch_file_without_rclpy() -> None:
+    """rclpy is not installable here: the node module imports, and says what is missing."""
+    import importlib.util
+    import sys
+    from pathlib import Path
+
+    from vlm_social_nav.ros import ros2_node
+
+    if importlib.util.find_spec("rclpy") is None:
+        with pytest.raises(ImportError, match="ROS 2"):
+            ros2_node.main([])
+    assert "rclpy" not in sys.modules or importlib.util.find_spec("rclpy") is not None
+    launch = Path(ros2_node.__file__).with_name("vlm_social_nav.launch.py")
+    source = launch.read_text()
+    compile(source, str(launch), "exec")
+    assert '"vlm_social_nav.ros.ros2_node"' in source and "ros2_params.yaml" in source
+    assert params.ROS2_PARAMS_FILE.exists()

@@ -245,3 +245,10 @@ def ros2_params_yaml() -> str:
     )
     body = yaml.safe_dump({ROS2_NODE_NAME: {"ros__parameters": params}}, sort_keys=True)
     return header + body
+
+
+def ros2_topic(name: str) -> str:
+    """A topic name in ROS 2 syntax: the ROS 1 private form '~advice' becomes '~/advice'."""
+    if name.startswith("~") and not name.startswith("~/"):
+        return "~/" + name[1:]
+    return name

@@ -1,0 +1,198 @@
+"""ROS 2 (rclpy, Humble or newer) node: the same adapter as the ROS 1 node.
+
+UNTESTED: rclpy cannot be installed on the machines this project is built and tested on
+(it is neither in Debian 12 nor on PyPI). What it shares with the ROS 1 node is tested: the
+message conversions (`convert`, against real ROS 2 CDR messages from `rosbags`), the
+parameters (`params`, including the shipped `ros2_params.yaml`) and the control tick with its
+safety rules (`adapter`). See docs/ros.md.
+
+Run: `python -m vlm_social_nav.ros.ros2_node --ros-args --params-file ros2_params.yaml`, or
+`ros2 launch vlm_social_nav.launch.py` (the launch file next to this module).
+
+Parameters are declared with the package defaults under dotted names (`planner.alpha`,
+`topics.scan`); mappings are JSON strings. Subscriptions run in their own callback group on a
+multi-threaded executor, so a slow tick never delays the sensor callbacks; the VLM runs on the
+advisor's worker thread, never in a callback.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+from typing import Any
+
+from vlm_social_nav.policies.base import Policy, make_policy
+from vlm_social_nav.ros import convert
+from vlm_social_nav.ros.adapter import STOP, PolicyAdapter, TickResult
+from vlm_social_nav.ros.params import (
+    ROS2_NODE_NAME,
+    RosNodeConfig,
+    config_from_lookup,
+    ros2_parameter_defaults,
+    ros2_topic,
+)
+
+
+def import_rclpy() -> Any:
+    try:
+        import rclpy
+    except ImportError as exc:
+        raise ImportError(
+            "rclpy is not importable: source a ROS 2 installation (Humble or newer), e.g. "
+            "`source /opt/ros/humble/setup.bash`, in the Python environment that has "
+            "vlm_social_nav installed"
+        ) from exc
+    return rclpy
+
+
+def make_node_class() -> type:
+    """The rclpy Node subclass, built on first use so this module imports without ROS 2."""
+    import_rclpy()
+    from geometry_msgs.msg import Point, PoseStamped, Twist
+    from nav_msgs.msg import Odometry
+    from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
+    from rclpy.node import Node
+    from rclpy.qos import qos_profile_sensor_data
+    from sensor_msgs.msg import Image, LaserScan, PointCloud2
+    from std_msgs.msg import String
+    from visualization_msgs.msg import Marker, MarkerArray
+
+    class Ros2PolicyNode(Node):
+        """Subscribes, ticks, publishes; see the module docstring."""
+
+        def __init__(self, config: RosNodeConfig | None = None, policy: Policy | None = None):
+            super().__init__(ROS2_NODE_NAME)
+            if config is None:
+                config = self._load_config()
+            self.config = config
+            self.policy = policy or make_policy(config.policy, **config.policy_options())
+            self.adapter = PolicyAdapter(self.policy, config)
+            topics = config.topics
+            sensors = MutuallyExclusiveCallbackGroup()
+            control = MutuallyExclusiveCallbackGroup()
+
+            self.cmd_pub = self.create_publisher(Twist, ros2_topic(topics.cmd_vel), 1)
+            self.advice_pub = self.create_publisher(String, ros2_topic(topics.advice), 1)
+            self.marker_pub = self.create_publisher(MarkerArray, ros2_topic(topics.markers), 1)
+            sub = self.create_subscription
+            sub(Odometry, ros2_topic(topics.odom), self._on_odom, 1, callback_group=sensors)
+            sub(PoseStamped, ros2_topic(topics.goal), self._on_goal, 1, callback_group=sensors)
+            sub(Image, ros2_topic(topics.image), self._on_image, qos_profile_sensor_data,
+                callback_group=sensors)  # fmt: skip
+            if topics.cloud:
+                sub(PointCloud2, ros2_topic(topics.cloud), self._on_cloud,
+                    qos_profile_sensor_data, callback_group=sensors)  # fmt: skip
+            else:
+                sub(LaserScan, ros2_topic(topics.scan), self._on_scan, qos_profile_sensor_data,
+                    callback_group=sensors)  # fmt: skip
+            if topics.truth:
+                sub(String, ros2_topic(topics.truth), self._on_truth, 1, callback_group=sensors)
+            self._Twist, self._String = Twist, String
+            self._Marker, self._MarkerArray, self._Point = Marker, MarkerArray, Point
+            self.timer = self.create_timer(
+                1.0 / config.rate_hz, self._on_timer, callback_group=control
+            )
+            self._closed = False
+
+        def _load_config(self) -> RosNodeConfig:
+            for name, default in ros2_parameter_defaults().items():
+                self.declare_parameter(name, default)
+
+            def lookup(name: str, default: Any) -> Any:
+                if not self.has_parameter(name):
+                    return default  # None-valued defaults are not declared
+                return self.get_parameter(name).value
+
+            return config_from_lookup(lookup, sep=".", source=f"parameters of {self.get_name()}")
+
+        def _now(self) -> float:
+            return self.get_clock().now().nanoseconds * 1e-9
+
+        def _on_scan(self, msg: Any) -> None:
+            self.adapter.on_scan(convert.scan_from_msg(msg), self._now())
+
+        def _on_cloud(self, msg: Any) -> None:
+            c = self.config.cloud
+            points = convert.cloud_points(msg)
+            scan = convert.cloud_to_scan(points, c.z_min, c.z_max, c.beams, c.range_max)
+            self.adapter.on_scan(scan, self._now())
+
+        def _on_odom(self, msg: Any) -> None:
+            self.adapter.on_odom(convert.state_from_odom(msg), self._now())
+
+        def _on_image(self, msg: Any) -> None:
+            self.adapter.on_image(lambda: convert.image_from_msg(msg), self._now())
+
+        def _on_truth(self, msg: Any) -> None:
+            scene, detections = convert.truth_from_json(msg.data)
+            self.adapter.on_truth(scene, detections, self._now())
+
+        def _on_goal(self, msg: Any) -> None:
+            frame = msg.header.frame_id.lstrip("/")
+            if frame and frame != self.config.frames.world:
+                self.get_logger().warning(
+                    f"goal in frame {frame!r} ignored: goals must be in the world frame "
+                    f"{self.config.frames.world!r} (no tf lookup)"
+                )
+                return
+            try:
+                self.adapter.on_goal(convert.goal_from_pose(msg))
+            except ValueError as exc:
+                self.get_logger().warning(f"goal ignored: {exc}")
+
+        def _on_timer(self) -> None:
+            if self._closed:
+                return
+            now = self._now()
+            self.publish(self.adapter.tick(now), now)
+
+        def publish(self, result: TickResult, now: float) -> None:
+            self.cmd_pub.publish(convert.fill_twist(self._Twist(), result.command))
+            record = dict(result.advice, reason=result.reason)
+            self.advice_pub.publish(self._String(data=json.dumps(record, sort_keys=True)))
+            if result.markers and self.marker_pub.get_subscription_count() > 0:
+                frame = self.config.frames.world
+                markers = [convert.fill_delete_all(self._Marker(), now, frame)]
+                markers += [
+                    convert.fill_marker(self._Marker(), m, now, frame, self._Point)
+                    for m in result.markers
+                ]
+                self.marker_pub.publish(self._MarkerArray(markers=markers))
+
+        def shutdown(self) -> None:
+            if self._closed:
+                return
+            self._closed = True
+            self.timer.cancel()
+            try:
+                self.cmd_pub.publish(convert.fill_twist(self._Twist(), STOP))
+            except Exception as exc:  # the context may already be shut down (Ctrl-C)
+                self.get_logger().warning(f"could not publish the final zero command: {exc}")
+            finally:
+                self.policy.close()
+
+    return Ros2PolicyNode
+
+
+def main(args: list[str] | None = None) -> None:
+    """`python -m vlm_social_nav.ros.ros2_node --ros-args ...`: run until Ctrl-C."""
+    rclpy = import_rclpy()
+    from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
+
+    rclpy.init(args=sys.argv if args is None else args)
+    node = make_node_class()()
+    executor = MultiThreadedExecutor(num_threads=2)
+    executor.add_node(node)
+    try:
+        executor.spin()
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        node.shutdown()
+        executor.shutdown()
+        node.destroy_node()
+        rclpy.try_shutdown()
+
+
+if __name__ == "__main__":
+    main()
