@@ -17,6 +17,7 @@ from vlm_social_nav.perception.gestures import (
     RIGHT_SHOULDER,
     RIGHT_WRIST,
     GestureRuleConfig,
+    gesture_boxes,
     raised_arms,
     stop_gestures,
 )
@@ -149,3 +150,20 @@ def test_rule_ignores_scale_translation_and_mirroring(angle, side, scale, dx, dy
         assert expected
     if angle > 50.0:
         assert not expected
+
+
+def test_gesture_box_spans_the_raised_forearm():
+    kp = standing_person()
+    raise_forearm(kp, "right", angle_deg=0.0, length=60.0)
+    down = standing_person()
+    both = np.concatenate([kp, down])
+    boxes = np.repeat([[60.0, 100.0, 240.0, 400.0]], 2, axis=0)  # wide enough for the arm
+    gesturing, out = gesture_boxes(both, boxes, GestureRuleConfig(box_margin=0.0))
+    assert gesturing.tolist() == [True, False]
+    ex, ey = kp[0, RIGHT_ELBOW, :2]
+    wx, wy = kp[0, RIGHT_WRIST, :2]
+    np.testing.assert_allclose(out[0], [min(ex, wx), min(ey, wy), max(ex, wx), max(ey, wy)])
+    assert np.isnan(out[1]).all()
+    _, padded = gesture_boxes(both, boxes, GestureRuleConfig(box_margin=0.1))  # 30 px, clipped
+    np.testing.assert_allclose(padded[0], [max(ex - 30, 60), max(wy - 30, 100), ex + 30, ey + 30])
+    assert padded[0][3] - padded[0][1] < HEIGHT  # a forearm, not the whole person

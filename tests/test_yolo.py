@@ -17,7 +17,7 @@ import numpy as np
 import pytest
 
 from vlm_social_nav.perception.base import make_detector
-from vlm_social_nav.perception.gestures import GestureRuleConfig, stop_gestures
+from vlm_social_nav.perception.gestures import GestureRuleConfig, gesture_boxes
 from vlm_social_nav.perception.offline import MissingWeightsError, setup_ultralytics_offline
 from vlm_social_nav.perception.yolo import (
     YoloConfig,
@@ -102,12 +102,15 @@ def test_pose_model_gives_people_and_rule_gestures(tiny_yolo_weights, frames):
             image[:, :, ::-1], imgsz=320, conf=LOW_CONF, iou=cfg.iou, verbose=False, device="cpu"
         )[0]
         boxes = r.boxes.xyxy.numpy()
-        raised = stop_gestures(r.keypoints.data.numpy(), boxes, PERMISSIVE_RULE)
+        raised, gesture_xyxy = gesture_boxes(r.keypoints.data.numpy(), boxes, PERMISSIVE_RULE)
         people = [d for d in found if d.kind == "person"]
         gestures = [d for d in found if d.kind == "gesture"]
         assert len(people) == len(boxes) > 0
         assert len(gestures) == int(raised.sum())
-        np.testing.assert_allclose([g.box for g in gestures], boxes[raised].reshape(-1, 4))
+        np.testing.assert_allclose([g.box for g in gestures], gesture_xyxy[raised].reshape(-1, 4))
+        for g, person in zip(gestures, boxes[raised], strict=True):  # inside its person's box
+            assert person[0] <= g.box[0] <= g.box[2] <= person[2]
+            assert person[1] <= g.box[1] <= g.box[3] <= person[3]
 
 
 def test_strict_rule_finds_fewer_gestures(tiny_yolo_weights, frames):

@@ -12,6 +12,10 @@ image pixels (y grows downwards) plus a visibility confidence. The rule, per arm
 
 A person makes the stop gesture when one arm passes (or both, with `require_both_arms`).
 Measuring against the box height keeps the thresholds independent of distance and resolution.
+
+The gesture's box is the raised forearm(s): elbow to wrist, widened by `box_margin` of the
+person's height for the hand and clipped to the person's box, as the simulator's ground truth
+boxes the forearm and hand of a gesturing pedestrian.
 Pure functions on arrays: no model is needed to test them.
 """
 
@@ -52,6 +56,9 @@ class GestureRuleConfig(BaseModel):
         0.04, ge=0.0, description="shortest elbow-wrist distance [fraction of box height]"
     )
     require_both_arms: bool = Field(False, description="both arms raised, not just one")
+    box_margin: float = Field(
+        0.06, ge=0.0, description="gesture box padding around the forearm [fraction of box height]"
+    )
 
 
 def raised_arms(
@@ -99,3 +106,28 @@ def stop_gestures(
     b = np.asarray(boxes, dtype=float).reshape(-1, 4)
     arms = raised_arms(keypoints, b[:, 3] - b[:, 1], cfg)
     return arms.all(axis=1) if cfg.require_both_arms else arms.any(axis=1)
+
+
+def gesture_boxes(
+    keypoints: np.ndarray, boxes: np.ndarray, config: GestureRuleConfig | None = None
+) -> tuple[np.ndarray, np.ndarray]:
+    """(which people gesture (N,) bool, their gesture boxes (N, 4) x1, y1, x2, y2 [px]).
+
+    A gesture box spans the elbows and wrists of the raised arms, padded by `box_margin` of
+    the person's height, clipped to the person's box; rows of non-gesturing people are NaN.
+    """
+    cfg = config or GestureRuleConfig()
+    b = np.asarray(boxes, dtype=float).reshape(-1, 4)
+    kp = np.asarray(keypoints, dtype=float)
+    heights = b[:, 3] - b[:, 1]
+    arms = raised_arms(kp, heights, cfg)
+    gesturing = arms.all(axis=1) if cfg.require_both_arms else arms.any(axis=1)
+    out = np.full((len(b), 4), np.nan)
+    for i in np.flatnonzero(gesturing):
+        joints = [j for side, (_, e, w) in enumerate(ARMS) if arms[i, side] for j in (e, w)]
+        xy = kp[i, joints, :2]
+        pad = cfg.box_margin * max(heights[i], 0.0)
+        x1, y1 = xy.min(axis=0) - pad
+        x2, y2 = xy.max(axis=0) + pad
+        out[i] = (max(x1, b[i, 0]), max(y1, b[i, 1]), min(x2, b[i, 2]), min(y2, b[i, 3]))
+    return gesturing, out

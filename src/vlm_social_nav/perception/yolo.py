@@ -7,8 +7,9 @@ data. Three roles, each a model given by a weights path (nothing is downloaded):
 - person: a detection model; boxes of the classes `person_classes` (COCO: 0 = person). With
   no `weights` but a pose model, the pose model's person boxes are used.
 - gesture: either a pose model and the keypoint rule of `perception.gestures` (a raised
-  forearm), reported with the person's box; or a custom gesture model (`gesture_weights`),
-  whose classes `gesture_classes` mean "stop gesture", as the public ROS 2 port did.
+  forearm), boxed around that forearm like the simulator's ground truth; or a custom gesture
+  model (`gesture_weights`), whose classes `gesture_classes` mean "stop gesture", as the
+  public ROS 2 port did.
 - door: a custom-class model or an open-vocabulary model saved with its vocabulary set
   (YOLO-World / YOLOE after `set_classes([...])`); classes `door_classes`.
 
@@ -25,7 +26,7 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
 from vlm_social_nav.perception.base import register_detector
-from vlm_social_nav.perception.gestures import GestureRuleConfig, stop_gestures
+from vlm_social_nav.perception.gestures import GestureRuleConfig, gesture_boxes
 from vlm_social_nav.perception.offline import import_yolo, require_weights
 from vlm_social_nav.types import Detection, DetectionKind, Observation
 
@@ -192,10 +193,11 @@ class YoloDetector:
                 for b, s in zip(xyxy, conf, strict=True)
             ]
         if self.gesture_model is None and r.keypoints is not None and len(xyxy):
-            raised = stop_gestures(r.keypoints.data.cpu().numpy(), xyxy, self.config.gesture_rule)
+            keypoints = r.keypoints.data.cpu().numpy()
+            raised, boxes = gesture_boxes(keypoints, xyxy, self.config.gesture_rule)
             found += [
                 Detection("gesture", tuple(float(c) for c in b), float(s))
-                for b, s in zip(xyxy[raised], conf[raised], strict=True)
+                for b, s in zip(boxes[raised], conf[raised], strict=True)
             ]
         return found
 
