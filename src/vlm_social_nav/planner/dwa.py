@@ -10,9 +10,9 @@ One planning cycle, top to bottom:
 Safe stop (no admissible candidate): the command is the window's speed nearest 0 (the hardest
 braking allowed), with the angular velocity of that row whose rollout runs longest before
 touching an obstacle, then (ties) has the most room: the clearances summed along that free
-run plus the clearance `free_space_probe` metres ahead of its end. While the robot cannot yet stop it brakes along
-the freest arc; at v = 0 (e.g. when it already touches something) it turns in place toward
-free space.
+run plus the clearance `free_space_probe` metres ahead of its end. While the robot cannot
+yet stop it brakes along the freest arc; at v = 0 (e.g. when it already touches something)
+it turns in place toward free space.
 The command is always a grid candidate, so it is finite and inside the limits and the window.
 """
 

@@ -1,0 +1,157 @@
+"""Unit tests of the planner's parts: window, rollout, distance field, critics registry."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from vlm_social_nav.planner import (
+    CRITICS,
+    Critic,
+    DWAConfig,
+    DWAPlanner,
+    dynamic_window,
+    register_critic,
+    sample_window,
+)
+from vlm_social_nav.planner.distance import (
+    ObstacleField,
+    nearest_distance_brute,
+    nearest_distance_kdtree,
+)
+from vlm_social_nav.planner.rollout import Trajectories, rollout, rollout_grid
+from vlm_social_nav.planner.window import window_samples
+from vlm_social_nav.types import RobotLimits, RobotState
+
+LIMITS = RobotLimits()
+
+
+def test_dynamic_window_is_the_accelerations_over_one_period() -> None:
+    window = dynamic_window(RobotState(0, 0, 0, v=0.3, w=0.1), LIMITS, 0.1)
+    assert window.v_min == pytest.approx(0.3 - 0.03)
+    assert window.v_max == pytest.approx(0.3 + 0.03)
+    assert window.w_min == pytest.approx(0.1 - 0.35)
+    assert window.w_max == pytest.approx(0.1 + 0.35)
+
+
+def test_dynamic_window_is_clipped_to_the_limits() -> None:
+    window = dynamic_window(RobotState(0, 0, 0, v=0.0, w=1.9), LIMITS, 0.1)
+    assert window.v_min == 0.0 and window.v_max == pytest.approx(0.03)
+    assert window.w_max == LIMITS.max_yaw_rate
+    spike = dynamic_window(RobotState(0, 0, 0, v=5.0, w=-9.0), LIMITS, 0.1)
+    assert spike.v_min == spike.v_max == LIMITS.max_speed
+    assert spike.w_min == spike.w_max == -LIMITS.max_yaw_rate
+
+
+def test_samples_cover_the_window_and_include_stop_and_straight() -> None:
+    window = dynamic_window(RobotState(0, 0, 0, v=0.01, w=0.02), LIMITS, 0.1)
+    v, w = window_samples(window, 21, 41)
+    assert v[0] == window.v_min and v[-1] == window.v_max
+    assert w[0] == window.w_min and w[-1] == window.w_max
+    assert 0.0 in v and 0.0 in w
+    grid = sample_window(window, 21, 41)
+    assert grid.shape == (21 * 41, 2)
+    assert np.all(grid[:41, 0] == v[0])  # v-major
+
+
+def test_rollout_grid_equals_the_per_candidate_rollout() -> None:
+    state = RobotState(1.0, -2.0, 0.7, 0.4, 0.2)
+    v = np.linspace(0.1, 0.5, 5)
+    w = np.linspace(-1.0, 1.0, 7)
+    grid = rollout_grid(state, v, w, 0.1, 25)
+    plain = rollout(state, grid.candidates, 0.1, 25)
+    np.testing.assert_allclose(grid.poses, plain.poses, atol=1e-12)
+
+
+def test_rollout_follows_the_unicycle_model() -> None:
+    state = RobotState(0.0, 0.0, 0.0)
+    straight = rollout(state, np.array([[0.5, 0.0]]), 0.1, 20)
+    np.testing.assert_allclose(straight.poses[0, -1], [1.0, 0.0, 0.0], atol=1e-12)
+    # constant w: a circle of radius v / w back near the start after one turn
+    turn = rollout(state, np.array([[0.5, 1.0]]), math.pi / 100, 200)
+    assert turn.theta[0, -1] == pytest.approx(2 * math.pi)
+    assert np.hypot(turn.x[0, -1], turn.y[0, -1]) < 0.02
+    assert np.max(turn.y[0]) == pytest.approx(1.0, abs=0.02)  # diameter 2 v / w
+
+
+def test_distance_methods_agree() -> None:
+    rng = np.random.default_rng(3)
+    points = rng.uniform(-3, 3, size=(360, 2))
+    queries = rng.uniform(-2, 2, size=(2000, 2))
+    brute = nearest_distance_brute(points, queries)
+    np.testing.assert_allclose(nearest_distance_kdtree(points, queries), brute)
+    cap = 0.8
+    field = ObstacleField.covering(points, queries[:, 0], queries[:, 1], cap, 0.05)
+    approx = field.distance(queries)
+    assert np.all(np.abs(approx - np.minimum(brute, cap)) <= field.error + 1e-12)
+    np.testing.assert_allclose(field.exact_xy(queries[:, 0], queries[:, 1]), np.minimum(brute, cap))
+    # outside its box the field answers exactly, from the tree
+    far = np.array([[10.0, 10.0], [-2.9, 2.9]])
+    np.testing.assert_allclose(
+        field.distance(far), np.minimum(nearest_distance_brute(points, far), cap)
+    )
+
+
+def test_distance_field_without_points_returns_the_cap() -> None:
+    field = ObstacleField(np.zeros((0, 2)), (0, 0), (1, 1), 0.7, 0.05)
+    assert np.all(field.distance(np.array([[0.5, 0.5], [9.0, 9.0]])) == 0.7)
+    lonely = ObstacleField(np.array([[50.0, 50.0]]), (0, 0), (1, 1), 0.7, 0.05)
+    assert np.all(lonely.distance(np.array([[0.5, 0.5]])) == 0.7)
+
+
+def test_every_default_critic_is_registered() -> None:
+    assert set(DWAConfig().critics) <= set(CRITICS)
+
+
+def test_adding_a_critic_is_one_registered_class() -> None:
+    """A new critic plugs in by name; its weight comes from extra_weights."""
+
+    @register_critic("test_prefer_left")
+    class PreferLeft(Critic):
+        def score(self, trajectories: Trajectories) -> np.ndarray:
+            return -trajectories.w  # cheaper the more it turns left
+
+    try:
+        state = RobotState(0.0, 0.0, 0.0, v=0.3)
+        base = DWAPlanner().plan(state, (3.0, 0.0))
+        config = DWAConfig(
+            critics=(*DWAConfig().critics, "test_prefer_left"),
+            extra_weights={"test_prefer_left": 5.0},
+        )
+        planner = DWAPlanner(config)
+        plan = planner.plan(state, (3.0, 0.0))
+        assert plan.weights["test_prefer_left"] == 5.0
+        assert "test_prefer_left" in plan.costs
+        assert plan.command.w > base.command.w
+        assert plan.command.w == pytest.approx(plan.window.w_max)
+    finally:
+        del CRITICS["test_prefer_left"]
+
+
+def test_a_critic_returning_nan_vetoes_instead_of_poisoning_the_choice() -> None:
+    @register_critic("test_nan_on_right")
+    class NanOnRight(Critic):
+        def score(self, trajectories: Trajectories) -> np.ndarray:
+            return np.where(trajectories.w < 0, np.nan, 0.0)
+
+    try:
+        config = DWAConfig(critics=("goal", "obstacle", "test_nan_on_right"))
+        plan = DWAPlanner(config).plan(RobotState(0, 0, 0, 0.3), (3.0, -3.0))
+        assert not np.any(plan.admissible[plan.candidates[:, 1] < 0])
+        assert plan.command.w >= 0.0
+    finally:
+        del CRITICS["test_nan_on_right"]
+
+
+def test_critic_weights_come_from_the_config() -> None:
+    config = DWAConfig(alpha=2.0, beta=3.0, gamma=4.0, heading_weight=0.5, speed_weight=0.6)
+    plan = DWAPlanner(config).plan(RobotState(0, 0, 0), (1.0, 0.0))
+    assert plan.weights == {
+        "goal": 2.0,
+        "heading": 0.5,
+        "speed": 0.6,
+        "obstacle": 3.0,
+        "social": 4.0,
+    }
