@@ -39,6 +39,7 @@ import rosgraph  # noqa: E402  (on sys.path once import_rospy() ran)
 
 MASTER_START_S = 30.0  # bound on roscore start-up
 WAIT_S = 10.0  # bound on any wait for a message
+NODE_START_S = 90.0  # bound on a node process's start-up (imports, policy)
 
 
 def _free_port() -> int:
@@ -301,17 +302,32 @@ def test_a_slow_vlm_never_stalls_the_control_loop(ros_master: dict[str, str]) ->
         node.shutdown()
 
 
+# -- the vsn-ros1 console script ----------------------------------------------------------
+def vsn_ros1() -> str:
+    script = Path(sys.executable).with_name("vsn-ros1")
+    assert script.exists(), f"{script} missing: reinstall the package (pip install -e .)"
+    return str(script)
+
+
+def test_bad_parameters_stop_the_node_with_a_message(ros_master: dict[str, str]) -> None:
+    done = subprocess.run(
+        [vsn_ros1(), "__name:=vsn_bad", "_rate_hz:=0", "_planner/alpah:=1"],
+        env=ros_master, capture_output=True, text=True, timeout=NODE_START_S,
+    )  # fmt: skip
+    assert done.returncode == 2
+    assert "rate_hz" in done.stderr + done.stdout
+
+
 # -- the simulator plays the robot over real ROS topics ---------------------------------------
 EPISODE_WALL_S = 240.0  # bound on the whole episode in wall-clock time
-NODE_START_S = 90.0  # bound on the node process's start-up (imports, policy)
 
 
 def test_the_simulator_as_the_robot_reaches_the_goal(
     ros_master: dict[str, str], tmp_path: Path
 ) -> None:
-    """`python -m vlm_social_nav.ros.ros1_node` (what `vsn-ros1` runs) drives the simulated
-    robot: the world publishes odometry, scans, camera frames and its ground truth, steps with
-    each cmd_vel it receives, and the node's parameters come from the ROS parameter server."""
+    """The `vsn-ros1` node drives the simulated robot: the world publishes odometry, scans,
+    camera frames and its ground truth, steps with each cmd_vel it receives, and the node's
+    parameters come from the ROS parameter server."""
     from vlm_social_nav.sim.scenario import load_scenario
     from vlm_social_nav.sim.world import World
 
@@ -339,9 +355,8 @@ def test_the_simulator_as_the_robot_reaches_the_goal(
     }
     log = open(tmp_path / "node.log", "w")  # noqa: SIM115 (closed below)
     node = subprocess.Popen(
-        [sys.executable, "-m", "vlm_social_nav.ros.ros1_node", f"__name:={name}"],
-        env=ros_master, stdout=log, stderr=subprocess.STDOUT,
-    )  # fmt: skip
+        [vsn_ros1(), f"__name:={name}"], env=ros_master, stdout=log, stderr=subprocess.STDOUT
+    )
     world = World(scenario)
     try:
         obs = world.reset(seed=0)
