@@ -131,3 +131,30 @@ def test_timeline_row_and_files(tmp_path):
     save_timeline([row, TimelineRow(t=1.5, frame=4)], path)
     assert load_timeline(path) == [row, TimelineRow(t=1.5, frame=4)]
     assert json.loads(path.read_text().splitlines()[0])["queried"] is True
+
+
+def test_cli_ask_video_writes_timeline_and_annotated_video(video, tiny_yolo_weights, tmp_path):
+    from typer.testing import CliRunner
+
+    from vlm_social_nav.cli import app
+
+    log = tmp_path / "queries.jsonl"
+    log.write_text(json.dumps({"key": "k", "answer": "Move left with stop"}) + "\n")
+    out = tmp_path / "out"
+    runner = CliRunner()
+    args = ["ask", "--video", video, "--vlm", f"replay:{log}", "--every", "1.0",
+            "--pose-weights", str(tiny_yolo_weights["pose"]), "--out", str(out)]  # fmt: skip
+    result = runner.invoke(app, [*args, "--json"])
+    assert result.exit_code == 0, result.output
+    payload = json.loads(result.output.strip().splitlines()[-1])
+    assert [r["t"] for r in payload["rows"]] == pytest.approx([0.0, 1.0, 2.0])
+    assert len(load_timeline(out / "timeline.jsonl")) == 3
+    assert len(list(read_frames(out / "annotated.mp4"))) == 3
+    printed = runner.invoke(app, args)
+    assert printed.exit_code == 0 and "t [s]" in printed.output
+
+    no_detector = runner.invoke(app, ["ask", "--video", video, "--vlm", f"replay:{log}"])
+    assert no_detector.exit_code == 2 and "--pose-weights" in no_detector.output
+    missing = runner.invoke(app, ["ask", "--video", str(tmp_path / "none.mp4"), "--vlm",
+                                  f"replay:{log}", "--weights", "x.pt"])  # fmt: skip
+    assert missing.exit_code == 2 and "not found" in missing.output

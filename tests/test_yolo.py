@@ -302,3 +302,42 @@ def test_detection_opens_no_network_connection(tiny_yolo_weights, tmp_path):
     assert result["attempts"] == []
     assert result["n"] > 0
     assert (tmp_path / "cache" / "ultralytics" / "Ultralytics" / "Arial.ttf").is_file()
+
+
+def test_cli_detect_image_and_video(tiny_yolo_weights, frames, tmp_path):
+    from typer.testing import CliRunner
+
+    from vlm_social_nav.cli import app
+    from vlm_social_nav.replay.video import VideoWriter, read_frames, read_image, write_image
+
+    image = tmp_path / "frame.png"
+    write_image(image, frames[0])
+    runner = CliRunner()
+    pose = str(tiny_yolo_weights["pose"])
+    out = tmp_path / "annotated.png"
+    result = runner.invoke(app, ["detect", str(image), "--pose-weights", pose, "--imgsz", "320",
+                                 "--conf", "0.0001", "--json", "--out", str(out)])  # fmt: skip
+    assert result.exit_code == 0, result.output
+    payload = json.loads(result.output)
+    assert payload["kind"] == "image" and payload["width"] == frames[0].shape[1]
+    dets = payload["frames"][0]["detections"]
+    assert dets and {d["kind"] for d in dets} <= {"person", "gesture"}
+    annotated = read_image(out)
+    assert annotated.shape == frames[0].shape and not np.array_equal(annotated, frames[0])
+
+    clip = tmp_path / "clip.mp4"
+    with VideoWriter(clip, 10.0) as writer:
+        for _ in range(10):
+            writer.append(frames[0])
+    result = runner.invoke(app, ["detect", str(clip), "--weights", str(tiny_yolo_weights["detect"]),
+                                 "--imgsz", "320", "--every", "0.5", "--out",
+                                 str(tmp_path / "clip-annotated.mp4")])  # fmt: skip
+    assert result.exit_code == 0, result.output
+    assert result.output.count("t=") == 2
+    assert len(list(read_frames(tmp_path / "clip-annotated.mp4"))) == 2
+
+    missing = runner.invoke(app, ["detect", str(image), "--weights", str(tmp_path / "yolov8m.pt")])
+    assert missing.exit_code == 2 and "yolov8m.pt" in missing.output
+    assert not (tmp_path / "yolov8m.pt").exists()
+    bad_out = runner.invoke(app, ["detect", str(image), "--pose-weights", pose, "--out", "x.mp4"])
+    assert bad_out.exit_code == 2

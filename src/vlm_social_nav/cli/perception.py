@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
-from typing import Annotated
+from typing import Annotated, Any
 
 import typer
 
@@ -96,3 +96,62 @@ def detect_command(
         typer.echo(f"t={frame['t']:7.2f} s  {summary}  (tallest person {tallest:.0f} px)")
     if out is not None:
         typer.echo(f"annotated: {out}")
+
+
+def ask_video(
+    video: Path,
+    backend: Any,
+    every: float,
+    weights: Path | None,
+    pose_weights: Path | None,
+    out: Path,
+    velocity: float,
+    angular: float,
+    rules: str,
+    as_json: bool,
+) -> None:
+    """`vsn ask --video`: the timeline of gating + VLM over a video (replay.footage).
+
+    Prints one line per processed frame (or one JSON object with --json) and writes
+    OUT/timeline.jsonl and OUT/annotated.mp4.
+    """
+    from vlm_social_nav.replay.footage import (
+        TIMELINE_HEADER,
+        FootageConfig,
+        format_row,
+        run_footage,
+        save_timeline,
+    )
+    from vlm_social_nav.replay.video import is_video
+    from vlm_social_nav.social.advisor import AdvisorConfig
+    from vlm_social_nav.social.prompt import PromptConfig
+
+    if not video.is_file():
+        fail(f"video file {str(video)!r} not found")
+    if not is_video(video):
+        fail(f"--video {video}: not a video file (.mp4, .avi, .mov, .mkv, .webm, .gif)")
+    if weights is None and pose_weights is None:
+        fail("--video needs a detector: give --weights (YOLO people) and/or --pose-weights")
+    detector = build_yolo(weights, pose_weights)
+    try:
+        config = FootageConfig(
+            every_s=every, ego_v=velocity, ego_w=angular,
+            advisor=AdvisorConfig(prompt=PromptConfig(rules=rules)),
+        )  # fmt: skip
+        rows, stats = run_footage(video, detector, backend, config, out_video=out / "annotated.mp4")
+    except ValueError as exc:
+        fail(one_line(exc))
+    save_timeline(rows, out / "timeline.jsonl")
+    if as_json:
+        from dataclasses import asdict
+
+        typer.echo(json.dumps({"video": str(video), "rows": [asdict(r) for r in rows],
+                               "stats": stats}))  # fmt: skip
+        return
+    typer.echo(TIMELINE_HEADER)
+    for row in rows:
+        typer.echo(format_row(row))
+    typer.echo(
+        f"{stats['queries']} queries, {stats['answered']} answered; "
+        f"written: {out / 'timeline.jsonl'}, {out / 'annotated.mp4'}"
+    )

@@ -111,6 +111,24 @@ def ask(
         typer.Option("--timeout", help="openai: request timeout (s)"),
     ] = None,
     as_json: Annotated[bool, typer.Option("--json", help="print one JSON object")] = False,
+    video: Annotated[
+        Optional[Path],  # noqa: UP045
+        typer.Option("--video", help="a video instead of IMAGE: YOLO gating + VLM timeline"),
+    ] = None,
+    every: Annotated[
+        float, typer.Option("--every", help="--video: one frame every SECONDS (0: all)")
+    ] = 0.5,
+    weights: Annotated[
+        Optional[Path],  # noqa: UP045
+        typer.Option("--weights", help="--video: YOLO detection weights for people (.pt)"),
+    ] = None,
+    pose_weights: Annotated[
+        Optional[Path],  # noqa: UP045
+        typer.Option("--pose-weights", help="--video: YOLO pose weights (stop gestures)"),
+    ] = None,
+    out: Annotated[
+        Path, typer.Option("--out", help="--video: output dir (timeline.jsonl, annotated.mp4)")
+    ] = Path("out/ask-video"),
 ) -> None:
     """Ask a VLM the paper's question about IMAGE; print the prompt, the answer, the parsed
     behaviour, the preferred (v_h, w_h) and the latency."""
@@ -119,9 +137,9 @@ def ask(
 
     if not vlm:
         fail("--vlm SPEC is required, e.g. --vlm openai:gpt-4o (schemes: openai, hf, replay, ...)")
-    if image is None:
-        fail("an IMAGE file is required (a camera frame, e.g. frame.png)")
-    frame = read_image(image)
+    if image is None and video is None:
+        fail("an IMAGE file is required (a camera frame, e.g. frame.png), or --video FILE")
+    frame = read_image(image) if video is None else None
     try:
         load_rules(rules)  # a plain one-line ValueError, before pydantic wraps it
     except ValueError as exc:
@@ -139,6 +157,12 @@ def ask(
         backend = make_backend(vlm, **options)
     except (ValueError, TypeError, ImportError) as exc:
         fail(f"--vlm {vlm}: {' '.join(str(exc).split())}")
+    if video is not None:  # the video timeline (engineer Y, cli/perception.py)
+        from vlm_social_nav.cli.perception import ask_video
+
+        ask_video(video, backend, every, weights, pose_weights, out, velocity, angular, rules,
+                  as_json)  # fmt: skip
+        return
     try:
         result = ask_image(backend, frame, prompt, velocity)
     except VLMError as exc:
