@@ -1,0 +1,101 @@
+"""`vsn run` and `vsn scenarios`: files written, clean one-line errors."""
+
+from __future__ import annotations
+
+import json
+
+import imageio.v2 as imageio
+import pytest
+import yaml
+from typer.testing import CliRunner
+
+from vlm_social_nav.cli import app
+from vlm_social_nav.eval.record import EpisodeRecord
+from vlm_social_nav.sim.scenario import load_scenario
+
+runner = CliRunner()
+
+
+@pytest.fixture
+def short_scenario(tmp_path):
+    """frontal_approach cut to 1.5 s, as a user's YAML file."""
+    data = load_scenario("frontal_approach").model_dump(mode="json", exclude_none=True)
+    data.update(name="short_approach", timeout=1.5)
+    path = tmp_path / "short.yaml"
+    path.write_text(yaml.safe_dump(data))
+    return path
+
+
+def test_run_writes_episode_json_and_timing(tmp_path):
+    out = tmp_path / "run"
+    result = runner.invoke(
+        app, ["run", "--scenario", "frontal_approach", "--policy", "dwa", "--seed", "3",
+              "--out", str(out)]
+    )
+    assert result.exit_code == 0, result.output
+    record = EpisodeRecord.load(out / "episode.json")
+    assert (record.scenario, record.policy, record.seed) == ("frontal_approach", "dwa", 3)
+    assert record.outcome in result.output
+    assert json.loads((out / "timing.json").read_text())["steps"] == len(record.steps)
+    assert not (out / "episode.mp4").exists()
+
+
+def test_run_with_video_on_a_short_user_scenario(tmp_path, short_scenario):
+    out = tmp_path / "video"
+    result = runner.invoke(
+        app, ["run", "--scenario", str(short_scenario), "--policy", "vlm_social_nav",
+              "--vlm", "oracle", "--seed", "0", "--out", str(out), "--video"]
+    )
+    assert result.exit_code == 0, result.output
+    record = EpisodeRecord.load(out / "episode.json")
+    assert record.scenario == "short_approach" and record.outcome == "timeout"
+    frames = list(imageio.get_reader(out / "episode.mp4").iter_data())
+    assert len(frames) == len(record.steps)
+    assert sorted(p.name for p in out.iterdir()) == ["episode.json", "episode.mp4", "timing.json"]
+
+
+def test_same_command_same_episode_json(tmp_path, short_scenario):
+    args = ["run", "--scenario", str(short_scenario), "--policy", "vlm_social_nav", "--seed", "4"]
+    for name in ("a", "b"):
+        assert runner.invoke(app, [*args, "--out", str(tmp_path / name)]).exit_code == 0
+    assert (tmp_path / "a" / "episode.json").read_bytes() == (
+        tmp_path / "b" / "episode.json"
+    ).read_bytes()
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["--scenario", "no_such_place"], "unknown scenario"),
+        (["--scenario", "frontal_approach", "--policy", "teleport"], "--policy"),
+        (["--scenario", "frontal_approach", "--vlm", "oracle"], "--vlm applies"),
+        (["--scenario", "frontal_approach", "--policy", "vlm_social_nav", "--vlm", "gpt:4"],
+         "unknown VLM spec"),
+    ],
+)
+def test_errors_are_one_line_without_traceback(tmp_path, args, message):
+    result = runner.invoke(app, ["run", *args, "--out", str(tmp_path / "x")])
+    assert result.exit_code == 2
+    assert message in result.output
+    assert "Traceback" not in result.output
+    assert not (tmp_path / "x").exists()
+
+
+def test_bad_scenario_file_names_the_field(tmp_path):
+    bad = tmp_path / "bad.yaml"
+    data = load_scenario("frontal_approach").model_dump(mode="json", exclude_none=True)
+    data["timeout"] = -3
+    bad.write_text(yaml.safe_dump(data))
+    result = runner.invoke(app, ["run", "--scenario", str(bad), "--out", str(tmp_path / "x")])
+    assert result.exit_code == 2
+    assert "timeout" in result.output and "Traceback" not in result.output
+
+
+def test_scenarios_lists_the_four_of_the_paper():
+    result = runner.invoke(app, ["scenarios", "--json"])
+    assert result.exit_code == 0
+    rows = {r["name"]: r for r in json.loads(result.output)}
+    for name in ("frontal_approach", "frontal_gesture", "intersection", "narrow_doorway"):
+        assert rows[name]["expected"] and rows[name]["timeout"] > 0
+    table = runner.invoke(app, ["scenarios"])
+    assert table.exit_code == 0 and "frontal_gesture" in table.output
