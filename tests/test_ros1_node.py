@@ -311,11 +311,17 @@ def vsn_ros1() -> str:
 
 def test_bad_parameters_stop_the_node_with_a_message(ros_master: dict[str, str]) -> None:
     done = subprocess.run(
-        [vsn_ros1(), "__name:=vsn_bad", "_rate_hz:=0", "_planner/alpah:=1"],
+        [vsn_ros1(), "__name:=vsn_bad", "_planner/alpah:=1"],
         env=ros_master, capture_output=True, text=True, timeout=NODE_START_S,
     )  # fmt: skip
     assert done.returncode == 2
-    assert "rate_hz" in done.stderr + done.stdout
+    assert "unknown parameter(s) ['planner/alpah']" in done.stderr + done.stdout
+    done = subprocess.run(
+        [vsn_ros1(), "__name:=vsn_bad2", "_rate_hz:=0", "_vlm_options/base_url:=http://x"],
+        env=ros_master, capture_output=True, text=True, timeout=NODE_START_S,
+    )  # fmt: skip
+    assert done.returncode == 2
+    assert "rate_hz" in done.stderr + done.stdout and "unknown" not in done.stderr + done.stdout
 
 
 # -- the simulator plays the robot over real ROS topics ---------------------------------------

@@ -120,3 +120,8 @@ def test_ros2_node_and_launch_file_without_rclpy() -> None:
     compile(source, str(launch), "exec")
     assert '"vlm_social_nav.ros.ros2_node"' in source and "ros2_params.yaml" in source
     assert params.ROS2_PARAMS_FILE.exists()
+
+
+def test_unknown_parameter_names_are_found() -> None:
+    names = ["rate_hz", "planner/alpha", "planner/alpah", "vlm_options/base_url", "topic/scan"]
+    assert params.unknown_parameters(names) == ["planner/alpah", "topic/scan"]

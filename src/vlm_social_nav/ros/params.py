@@ -252,3 +252,15 @@ def ros2_topic(name: str) -> str:
     if name.startswith("~") and not name.startswith("~/"):
         return "~/" + name[1:]
     return name
+
+
+def unknown_parameters(names: list[str], sep: str = "/") -> list[str]:
+    """The names that set no config field (typos), given every parameter set for the node.
+
+    Names below a mapping field (`vlm_options/base_url`) belong to that mapping.
+    """
+    defaults = parameter_defaults(sep)
+    mappings = [name + sep for name, value in defaults.items() if isinstance(value, dict)]
+    return sorted(
+        n for n in names if n not in defaults and not any(n.startswith(m) for m in mappings)
+    )

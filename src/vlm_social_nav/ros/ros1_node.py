@@ -26,7 +26,7 @@ from typing import Any
 from vlm_social_nav.policies.base import Policy, make_policy
 from vlm_social_nav.ros import convert
 from vlm_social_nav.ros.adapter import STOP, PolicyAdapter, TickResult
-from vlm_social_nav.ros.params import RosNodeConfig, config_from_lookup
+from vlm_social_nav.ros.params import RosNodeConfig, config_from_lookup, unknown_parameters
 
 NODE_NAME = "vlm_social_nav"
 ROS1_PYTHONPATH_ENV = "VSN_ROS1_PYTHONPATH"
@@ -57,10 +57,14 @@ def import_rospy() -> ModuleType:
 def load_config() -> RosNodeConfig:
     """The node's config from its private ROS parameters (call after rospy.init_node)."""
     rospy = import_rospy()
+    source = f"ROS parameters of {rospy.get_name()}"
+    private = rospy.get_name().rstrip("/") + "/"
+    given = [n[len(private) :] for n in rospy.get_param_names() if n.startswith(private)]
+    unknown = unknown_parameters(given)
+    if unknown:
+        raise ValueError(f"{source}: unknown parameter(s) {unknown}; see docs/ros.md")
     return config_from_lookup(
-        lambda name, default: rospy.get_param("~" + name, default),
-        sep="/",
-        source=f"ROS parameters of {rospy.get_name()}",
+        lambda name, default: rospy.get_param("~" + name, default), sep="/", source=source
     )
 
 
