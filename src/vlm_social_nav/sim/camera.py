@@ -99,29 +99,27 @@ def segmentation_box(
     return (float(cols[0]), float(rows[0]), float(cols[-1] + 1), float(rows[-1] + 1))
 
 
-def sphere_silhouette(
-    center: np.ndarray, radius: float, cam_pos: np.ndarray, samples: int = 16
+def sphere_silhouettes(
+    centers: np.ndarray, radii: np.ndarray, cam_pos: np.ndarray, samples: int = 16
 ) -> np.ndarray:
-    """Points (samples, 3) on the circle where the view cone touches a sphere.
+    """Points (N * samples, 3) on the circles where the view cone touches each sphere.
 
-    Its projection is the sphere's exact image outline (an ellipse off the optical axis), so
-    their pixel bounds are the sphere's box up to the polygon's sampling error.
+    Their projection is each sphere's exact image outline (an ellipse off the optical axis),
+    so their pixel bounds are the spheres' box up to the polygon's sampling error (the
+    polygon is circumscribed, so it contains the true outline).
     """
-    to_center = center - cam_pos
-    dist = float(np.linalg.norm(to_center))
-    if dist <= radius:
-        return center[None, :]
-    d = to_center / dist
-    helper = np.array([0.0, 0.0, 1.0]) if abs(d[2]) < 0.9 else np.array([1.0, 0.0, 0.0])
+    to_center = centers - cam_pos
+    dist = np.maximum(np.linalg.norm(to_center, axis=1), radii * 1.0001)
+    d = to_center / dist[:, None]
+    helper = np.where(np.abs(d[:, 2:3]) < 0.9, [[0.0, 0.0, 1.0]], [[1.0, 0.0, 0.0]])
     e1 = np.cross(d, helper)
-    e1 /= np.linalg.norm(e1)
+    e1 /= np.linalg.norm(e1, axis=1, keepdims=True)
     e2 = np.cross(d, e1)
-    ring_center = center - (radius**2 / dist) * d
-    ring_radius = radius * math.sqrt(1.0 - (radius / dist) ** 2)
-    # circumscribe the polygon so the sampled outline contains the true one
-    ring_radius /= math.cos(math.pi / samples)
+    ring_center = centers - (radii**2 / dist)[:, None] * d
+    ring_radius = radii * np.sqrt(1.0 - (radii / dist) ** 2) / math.cos(math.pi / samples)
     a = np.linspace(0.0, 2 * math.pi, samples, endpoint=False)
-    return ring_center + ring_radius * (np.cos(a)[:, None] * e1 + np.sin(a)[:, None] * e2)
+    ring = np.cos(a)[None, :, None] * e1[:, None, :] + np.sin(a)[None, :, None] * e2[:, None, :]
+    return (ring_center[:, None, :] + ring_radius[:, None, None] * ring).reshape(-1, 3)
 
 
 _SPHERE, _CAPSULE = int(mujoco.mjtGeom.mjGEOM_SPHERE), int(mujoco.mjtGeom.mjGEOM_CAPSULE)
@@ -133,24 +131,27 @@ def geom_sample_points(
 ) -> np.ndarray:
     """Points (N, 3) whose projection bounds the image outline of the given geoms.
 
-    Boxes: their 8 corners. Spheres and capsules: the silhouette circles of their end
-    spheres (a capsule's outline is the hull of its two end spheres). Other shapes: the
-    corners of a box of their size.
+    Spheres and capsules: the silhouette circles of their end spheres (a capsule's outline is
+    the hull of its two end spheres). Boxes, and other shapes as a box of their size: the
+    8 corners.
     """
-    out = []
-    for g in geom_ids:
-        pos = data.geom_xpos[g]
-        mat = data.geom_xmat[g].reshape(3, 3)
-        size = model.geom_size[g]
-        kind = int(model.geom_type[g])
-        if kind in (_SPHERE, _CAPSULE):
-            half = size[1] if kind == _CAPSULE else 0.0
-            axis = mat[:, 2]
-            for end in (pos + half * axis, pos - half * axis):
-                out.append(sphere_silhouette(end, float(size[0]), cam_pos))
-        else:
-            out.append(pos + (_BOX_SIGNS * size[:3]) @ mat.T)
-    return np.concatenate(out, axis=0) if out else np.zeros((0, 3))
+    geom_ids = np.asarray(geom_ids, dtype=int)
+    kinds = model.geom_type[geom_ids]
+    pos = data.geom_xpos[geom_ids]
+    size = model.geom_size[geom_ids]
+    axes = data.geom_xmat[geom_ids].reshape(-1, 3, 3)
+    round_ = (kinds == _SPHERE) | (kinds == _CAPSULE)
+    half = np.where(kinds == _CAPSULE, size[:, 1], 0.0)[round_]
+    axis = axes[round_][:, :, 2]
+    ends = np.concatenate([pos[round_] + half[:, None] * axis, pos[round_] - half[:, None] * axis])
+    radii = np.concatenate([size[round_, 0], size[round_, 0]])
+    points = [sphere_silhouettes(ends, radii, cam_pos)] if len(ends) else []
+    boxy = ~round_
+    if np.any(boxy):
+        local = _BOX_SIGNS[None, :, :] * size[boxy][:, None, :]
+        points.append((pos[boxy][:, None, :] + local @ axes[boxy].transpose(0, 2, 1)).reshape(
+            -1, 3))
+    return np.concatenate(points, axis=0) if points else np.zeros((0, 3))
 
 
 class Camera:

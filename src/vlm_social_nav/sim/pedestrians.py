@@ -37,6 +37,9 @@ class PedestrianConfig(BaseModel):
     max_accel: float = Field(1.5, gt=0.0, description="walking acceleration limit [m/s^2]")
     turn_rate: float = Field(4.0, gt=0.0, description="how fast the body turns [rad/s]")
     waypoint_tolerance: float = Field(0.4, gt=0.0, description="waypoint reached within [m]")
+    sensing_range: float = Field(
+        4.0, gt=0.0, description="walls and people farther than this are ignored [m]"
+    )
     see_robot: bool = Field(True, description="the robot is a neighbour pedestrians avoid")
     gesture_raise_time: float = Field(0.5, gt=0.0, description="time to raise the arm [s]")
     gesture_visible: float = Field(
@@ -94,8 +97,14 @@ def make_behavior(name: str, radius: float, speed: float, config: PedestrianConf
     return behavior
 
 
-def line_obstacles(edges: list[tuple[float, float, float, float]]) -> list:
-    return [core.LineSegment((x1, y1), (x2, y2)) for x1, y1, x2, y2 in edges]
+def segment_distances(point: np.ndarray, edges: np.ndarray) -> np.ndarray:
+    """Distance from a point (2,) to each segment of `edges` (K, 4) [m]."""
+    a, b = edges[:, :2], edges[:, 2:]
+    ab = b - a
+    length2 = np.maximum(np.sum(ab * ab, axis=1), 1e-12)
+    t = np.clip(np.sum((point - a) * ab, axis=1) / length2, 0.0, 1.0)
+    closest = a + t[:, None] * ab
+    return np.hypot(*(point - closest).T)
 
 
 def _turn_towards(yaw: float, target: float, max_step: float) -> float:
@@ -106,11 +115,14 @@ def _turn_towards(yaw: float, target: float, max_step: float) -> float:
 class Crowd:
     """All pedestrians of a world, stepped together."""
 
-    def __init__(self, pedestrians: list[Pedestrian], obstacles: list, config: PedestrianConfig):
+    def __init__(
+        self, pedestrians: list[Pedestrian], edges: list[tuple[float, float, float, float]],
+        config: PedestrianConfig,
+    ):
         self.pedestrians = pedestrians
         self.config = config
-        for ped in pedestrians:
-            ped.behavior.environment_state.line_obstacles = obstacles
+        self.edges = np.array(edges, dtype=float).reshape(-1, 4)
+        self.segments = [core.LineSegment((x1, y1), (x2, y2)) for x1, y1, x2, y2 in self.edges]
 
     def step(
         self, t: float, dt: float, robot_xy: np.ndarray, robot_velocity: np.ndarray,
@@ -213,16 +225,21 @@ class Crowd:
         behavior.orientation = ped.yaw
         target = ped.waypoints[ped.target_index]
         behavior.target = core.Target(position=target, position_tolerance=0.05)
+        # Only what is near matters (navground's SocialForce loops over everything in Python).
+        near = self.config.sensing_range
         neighbors = [
             core.Neighbor(position=tuple(pos), radius=radius, velocity=tuple(vel))
             for other, (pos, vel, radius) in zip(self.pedestrians, snapshot, strict=True)
-            if other is not ped
+            if other is not ped and np.hypot(*(pos - ped.position)) < near + radius
         ]
-        if self.config.see_robot:
+        if self.config.see_robot and np.hypot(*(robot_xy - ped.position)) < near + robot_radius:
             neighbors.append(core.Neighbor(position=tuple(robot_xy), radius=robot_radius,
                                            velocity=tuple(robot_velocity)))
         state = behavior.environment_state
         state.neighbors = neighbors
+        if len(self.edges):
+            close = np.flatnonzero(segment_distances(ped.position, self.edges) < near)
+            state.line_obstacles = [self.segments[i] for i in close]
         twist = behavior.compute_cmd(dt, frame=core.Frame.absolute)
         return np.array(twist.velocity[:2], dtype=float)
 

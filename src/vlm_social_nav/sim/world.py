@@ -40,7 +40,6 @@ from vlm_social_nav.sim.pedestrians import (
     Pedestrian,
     PedestrianConfig,
     ScriptedEvent,
-    line_obstacles,
     make_behavior,
 )
 from vlm_social_nav.sim.scenario import PedestrianSpec, Scenario
@@ -129,7 +128,7 @@ class World:
         self._solid_half = np.array([[b.hx, b.hy] for b in solid]).reshape(-1, 2)
         self._solid_cos = np.cos([b.yaw for b in solid])
         self._solid_sin = np.sin([b.yaw for b in solid])
-        self._line_obstacles = line_obstacles([e for b in solid for e in b.edges()])
+        self._edges = [e for b in solid for e in b.edges()]
         self.walls: list[tuple[float, float, float, float]] = [
             tuple(w.segment) for w in scenario.map.walls
         ] + [e for b in solid if b.kind != "wall" for e in b.edges()]
@@ -199,7 +198,7 @@ class World:
         if sc.crowd is not None:
             pedestrians += self._crowd_pedestrians(len(pedestrians), rng)
         self._pedestrians = pedestrians
-        self._crowd = Crowd(pedestrians, self._line_obstacles, self.config.pedestrians)
+        self._crowd = Crowd(pedestrians, self._edges, self.config.pedestrians)
         self.t = 0.0
         self.tick = 0
         self.events = []
