@@ -119,7 +119,7 @@ def test_unreachable_server(frame_file, monkeypatch):
             "--json",
         ],
     )
-    one_line_error(result, "connection_error", f"127.0.0.1:{port}")
+    one_line_error(result, "connection_error: openai:m: cannot connect", f"127.0.0.1:{port}")
 
 
 def test_bad_rules_and_unreadable_image(tmp_path, frame_file):
