@@ -63,7 +63,7 @@ def ask_image(backend: Any, image: Any, prompt: str, velocity: float) -> dict[st
 def print_result(result: dict[str, Any]) -> None:
     from rich.console import Console
 
-    console = Console(highlight=False, soft_wrap=True)
+    console = Console(highlight=False, soft_wrap=True, emoji=False)
     console.rule("prompt")
     console.print(result["prompt"], markup=False)
     console.rule("answer")
