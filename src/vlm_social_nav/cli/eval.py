@@ -1,0 +1,147 @@
+"""`vsn bench` (the Table I benchmark) and `vsn sweep` (VLM latency / wrong-answer sweep)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated, Any
+
+import typer
+
+from vlm_social_nav.cli.app import app, fail
+
+
+def _split(value: str, option: str) -> tuple[str, ...]:
+    items = tuple(v.strip() for v in value.split(",") if v.strip())
+    if not items:
+        fail(f"{option} needs at least one comma-separated value")
+    return items
+
+
+def _floats(value: str, option: str) -> tuple[float, ...]:
+    try:
+        return tuple(float(v) for v in _split(value, option))
+    except ValueError:
+        fail(f"{option}={value!r}: expected comma-separated numbers, e.g. 0,1,2")
+
+
+def _check_names(scenarios: tuple[str, ...], policies: tuple[str, ...] | None) -> None:
+    from vlm_social_nav.policies.base import policy_names
+    from vlm_social_nav.sim.scenario import load_scenario
+
+    for sc in scenarios:
+        try:
+            load_scenario(sc)
+        except (ValueError, FileNotFoundError) as exc:
+            fail(f"--scenarios: {sc!r}: {exc}".splitlines()[0])
+    if policies is not None:
+        allowed = policy_names()
+        for p in policies:
+            if p not in allowed:
+                fail(f"--policies: unknown policy {p!r}; allowed are {allowed}")
+
+
+class _Progress:
+    """A rich progress bar fed by the bench's per-episode callback."""
+
+    def __init__(self, label: str):
+        from rich.progress import (
+            BarColumn,
+            MofNCompleteColumn,
+            Progress,
+            TextColumn,
+            TimeElapsedColumn,
+            TimeRemainingColumn,
+        )
+
+        self.bar = Progress(TextColumn(label), BarColumn(), MofNCompleteColumn(),
+                            TimeElapsedColumn(), TimeRemainingColumn(),
+                            TextColumn("{task.description}"))
+        self.task = None
+
+    def __enter__(self) -> _Progress:
+        self.bar.__enter__()
+        return self
+
+    def __exit__(self, *exc: Any) -> None:
+        self.bar.__exit__(*exc)
+
+    def __call__(self, done: int, total: int, result: dict[str, Any]) -> None:
+        if self.task is None:
+            self.task = self.bar.add_task("", total=total)
+        row = result["row"]
+        self.bar.update(self.task, completed=done,
+                        description=f"{row['scenario']} {row['policy']} seed {row['seed']}: "
+                                    f"{row['outcome']}")
+
+
+@app.command("bench")
+def bench_command(
+    out: Annotated[Path, typer.Option("--out", help="output directory (created if missing)")],
+    scenarios: Annotated[str, typer.Option(
+        "--scenarios", help="comma-separated scenario names or YAML paths")] =
+        "frontal_approach,frontal_gesture,intersection,narrow_doorway",
+    policies: Annotated[str, typer.Option(
+        "--policies", help="comma-separated policies")] = "dwa,bc,vlm_social_nav",
+    runs: Annotated[int, typer.Option("--runs", min=1, help="seeds 0..runs-1 per cell")] = 21,
+    vlm: Annotated[str, typer.Option("--vlm", help="VLM spec for vlm_social_nav")] = "oracle",
+    bc_weights: Annotated[Path | None, typer.Option(
+        "--bc-weights", help="BC weights (.npz/.pt); default: the shipped model")] = None,
+    jobs: Annotated[int, typer.Option("--jobs", min=0, help="processes; 0 = CPU cores")] = 0,
+    video: Annotated[bool, typer.Option(
+        "--video/--no-video", help="one vlm_social_nav video per scenario")] = True,
+    show: Annotated[bool, typer.Option("--print/--no-print", help="print table.md")] = True,
+) -> None:
+    """Run every scenario x policy x seed and write results.json, episodes.csv, table.md,
+    trajectories_<scenario>.png and video_<scenario>.mp4 into OUT (timing in timing.json)."""
+    from vlm_social_nav.eval.bench import BenchConfig, run_bench
+
+    sc, pol = _split(scenarios, "--scenarios"), _split(policies, "--policies")
+    _check_names(sc, pol)
+    if bc_weights is not None and not bc_weights.is_file():
+        fail(f"--bc-weights {bc_weights}: no such file")
+    config = BenchConfig(scenarios=sc, policies=pol, runs=runs, vlm=vlm, jobs=jobs,
+                         bc_weights=str(bc_weights) if bc_weights else None, video=video)
+    try:
+        with _Progress("bench") as progress:
+            run_bench(config, out, progress)
+    except ValueError as exc:
+        fail(str(exc).splitlines()[0])
+    if show:
+        typer.echo((out / "table.md").read_text())
+    typer.echo(f"wrote {out}/results.json, episodes.csv, table.md, trajectories_*.png"
+               + (", video_*.mp4" if video and "vlm_social_nav" in pol else ""))
+
+
+@app.command("sweep")
+def sweep_command(
+    out: Annotated[Path, typer.Option("--out", help="output directory (created if missing)")],
+    scenarios: Annotated[str, typer.Option("--scenarios", help="comma-separated scenarios")] =
+        "frontal_approach,frontal_gesture,intersection,narrow_doorway",
+    latencies: Annotated[str, typer.Option(
+        "--latencies", help="VLM latencies [s], comma-separated")] = "0,1,2,3,5",
+    wrong_rates: Annotated[str, typer.Option(
+        "--wrong-rates", help="wrong-answer rates in [0, 1], comma-separated")] = "0,0.1,0.3",
+    runs: Annotated[int, typer.Option("--runs", min=1, help="seeds per cell and scenario")] = 10,
+    vlm: Annotated[str, typer.Option("--vlm", help="the VLM spec the faults wrap")] = "oracle",
+    jobs: Annotated[int, typer.Option("--jobs", min=0, help="processes; 0 = CPU cores")] = 0,
+) -> None:
+    """vlm_social_nav's success and collision versus VLM latency and wrong-answer rate:
+    OUT/sweep.json, sweep.csv, sweep.md, sweep.png."""
+    from vlm_social_nav.eval.sweep import SweepConfig, run_sweep
+
+    sc = _split(scenarios, "--scenarios")
+    _check_names(sc, None)
+    lat, rates = _floats(latencies, "--latencies"), _floats(wrong_rates, "--wrong-rates")
+    if any(v < 0 for v in lat):
+        fail(f"--latencies={latencies!r}: latencies must be >= 0")
+    if any(not 0 <= r <= 1 for r in rates):
+        fail(f"--wrong-rates={wrong_rates!r}: rates must be in [0, 1]")
+    config = SweepConfig(scenarios=sc, latencies=lat, wrong_rates=rates, runs=runs,
+                         inner=vlm, jobs=jobs)
+    try:
+        with _Progress("sweep") as progress:
+            run_sweep(config, out, progress)
+    except ValueError as exc:
+        fail(str(exc).splitlines()[0])
+    typer.echo((out / "sweep.md").read_text())
+    typer.echo(f"wrote {out}/sweep.json, sweep.csv, sweep.md, sweep.png")

@@ -1,0 +1,264 @@
+"""The Table I benchmark (`vsn bench`): every scenario x policy x seed, in parallel processes.
+
+    for scenario in scenarios, policy in policies, seed in 0..runs-1:
+        record = run_episode(scenario, fresh policy, seed)     # in a worker process
+        row = metrics + questionnaire proxy of the record
+    results.json, episodes.csv, table.md, trajectories_<scenario>.png, video_<scenario>.mp4
+
+Each episode gets a freshly built policy, so an episode is a pure function of (scenario,
+policy options, seed) whatever the number of worker processes or the order they run in, and
+a rerun gives the same results.json byte for byte. Wall-clock timing goes to timing.json.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+import os
+import time
+from collections.abc import Callable, Sequence
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from multiprocessing import get_context
+from pathlib import Path
+from typing import Any
+
+from pydantic import BaseModel, ConfigDict, Field
+
+from vlm_social_nav.eval import metrics as m
+from vlm_social_nav.eval import questionnaire as q
+
+SCENARIOS = ("frontal_approach", "frontal_gesture", "intersection", "narrow_doorway")
+POLICIES = ("dwa", "bc", "vlm_social_nav")
+RENDER_ENV = {  # offscreen rendering, no hubs: set in every worker before mujoco is imported
+    "MUJOCO_GL": "egl", "PYOPENGL_PLATFORM": "egl", "HF_HUB_OFFLINE": "1",
+    "TRANSFORMERS_OFFLINE": "1", "YOLO_OFFLINE": "1", "YOLO_AUTOINSTALL": "0",
+}
+
+
+class BenchConfig(BaseModel):
+    """What `vsn bench` runs."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    scenarios: tuple[str, ...] = Field(SCENARIOS, description="scenario names or YAML paths")
+    policies: tuple[str, ...] = Field(POLICIES, description="registered policy names")
+    runs: int = Field(21, ge=1, description="episodes per scenario and policy: seeds 0..runs-1")
+    vlm: str = Field("oracle", description="VLM spec of the vlm_social_nav policy")
+    bc_weights: str | None = Field(None, description="BC weights; None: the shipped model")
+    jobs: int = Field(0, ge=0, description="worker processes; 0 = one per CPU core")
+    video: bool = Field(True, description="one vlm_social_nav video per scenario (seed 0)")
+    metrics: m.MetricsConfig = Field(default_factory=m.MetricsConfig)
+
+
+def policy_options(policy: str, vlm: str, bc_weights: str | None) -> dict[str, Any]:
+    """The make_policy options a bench policy gets."""
+    if policy == "vlm_social_nav":
+        return {"vlm": vlm}
+    if policy == "bc" and bc_weights is not None:
+        return {"bc_weights": bc_weights}
+    return {}
+
+
+# -- the worker side --------------------------------------------------------------------------
+
+
+def _init_worker() -> None:
+    for key, value in RENDER_ENV.items():
+        os.environ.setdefault(key, value)
+    os.environ.setdefault("OMP_NUM_THREADS", "1")
+    os.environ.setdefault("MESA_SHADER_CACHE_DIR", str(Path.home() / ".cache" / "vsn-mesa"))
+
+
+def episode_row(record: Any, config: m.MetricsConfig) -> dict[str, Any]:
+    """The CSV row of one episode: identifiers, every metric, the questionnaire proxy."""
+    row: dict[str, Any] = {"scenario": record.scenario, "policy": record.policy,
+                           "seed": record.seed, "sim_outcome": record.outcome,
+                           "steps": len(record.steps)}
+    row.update(m.compute_metrics(record, config))
+    row.update(q.score_items(record))
+    row["questionnaire_proxy"] = q.questionnaire_score(record)
+    return row
+
+
+def trajectory(record: Any) -> dict[str, Any]:
+    """What the trajectory plot needs: the robot's path and the people's, plus the map."""
+    people: dict[int, list[list[float]]] = {}
+    for s in record.steps:
+        for p in s.pedestrians:
+            people.setdefault(p.id, []).append([p.x, p.y])
+    return {"robot": [[s.x, s.y] for s in record.steps], "people": list(people.values()),
+            "walls": [list(w) for w in record.walls], "doors": record.doors,
+            "start": list(record.start), "goal": list(record.goal),
+            "outcome": None}
+
+
+def run_task(task: dict[str, Any]) -> dict[str, Any]:
+    """One episode in a worker: returns its row and trajectory (and writes a video if asked)."""
+    _init_worker()
+    from vlm_social_nav.eval.runner import run_episode
+    from vlm_social_nav.policies.base import make_policy
+
+    tick = time.perf_counter()
+    policy = make_policy(task["policy"], **task["options"])
+    try:
+        record = run_episode(task["scenario"], policy, task["seed"],
+                             render_video=task.get("video") is not None,
+                             video_path=task.get("video"))
+    finally:
+        policy.close()
+    row = episode_row(record, m.MetricsConfig(**task["metrics"]))
+    path = trajectory(record)
+    path["outcome"] = row["outcome"]
+    return {"row": row, "trajectory": path, "wall_s": time.perf_counter() - tick,
+            "video": task.get("video")}
+
+
+# -- aggregation ------------------------------------------------------------------------------
+
+
+def _clean(value: Any) -> Any:
+    """NaN -> None (JSON has no NaN), numpy scalars -> Python, rounded to 6 significant."""
+    if isinstance(value, float) or hasattr(value, "dtype"):
+        v = float(value)
+        return None if math.isnan(v) or math.isinf(v) else float(f"{v:.6g}")
+    return value
+
+
+def summarize(rows: Sequence[dict[str, Any]]) -> dict[str, Any]:
+    """One scenario x policy cell of results.json: n, rates in %, every metric's mean."""
+    n = len(rows)
+    out: dict[str, Any] = {"n": n}
+    for label in ("success", "collision", "timeout"):
+        k = sum(int(r[label]) for r in rows)
+        lo, hi = m.wilson_ci(k, n)
+        out[f"{label}_rate"] = _clean(100.0 * k / n if n else math.nan)
+        out[f"{label}_rate_ci95"] = [_clean(100 * lo), _clean(100 * hi)]
+    for name in (*m.NUMERIC_METRICS, "questionnaire_proxy"):
+        if name in ("success", "collision", "timeout"):
+            continue
+        mean, lo, hi = m.mean_ci([r[name] for r in rows])
+        out[name] = _clean(mean)
+        out[f"{name}_ci95"] = [_clean(lo), _clean(hi)]
+    return out
+
+
+def aggregate(rows: Sequence[dict[str, Any]], config: BenchConfig) -> dict[str, Any]:
+    """results.json: {"scenarios": {SCENARIO: {POLICY: summary}}, "config": ...}."""
+    scenarios: dict[str, dict[str, Any]] = {}
+    for sc in config.scenarios:
+        name = Path(sc).stem if sc.endswith((".yaml", ".yml")) else sc
+        scenarios[name] = {}
+        for pol in config.policies:
+            cell = [r for r in rows if r["scenario"] == name and r["policy"] == pol]
+            cell.sort(key=lambda r: r["seed"])
+            scenarios[name][pol] = summarize(cell)
+    return {
+        "scenarios": scenarios,
+        "config": {"scenarios": list(config.scenarios), "policies": list(config.policies),
+                   "runs": config.runs, "seeds": [0, config.runs - 1], "vlm": config.vlm,
+                   "bc_weights": config.bc_weights or "shipped default",
+                   "metrics": config.metrics.model_dump()},
+        "questionnaire": q.LABEL,
+    }
+
+
+def write_csv(rows: Sequence[dict[str, Any]], path: Path) -> None:
+    """episodes.csv, one row per episode in (scenario, policy, seed) order, atomically."""
+    keys: list[str] = []
+    for r in rows:
+        keys += [k for k in r if k not in keys]
+    order = sorted(rows, key=lambda r: (r["scenario"], r["policy"], r["seed"]))
+    tmp = path.with_name(f".{path.name}.partial")
+    with tmp.open("w", newline="") as f:
+        writer = csv.DictWriter(f, fieldnames=keys)
+        writer.writeheader()
+        for r in order:
+            writer.writerow({k: ("" if _clean(r.get(k)) is None else _clean(r.get(k)))
+                             for k in keys})
+    tmp.replace(path)
+
+
+def write_json(data: Any, path: Path) -> None:
+    tmp = path.with_name(f".{path.name}.partial")
+    tmp.write_text(json.dumps(data, indent=1, sort_keys=True) + "\n")
+    tmp.replace(path)
+
+
+# -- the driver -------------------------------------------------------------------------------
+
+
+def make_tasks(config: BenchConfig, out: Path) -> list[dict[str, Any]]:
+    """One task per episode, plus (config.video) one video episode per scenario."""
+    tasks = []
+    for sc in config.scenarios:
+        for pol in config.policies:
+            opts = policy_options(pol, config.vlm, config.bc_weights)
+            for seed in range(config.runs):
+                tasks.append({"scenario": sc, "policy": pol, "seed": seed, "options": opts,
+                              "metrics": config.metrics.model_dump()})
+    if config.video and "vlm_social_nav" in config.policies:
+        for sc in config.scenarios:
+            name = Path(sc).stem
+            tasks.append({"scenario": sc, "policy": "vlm_social_nav", "seed": 0,
+                          "options": policy_options("vlm_social_nav", config.vlm, None),
+                          "metrics": config.metrics.model_dump(),
+                          "video": str(out / f"video_{name}.mp4")})
+    return tasks
+
+
+def run_tasks(
+    tasks: Sequence[dict[str, Any]], jobs: int,
+    progress: Callable[[int, int, dict[str, Any]], None] | None = None,
+) -> list[dict[str, Any]]:
+    """Run tasks in `jobs` spawned processes (1: in this process); results in task order."""
+    results: list[dict[str, Any] | None] = [None] * len(tasks)
+    # the video tasks are the slowest: start them first so they do not finish last
+    order = sorted(range(len(tasks)), key=lambda i: tasks[i].get("video") is None)
+    if jobs <= 1:
+        for done, i in enumerate(order, 1):
+            results[i] = run_task(tasks[i])
+            if progress is not None:
+                progress(done, len(tasks), results[i])
+        return results  # type: ignore[return-value]
+    with ProcessPoolExecutor(max_workers=jobs, mp_context=get_context("spawn"),
+                             initializer=_init_worker) as pool:
+        futures = {pool.submit(run_task, tasks[i]): i for i in order}
+        for done, future in enumerate(as_completed(futures), 1):
+            i = futures[future]
+            results[i] = future.result()
+            if progress is not None:
+                progress(done, len(tasks), results[i])
+    return results  # type: ignore[return-value]
+
+
+def run_bench(
+    config: BenchConfig, out: str | Path,
+    progress: Callable[[int, int, dict[str, Any]], None] | None = None,
+) -> dict[str, Any]:
+    """Run the benchmark and write every output file into `out`; returns results.json's data."""
+    from vlm_social_nav.eval import report
+
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    jobs = config.jobs or os.cpu_count() or 1
+    tasks = make_tasks(config, out)
+    wall = time.perf_counter()
+    done = run_tasks(tasks, jobs, progress)
+    episodes = [d for d, t in zip(done, tasks, strict=True) if t.get("video") is None]
+    rows = [d["row"] for d in episodes]
+    results = aggregate(rows, config)
+    write_json(results, out / "results.json")
+    write_csv(rows, out / "episodes.csv")
+    report.write_table(results, out / "table.md")
+    for sc in results["scenarios"]:
+        paths = {pol: [d["trajectory"] for d in episodes
+                       if d["row"]["scenario"] == sc and d["row"]["policy"] == pol]
+                 for pol in config.policies}
+        report.plot_trajectories(sc, paths, out / f"trajectories_{sc}.png")
+    timing = {"wall_s": round(time.perf_counter() - wall, 2), "jobs": jobs,
+              "episodes": len(episodes), "videos": len(tasks) - len(episodes),
+              "episode_wall_s_sum": round(sum(d["wall_s"] for d in episodes), 2),
+              "cpu_count": os.cpu_count()}
+    write_json(timing, out / "timing.json")
+    return results

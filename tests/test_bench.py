@@ -1,0 +1,65 @@
+"""The benchmark on 2 runs: every output file with the documented keys, and a rerun (with a
+different number of worker processes) gives an identical results.json."""
+
+from __future__ import annotations
+
+import csv
+import json
+
+import pytest
+
+from vlm_social_nav.eval import metrics as m
+from vlm_social_nav.eval.bench import BenchConfig, run_bench
+from vlm_social_nav.eval.report import table_markdown
+
+pytestmark = pytest.mark.slow
+SCENARIOS = ("frontal_gesture", "narrow_doorway")
+POLICIES = ("dwa", "bc", "vlm_social_nav")
+
+
+@pytest.fixture(scope="module")
+def first_run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("bench")
+    config = BenchConfig(scenarios=SCENARIOS, policies=POLICIES, runs=2, jobs=2, video=True)
+    run_bench(config, out)
+    return out
+
+
+def test_every_file_with_its_keys(first_run):
+    out = first_run
+    results = json.loads((out / "results.json").read_text())
+    assert set(results["scenarios"]) == set(SCENARIOS)
+    for sc in SCENARIOS:
+        assert set(results["scenarios"][sc]) == set(POLICIES)
+        for pol in POLICIES:
+            cell = results["scenarios"][sc][pol]
+            assert cell["n"] == 2
+            for key in ("success_rate", "collision_rate", "timeout_rate"):
+                assert cell[key] in (0.0, 50.0, 100.0)
+            for name in m.NUMERIC_METRICS:
+                if name not in ("success", "collision", "timeout"):
+                    assert name in cell and f"{name}_ci95" in cell
+            assert "questionnaire_proxy" in cell
+    with (out / "episodes.csv").open() as f:
+        rows = list(csv.DictReader(f))
+    assert len(rows) == len(SCENARIOS) * len(POLICIES) * 2
+    assert {"scenario", "policy", "seed", "outcome", "questionnaire_proxy",
+            *m.NUMERIC_METRICS} <= set(rows[0])
+    table = (out / "table.md").read_text()
+    assert "paper, real robot" in table and "PROXY" in table
+    assert "38.10 / 42.86" in (table_markdown({
+        "scenarios": {"frontal_approach": {}}, "config": {
+            "policies": ["bc"], "runs": 2, "vlm": "oracle"}}))
+    for sc in SCENARIOS:
+        assert (out / f"trajectories_{sc}.png").stat().st_size > 1000
+        assert (out / f"video_{sc}.mp4").stat().st_size > 1000
+    timing = json.loads((out / "timing.json").read_text())
+    assert timing["episodes"] == 12 and timing["videos"] == 2
+    assert not list(out.glob(".*partial*"))
+
+
+def test_rerun_gives_identical_results(first_run, tmp_path):
+    config = BenchConfig(scenarios=SCENARIOS, policies=POLICIES, runs=2, jobs=1, video=False)
+    run_bench(config, tmp_path)
+    assert (tmp_path / "results.json").read_bytes() == (first_run / "results.json").read_bytes()
+    assert (tmp_path / "episodes.csv").read_bytes() == (first_run / "episodes.csv").read_bytes()
