@@ -41,7 +41,7 @@ class FootageConfig(BaseModel):
     model_config = ConfigDict(extra="forbid")
 
     every_s: float = Field(0.5, ge=0, description="video time between processed frames [s]; 0: all")
-    ego_v: float = Field(0.3, description="assumed linear velocity for the prompt [m/s]")
+    ego_v: float = Field(0.28, description="assumed linear velocity for the prompt [m/s]")
     ego_w: float = Field(0.0, description="assumed angular velocity for the prompt [rad/s]")
     advisor: AdvisorConfig = Field(default_factory=AdvisorConfig, description="gating, timing")
 
