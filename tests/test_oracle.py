@@ -31,6 +31,7 @@ KEEP = ("straight", "constant")
 STOP = ("straight", "stop")
 RIGHT_SLOW = ("right", "slow down")
 LEFT_SLOW = ("left", "slow down")
+STRAIGHT_SLOW = ("straight", "slow down")
 DOOR = DoorState(2.5, 0.0, 0.9)
 
 RULE_TABLE = [
@@ -43,9 +44,10 @@ RULE_TABLE = [
     ("behind the robot", scene(person(-3.0, 0.0, vx=1.0)), KEEP, "default"),
     ("gesture ahead", scene(person(3.0, 0.0, vx=-0.5, gesturing=True)), STOP, "gesture"),
     ("gesture behind is unseen", scene(person(-2.0, 0.0, gesturing=True)), KEEP, "default"),
-    ("crossing to the left", scene(person(3.0, -1.5, vy=1.0)), RIGHT_SLOW, "crossing"),
-    ("crossing to the right", scene(person(3.0, 1.5, vy=-1.0)), LEFT_SLOW, "crossing"),
-    ("crossing close: stop", scene(person(1.0, -0.3, vy=1.0)), STOP, "crossing"),
+    ("about to cross", scene(person(3.0, -1.5, vy=1.0)), STRAIGHT_SLOW, "crossing"),
+    ("crossing to the left", scene(person(3.0, -0.5, vy=1.0)), RIGHT_SLOW, "crossing"),
+    ("crossing to the right", scene(person(3.0, 0.5, vy=-1.0)), LEFT_SLOW, "crossing"),
+    ("crossing close: stop", scene(person(1.5, -0.3, vy=1.0)), STOP, "crossing"),
     ("crossed and leaving", scene(person(3.0, 2.0, vy=1.0)), KEEP, "default"),
     ("person in the doorway", scene(person(3.0, 0.0), doors=[DOOR]), STOP, "doorway"),
     ("heading for the door", scene(person(5.0, 0.0, vx=-1.0), doors=[DOOR]), STOP, "doorway"),
@@ -72,7 +74,7 @@ def test_left_hand_mirrors_the_keep_side_rule_only():
         "left", "slow down"
     )
     # Passing behind a crossing person is physics, not etiquette: not mirrored.
-    assert oracle_behavior(scene(person(3.0, -1.5, vy=1.0)), left)[0] == Behavior(
+    assert oracle_behavior(scene(person(3.0, -0.5, vy=1.0)), left)[0] == Behavior(
         "right", "slow down"
     )
 

@@ -16,10 +16,12 @@ only people the camera would see count, see `OracleConfig.view_half_angle_deg`):
    person's constant-velocity path over `door_horizon_s` comes within `door_person_radius` of
    the gap's centre) -> "Move straight with stop" (wait outside, let the person through).
 3. `crossing`: a person ahead within `crossing_range`, walking mostly sideways
-   (|vy| >= `crossing_min_speed` and |vy| >= `crossing_ratio` * |vx|) and on the robot's path or
-   walking toward it -> pass behind the person: "Move right with slow down" when the person
-   walks to the robot's left (vy > 0), "Move left with slow down" when to the right; closer than
-   `crossing_stop_distance`: "Move straight with stop".
+   (|vy| >= `crossing_min_speed` and |vy| >= `crossing_ratio` * |vx|), on the robot's path
+   (|y| <= `path_half_width`) or walking toward it. The nearest such person decides: closer
+   than `crossing_stop_distance` -> "Move straight with stop"; not on the path yet -> "Move
+   straight with slow down" (let the person cross first); on the path -> pass behind the
+   person: "Move right with slow down" when the person walks to the robot's left (vy > 0),
+   "Move left with slow down" when to the right.
 4. `approach`: a person ahead within `approach_range`, within `path_half_width` of the robot's
    path, coming toward the robot faster than `approach_min_speed`
    -> "Move right with slow down" (keep right), "Move left with slow down" with the
@@ -59,7 +61,7 @@ class OracleConfig(BaseModel):
         description="etiquette rule set, 'right-hand' or 'left-hand' (mirrors the keep-side rule)",
     )
     view_half_angle_deg: float = Field(
-        60.0, gt=0, le=180, description="half field of view in which people count [deg]"
+        80.0, gt=0, le=180, description="half field of view in which people count [deg]"
     )
     gesture_range: float = Field(
         8.0, gt=0, description="distance up to which a stop gesture is obeyed [m]"
@@ -83,7 +85,7 @@ class OracleConfig(BaseModel):
         1.0, ge=0, description="|vy| must be at least this times |vx| to count as crossing [-]"
     )
     crossing_stop_distance: float = Field(
-        1.5, ge=0, description="closer than this to a crossing person: stop [m]"
+        2.0, ge=0, description="closer than this to a crossing person: stop [m]"
     )
     approach_range: float = Field(
         6.0, gt=0, description="distance up to which an approaching person is considered [m]"
@@ -154,7 +156,9 @@ def _crossing(scene: SceneDescription, config: OracleConfig) -> Behavior | None:
     nearest = min(crossing, key=lambda p: math.hypot(p.x, p.y))
     if math.hypot(nearest.x, nearest.y) < config.crossing_stop_distance:
         return Behavior("straight", "stop")
-    # Behind the person is where it comes from: walking to our left, its back is to our right.
+    if abs(nearest.y) > config.path_half_width:
+        return Behavior("straight", "slow down")  # not on our path yet: let it cross first
+    # On our path: pass behind it, on the side it comes from (walking left: its back is right).
     return Behavior("right" if nearest.vy > 0.0 else "left", "slow down")
 
 
