@@ -58,6 +58,34 @@ def room_points(config: DemoConfig) -> np.ndarray:
     return np.concatenate(walls + pillars, axis=0)
 
 
+def lidar_points(
+    state: RobotState, config: DemoConfig, beams: int = 360, max_range: float = 8.0
+) -> np.ndarray:
+    """(M, 2) world-frame hits of a planar lidar with `beams` rays in the demo room.
+
+    Exact ray casting against the room's walls and round pillars; beams without a hit
+    within `max_range` [m] are dropped (like LaserScan.points()).
+    """
+    width, depth = config.room
+    a = state.theta + np.linspace(-math.pi, math.pi, beams, endpoint=False)
+    c, s = np.cos(a), np.sin(a)
+    with np.errstate(divide="ignore"):
+        tx = np.where(c > 0, (width - state.x) / c, np.where(c < 0, -state.x / c, np.inf))
+        ty = np.where(s > 0, (depth - state.y) / s, np.where(s < 0, -state.y / s, np.inf))
+    t = np.minimum(tx, ty)
+    if config.pillars:
+        centres = np.asarray(config.pillars, dtype=float)  # (P, 2)
+        ox = state.x - centres[:, 0:1]  # (P, 1)
+        oy = state.y - centres[:, 1:2]
+        b = ox * c + oy * s  # (P, beams)
+        disc = b * b - (ox * ox + oy * oy - config.pillar_radius**2)
+        hit = -b - np.sqrt(np.maximum(disc, 0.0))
+        hit = np.where((disc >= 0) & (hit > 0), hit, np.inf)
+        t = np.minimum(t, hit.min(axis=0))
+    keep = t <= max_range
+    return np.stack([state.x + t[keep] * c[keep], state.y + t[keep] * s[keep]], axis=1)
+
+
 def unicycle_step(state: RobotState, command: Command, dt: float) -> RobotState:
     """The state after applying `command` for dt (same discretisation as the rollout)."""
     theta = state.theta + command.w * dt

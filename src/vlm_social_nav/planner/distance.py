@@ -108,18 +108,26 @@ class ObstacleField:
         """`distance_xy` for queries (..., 2)."""
         return self.distance_xy(queries[..., 0], queries[..., 1])
 
-    def distance_xy(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
-        """Distance [m] to the nearest obstacle point, within `error`, capped at cap."""
+    def distance_xy(self, x: np.ndarray, y: np.ndarray, in_box: bool = False) -> np.ndarray:
+        """Distance [m] to the nearest obstacle point, within `error`, capped at cap.
+
+        `in_box=True`: the caller guarantees every query lies in the box (skips the check).
+        """
         shape = np.shape(x)
+        if len(self.points) == 0 or (in_box and self.grid is None):
+            return np.full(shape, self.cap)
         x = np.ravel(x)
         y = np.ravel(y)
-        if len(self.points) == 0:
-            return np.full(shape, self.cap)
         inv = 1.0 / self.resolution
+        columns = self.shape[1]
+        if in_box:
+            i = ((x - self.origin[0]) * inv).astype(np.intp)
+            i *= columns
+            i += ((y - self.origin[1]) * inv).astype(np.intp)
+            return self.grid[i].reshape(shape)
         u = (x - self.origin[0]) * inv
         w = (y - self.origin[1]) * inv
         lo, (hi_u, hi_w) = self.inner_lo, self.inner_hi
-        columns = self.shape[1]
         if u.min() >= lo and u.max() <= hi_u and w.min() >= lo and w.max() <= hi_w:
             if self.grid is None:
                 return np.full(shape, self.cap)

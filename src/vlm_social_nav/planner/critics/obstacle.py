@@ -54,20 +54,19 @@ class ObstacleCritic(Critic):
         heading = trajectories.theta[:, -1:]
         x_c = trajectories.x[:, -1:] + s * np.cos(heading)
         y_c = trajectories.y[:, -1:] + s * np.sin(heading)
-        x = np.concatenate([trajectories.x, x_c], axis=1)
-        y = np.concatenate([trajectories.y, y_c], axis=1)
-        field = ctx.obstacle_field(x, y)
-        base = cfg.limits.radius + cfg.safety_margin
-        threshold = np.concatenate(
-            [
-                np.broadcast_to((base + 0.5 * step)[:, None], (len(x), steps)),
-                np.broadcast_to((base + 0.5 * step_c)[:, None], (len(x), extra)),
-            ],
-            axis=1,
+        field = ctx.obstacle_field(
+            np.array([trajectories.x.min(), trajectories.x.max(), x_c.min(), x_c.max()]),
+            np.array([trajectories.y.min(), trajectories.y.max(), y_c.min(), y_c.max()]),
         )
-        clearance = field.distance_xy(x, y) - threshold  # within field.error of the truth
-        inadmissible = _colliding(clearance, x, y, threshold, steps, field)
-        self.clearance = clearance.min(axis=1)
+        base = cfg.limits.radius + cfg.safety_margin
+        threshold = base + 0.5 * step  # (K,) collision threshold of each rollout sample [m]
+        # clearances, within field.error of the truth until `_colliding` makes them exact
+        clearance = field.distance_xy(trajectories.x, trajectories.y, in_box=True)
+        clearance -= threshold[:, None]
+        clearance_c = field.distance_xy(x_c, y_c, in_box=True)
+        clearance_c -= (base + 0.5 * step_c)[:, None]
+        inadmissible = _colliding(clearance, trajectories.x, trajectories.y, threshold, field)
+        self.clearance = np.minimum(clearance.min(axis=1), clearance_c.min(axis=1))
         cost = np.clip(1.0 - self.clearance / cfg.obstacle_influence, 0.0, 1.0)
 
         if cfg.braking_check:
@@ -101,21 +100,20 @@ def _colliding(
     x: np.ndarray,
     y: np.ndarray,
     threshold: np.ndarray,
-    steps: int,
     field: ObstacleField,
 ) -> np.ndarray:
-    """(K,) True where a sample of the first `steps` has a negative exact clearance.
+    """(K,) True where a rollout sample has a negative exact clearance.
 
     The grid decides where it can; the tree answers only the undecided samples of candidates
-    that are not surely colliding already.
+    that are not surely colliding already. Refined clearances are written back in place.
     """
-    c = clearance[:, :steps]
-    sure = np.any(c < -field.error, axis=1)
-    undecided = (np.abs(c) <= field.error) & ~sure[:, None]
-    colliding = sure.copy()
+    sure = np.any(clearance < -field.error, axis=1)
+    undecided = np.abs(clearance) <= field.error
+    undecided[sure] = False
+    colliding = sure
     if np.any(undecided):
         rows, cols = np.nonzero(undecided)
-        exact = field.exact_xy(x[rows, cols], y[rows, cols]) - threshold[rows, cols]
-        clearance[rows, cols] = exact  # the caller's array: later uses see the exact value
+        exact = field.exact_xy(x[rows, cols], y[rows, cols]) - threshold[rows]
+        clearance[rows, cols] = exact
         colliding[rows[exact < 0.0]] = True
     return colliding
