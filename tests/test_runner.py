@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+from typing import ClassVar
 
 import imageio.v2 as imageio
 import numpy as np
@@ -12,6 +13,7 @@ from vlm_social_nav.eval.record import EpisodeRecord
 from vlm_social_nav.eval.runner import EpisodeRunner, run_episode
 from vlm_social_nav.policies.base import make_policy
 from vlm_social_nav.sim.scenario import load_scenario
+from vlm_social_nav.vlm.base import VLMReply, VLMRequest, register_backend
 
 SCENARIOS = ("frontal_approach", "frontal_gesture", "intersection", "narrow_doorway")
 
@@ -126,3 +128,35 @@ def test_bad_arguments():
         run_episode("frontal_approach", "no_such_policy", seed=0)
     with pytest.raises((ValueError, FileNotFoundError)):
         run_episode("no_such_scenario", "dwa", seed=0)
+
+
+class RecordingVLM:
+    """A stand-in for a real VLM: keeps every request, always answers the same."""
+
+    name = "recording"
+    requests: ClassVar[list[VLMRequest]] = []
+
+    def query(self, request: VLMRequest) -> VLMReply:
+        RecordingVLM.requests.append(request)
+        return VLMReply(text="Move straight with stop", latency_s=1.0)
+
+
+register_backend("test_recording")(lambda arg="", **options: RecordingVLM())
+
+
+def test_a_vlm_sees_the_rendered_camera_frame_and_the_paper_prompt():
+    RecordingVLM.requests.clear()
+    record = run_episode(
+        "frontal_gesture", make_policy("vlm_social_nav", vlm="test_recording"), seed=0
+    )
+    assert RecordingVLM.requests, "no query was made"
+    request = RecordingVLM.requests[0]
+    assert request.image is not None and request.image.shape == (240, 320, 3)
+    assert request.image.std() > 5  # a real frame, not blank
+    assert "linear velocity:" in request.prompt and "Move DIRECTION with SPEED" in request.prompt
+    # The answer arrives latency_s = 1.0 s of simulated time after the query started.
+    started = [e["t"] for s in record.steps for e in s.queries if e["event"] == "query_started"]
+    answered = [(e["t"], e["t_start"]) for s in record.steps for e in s.queries
+                if e["event"] == "query_answered"]
+    assert answered and answered[0][1] == started[0]
+    assert answered[0][0] == pytest.approx(started[0] + 1.0)
