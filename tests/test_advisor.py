@@ -279,8 +279,22 @@ def test_thread_mode_with_a_3_s_vlm_on_a_real_clock():
     advisor.close()
 
 
+class FirstCallStalls(GatedVLM):
+    """The first query blocks until released; later ones answer at once."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.calls = 0
+
+    def query(self, request: VLMRequest) -> VLMReply:
+        self.calls += 1
+        if self.calls == 1:
+            return super().query(request)
+        return VLMReply(text="Move straight with stop", latency_s=0.01)
+
+
 def test_thread_mode_timeout_abandons_a_stalled_query():
-    backend = GatedVLM()
+    backend = FirstCallStalls()
     config = AdvisorConfig(query_timeout_s=1.0, failure_backoff_s=0.0, min_interval_s=0.0)
     advisor = SocialAdvisor(backend, config, mode="thread")
     assert advisor.observe(obs_at(0.0), [TALL_PERSON]) is None
@@ -288,10 +302,21 @@ def test_thread_mode_timeout_abandons_a_stalled_query():
     assert advisor.observe(obs_at(1.5), []) is None
     assert advisor.stats()["failures"]["timeout"] == 1
     assert not advisor.stats()["in_flight"]
-    backend.release.set()  # the late answer is ignored
+    # The first query is still stuck; the next one runs on a fresh worker and is answered.
+    advice = None
+    for i in range(500):
+        advice = advisor.observe(obs_at(1.6 + i * 0.01), [TALL_PERSON])
+        if advice is not None:
+            break
+        time.sleep(0.01)
+    assert not backend.finished.is_set()
+    assert advice is not None and advice.behavior == Behavior("straight", "stop")
+    backend.release.set()  # the late answer of the first query is ignored
     assert backend.finished.wait(5.0)
-    assert advisor.observe(obs_at(1.6), []) is None
-    assert advisor.stats()["answered"] == 0
+    time.sleep(0.05)
+    later = advisor.observe(obs_at(advice.issued_at + 0.1), [TALL_PERSON])
+    assert later is not None and later.behavior == Behavior("straight", "stop")
+    assert advisor.stats()["answered"] == 1
     advisor.close()
 
 

@@ -16,12 +16,13 @@ the current `Advice` (or None) at once, whatever the VLM is doing. Per tick, in 
    older than `refresh_after_s`, or the cues changed kind since it was asked.
 5. Return the advice with weight 0.5 ** (age / half_life_s).
 
-Modes. "thread" (robots): each query runs on its own daemon thread and "now" is `obs.t`; a
-query that misses its timeout is abandoned (its late answer is ignored) so a stalled VLM never
-blocks the next one. "simulated" (the simulator, reproducible): the backend is called
-synchronously inside `observe()` at the tick the query starts, with `VLMRequest.simulated`
-set, and its answer is released at the first tick with obs.t >= t_query + reply.latency_s; a
-latency beyond the timeout is a timeout released at t_query + query_timeout_s.
+Modes. "thread" (robots): queries run on a worker thread started ahead of time and "now" is
+`obs.t`; a query that misses its timeout is abandoned (its late answer is ignored) and its
+worker replaced, so a stalled VLM never blocks the next one. "simulated" (the simulator,
+reproducible): the backend is called synchronously inside `observe()` at the tick the query
+starts, with `VLMRequest.simulated` set, and its answer is released at the first tick with
+obs.t >= t_query + reply.latency_s; a latency beyond the timeout is a timeout released at
+t_query + query_timeout_s.
 
 Imports: `vlm_social_nav.types`, the rest of `social`, and the VLM protocol and query log
 (`vlm.base`, `vlm.replay`), which import nothing of `social`.
@@ -31,8 +32,9 @@ from __future__ import annotations
 
 import contextlib
 import math
+import queue
 import threading
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any, Literal
 
@@ -142,6 +144,31 @@ class _Current:
     cues: frozenset[str]
 
 
+class _Worker:
+    """A daemon thread that runs the queries handed to it; handing one over never waits.
+
+    Started once, ahead of the first query (starting a thread waits for it to run). A worker
+    stuck in a query past its timeout is retired: it ends after that query, and a new worker
+    takes the next one, so a stalled VLM never holds up the following queries.
+    """
+
+    def __init__(self, run: Callable[[_Query], None]) -> None:
+        self._inbox: queue.SimpleQueue[_Query | None] = queue.SimpleQueue()
+        self._run = run
+        self._thread = threading.Thread(target=self._loop, name="vsn-vlm-worker", daemon=True)
+        self._thread.start()
+
+    def submit(self, query: _Query) -> None:
+        self._inbox.put(query)
+
+    def retire(self) -> None:
+        self._inbox.put(None)
+
+    def _loop(self) -> None:
+        while (query := self._inbox.get()) is not None:
+            self._run(query)
+
+
 def cue_kinds(detections: Sequence[Detection], config: AdvisorConfig) -> frozenset[str]:
     """The kinds of social cue among the detections (step 1 of the module docstring)."""
     kinds = set()
@@ -185,12 +212,17 @@ class SocialAdvisor:
             if (self.config.log_path)
             else None
         )
+        self._worker: _Worker | None = None
         self.reset()
 
     # -- state -------------------------------------------------------------------------------
     def reset(self) -> None:
         """Forget the advice, the query in flight (abandoned), the statistics and the events."""
         self._log_in_flight()
+        if getattr(self, "_query", None) is not None:
+            self._retire_worker()  # it may be stuck in the abandoned query
+        if self.mode == "thread" and self._worker is None:
+            self._worker = _Worker(self._run_query)
         self._query: _Query | None = None
         self._current: _Current | None = None
         self._last_query_t = -math.inf
@@ -208,6 +240,7 @@ class SocialAdvisor:
         """Flush the query log. A query still in flight is abandoned (and logged as such)."""
         self._log_in_flight()
         self._query = None
+        self._retire_worker()
         if self._log is not None:
             self._log.close()
             self._log = None
@@ -292,9 +325,14 @@ class SocialAdvisor:
             self._run_query(query)
             self._schedule_release(query)
         else:
-            threading.Thread(
-                target=self._run_query, args=(query,), name="vsn-vlm-query", daemon=True
-            ).start()
+            if self._worker is None:  # only after close()
+                self._worker = _Worker(self._run_query)
+            self._worker.submit(query)
+
+    def _retire_worker(self) -> None:
+        if self._worker is not None:
+            self._worker.retire()
+            self._worker = None
 
     def _run_query(self, query: _Query) -> None:
         """Runs on the worker thread (thread mode) or inline (simulated mode)."""
@@ -336,6 +374,8 @@ class SocialAdvisor:
             self._finish(query, t)
         elif t - query.t_start > timeout:
             self._finish_failed(query, t, "timeout", f"no answer within {timeout:g} s")
+            self._retire_worker()
+            self._worker = _Worker(self._run_query)
 
     def _finish(self, query: _Query, t_done: float) -> None:
         if query.error is not None:
