@@ -148,8 +148,13 @@ def _load_textbook_file(path: str) -> Any:
     return module
 
 
-def bench_textbook(states: int, repeats: int, textbook_path: str | None) -> dict[str, Any]:
-    """(b) The textbook problem: the loop and our planner on the same sequence of states."""
+def bench_textbook(
+    states: int, repeats: int, textbook_path: str | None, module: Any = None
+) -> dict[str, Any]:
+    """(b) The textbook problem: the loop and our planner on the same sequence of states.
+
+    `module`: the original file, already imported from `textbook_path` (or None).
+    """
     problem = textbook.TextbookProblem()
     # the states: the textbook loop's own run from its start
     sequence: list[list[float]] = []
@@ -195,8 +200,9 @@ def bench_textbook(states: int, repeats: int, textbook_path: str | None) -> dict
         "target_speedup": TARGET_SPEEDUP,
     }
     speedups = [out["speedup_per_candidate_vs_loop"]]
-    if textbook_path is not None:
+    if module is None and textbook_path is not None:
         module = _load_textbook_file(textbook_path)
+    if module is not None:
         original_ms: list[float] = []
         for s in sequence:
             x = np.array(s, dtype=float)
@@ -262,11 +268,12 @@ def run_benchmark(
     """Everything, as one JSON-able dict."""
     for name in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
         os.environ.setdefault(name, "1")
+    module = _load_textbook_file(textbook_path) if textbook_path is not None else None
     return {
         "benchmark": "vlm_social_nav.planner",
         "machine": machine_info(),
         "default_360_points": bench_default(runs),
-        "textbook_problem": bench_textbook(textbook_states, repeats, textbook_path),
-        "distance_methods": bench_distance(max(5, repeats)),
+        "textbook_problem": bench_textbook(textbook_states, repeats, textbook_path, module),
+        "distance_methods": bench_distance(max(3, min(repeats, 20))),
         "argv": sys.argv[1:],
     }
