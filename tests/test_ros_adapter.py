@@ -123,9 +123,12 @@ def test_goal_reached_stops_until_a_new_goal(adapter: PolicyAdapter) -> None:
     _feed(adapter, 0.2, RobotState(0.5, 2.0, 0.0))  # drifted away: stays stopped
     assert adapter.tick(0.3).command == STOP
     resets = adapter.policy.resets
-    adapter.on_goal((4.0, 2.0))  # a new goal is a new episode
-    assert adapter.policy.resets == resets + 1
+    adapter.on_goal((4.0, 2.0))  # a new goal is a new episode, reset on the tick's thread
+    assert adapter.policy.resets == resets
     assert adapter.tick(0.3).reason == "policy"
+    assert adapter.policy.resets == resets + 1
+    adapter.tick(0.35)
+    assert adapter.policy.resets == resets + 1
 
 
 def test_failing_or_non_finite_policy_means_stop(adapter: PolicyAdapter) -> None:

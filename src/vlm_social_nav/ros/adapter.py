@@ -75,6 +75,7 @@ class PolicyAdapter:
         self._truth: _Stamped | None = None  # (scene, RelayedTruth)
         self._goal: tuple[float, float] | None = None
         self._goal_reached = False
+        self._new_goal = False
         self.last: TickResult | None = None
 
     # -- callbacks (any thread) -----------------------------------------------------------
@@ -99,11 +100,12 @@ class PolicyAdapter:
             self._truth = _Stamped((scene, RelayedTruth(tuple(detections))), t)
 
     def on_goal(self, goal: tuple[float, float]) -> None:
-        """A new goal starts a new episode: the policy's advice and histories are cleared."""
+        """A new goal starts a new episode: the next tick clears the policy's advice and
+        histories (on the tick's thread: only that thread ever touches the policy)."""
         with self._lock:
             self._goal = (float(goal[0]), float(goal[1]))
             self._goal_reached = False
-        self.policy.reset()
+            self._new_goal = True
 
     @property
     def goal(self) -> tuple[float, float] | None:
@@ -114,6 +116,9 @@ class PolicyAdapter:
         with self._lock:
             goal, scan, odom = self._goal, self._scan, self._odom
             image, truth = self._image, self._truth
+            new_goal, self._new_goal = self._new_goal, False
+        if new_goal:
+            self.policy.reset()
         timeout = self.config.sensor_timeout_s
         if goal is None:
             return self._stop("no_goal", now)

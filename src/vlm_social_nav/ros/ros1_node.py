@@ -129,6 +129,13 @@ class Ros1PolicyNode:
         self.adapter.on_odom(convert.state_from_odom(msg), self._now())
 
     def _on_image(self, msg: Any) -> None:
+        if msg.encoding not in convert.IMAGE_ENCODINGS:  # decoding would fail inside a tick
+            self.rospy.logwarn_throttle(
+                10.0,
+                f"camera frames with encoding {msg.encoding!r} dropped: allowed are "
+                f"{sorted(convert.IMAGE_ENCODINGS)}",
+            )
+            return
         self.adapter.on_image(lambda: convert.image_from_msg(msg), self._now())
 
     def _on_truth(self, msg: Any) -> None:

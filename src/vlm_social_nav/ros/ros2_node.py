@@ -121,6 +121,13 @@ def make_node_class() -> type:
             self.adapter.on_odom(convert.state_from_odom(msg), self._now())
 
         def _on_image(self, msg: Any) -> None:
+            if msg.encoding not in convert.IMAGE_ENCODINGS:  # decoding would fail in a tick
+                self.get_logger().warning(
+                    f"camera frames with encoding {msg.encoding!r} dropped: allowed are "
+                    f"{sorted(convert.IMAGE_ENCODINGS)}",
+                    throttle_duration_sec=10.0,
+                )
+                return
             self.adapter.on_image(lambda: convert.image_from_msg(msg), self._now())
 
         def _on_truth(self, msg: Any) -> None:
