@@ -37,6 +37,13 @@ class PedestrianConfig(BaseModel):
     max_accel: float = Field(1.5, gt=0.0, description="walking acceleration limit [m/s^2]")
     turn_rate: float = Field(4.0, gt=0.0, description="how fast the body turns [rad/s]")
     waypoint_tolerance: float = Field(0.4, gt=0.0, description="waypoint reached within [m]")
+    wall_repulsion: float = Field(
+        10.0, ge=0.0, description="SocialForce wall potential strength u_a [m^2/s^2]"
+    )
+    wall_range: float = Field(
+        0.1, gt=0.0, description="SocialForce wall potential range u_r [m] (navground: 0.2, "
+        "which stops people in front of a 0.95 m door)"
+    )
     sensing_range: float = Field(
         4.0, gt=0.0, description="walls and people farther than this are ignored [m]"
     )
@@ -94,6 +101,9 @@ def make_behavior(name: str, radius: float, speed: float, config: PedestrianConf
     behavior.optimal_speed = speed
     behavior.horizon = config.horizon
     behavior.safety_margin = config.safety_margin
+    if name == "SocialForce":
+        behavior.u_a = config.wall_repulsion
+        behavior.u_r = config.wall_range
     return behavior
 
 

@@ -128,7 +128,12 @@ class World:
         self._solid_half = np.array([[b.hx, b.hy] for b in solid]).reshape(-1, 2)
         self._solid_cos = np.cos([b.yaw for b in solid])
         self._solid_sin = np.sin([b.yaw for b in solid])
-        self._edges = [e for b in solid for e in b.edges()]
+        # Pedestrians feel each wall once, as its centre line (navground's SocialForce sums
+        # one potential per segment and ignores the body radius, so a box's four edges and a
+        # door post's would add up to a barrier across a 0.95 m door); boxes by their edges.
+        self._edges = [tuple(w.segment) for w in scenario.map.walls] + [
+            e for b in solid if b.kind == "box" for e in b.edges()
+        ]
         self.walls: list[tuple[float, float, float, float]] = [
             tuple(w.segment) for w in scenario.map.walls
         ] + [e for b in solid if b.kind != "wall" for e in b.edges()]

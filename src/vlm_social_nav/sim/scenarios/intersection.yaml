@@ -1,6 +1,10 @@
 # Intersection (paper, sec. IV): two 3 m wide corridors cross in a 6 x 6 m hall. The robot
-# drives east, the person walks south; their start delay makes them reach the crossing at
-# about the same time. Expected: slow down, stop or pass behind the person.
+# drives east, the person walks south. The start delay puts the person on the robot's path
+# about 0-4 s before the robot gets there (the robot at full speed reaches the crossing after
+# about 10 s; the person needs 5.4-7.2 s plus the delay), so the person crosses in front of
+# the robot, inside the camera's view for the last seconds (on an exact collision course a
+# crossing person stays at a constant bearing of about 55-60 deg, outside a 86 deg camera).
+# Expected: slow down, stop or pass behind the person.
 name: intersection
 description: >-
   Two 3 m wide corridors meet in a 6 x 6 m hall; the robot crosses it west to east while a
@@ -43,7 +47,7 @@ pedestrians:
     waypoints: [[0.0, -7.0]]
     speed: [0.9, 1.2]
     behavior: SocialForce
-    start_delay: [3.0, 5.5]
+    start_delay: [1.0, 3.0]
 randomization:
   robot_start_jitter: [0.2, 0.2, 0.05]
   pedestrian_start_jitter: [0.3, 0.3]
