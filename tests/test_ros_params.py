@@ -125,3 +125,10 @@ def test_ros2_node_and_launch_file_without_rclpy() -> None:
 def test_unknown_parameter_names_are_found() -> None:
     names = ["rate_hz", "planner/alpha", "planner/alpah", "vlm_options/base_url", "topic/scan"]
     assert params.unknown_parameters(names) == ["planner/alpah", "topic/scan"]
+
+
+def test_policy_options_per_policy() -> None:
+    dwa = params.config_from_flat({"policy": "dwa", "planner/gamma": 2.0})
+    assert dwa.policy_options() == {"planner": dwa.planner}
+    bc = params.config_from_flat({"policy": "bc", "extra_policy_options": {"bc_weights": "w"}})
+    assert bc.policy_options() == {"bc_weights": "w"}

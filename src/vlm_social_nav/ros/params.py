@@ -85,6 +85,10 @@ class RosNodeConfig(BaseModel):
     frames: FramesConfig = Field(default_factory=FramesConfig)
     cloud: CloudConfig = Field(default_factory=CloudConfig)
     policy: str = Field("vlm_social_nav", description="policy name (make_policy)")
+    extra_policy_options: dict[str, Any] = Field(
+        default_factory=dict,
+        description="options of any other policy, e.g. {bc_weights: /path/bc.npz} for `bc`",
+    )
     vlm: str = Field("openai:gpt-4o", description="VLM backend spec (make_backend)")
     vlm_options: dict[str, Any] = Field(default_factory=dict, description="backend options")
     detector: str = Field("yolo", description="detector name (make_detector)")
@@ -98,6 +102,8 @@ class RosNodeConfig(BaseModel):
         """Keyword options of `make_policy(self.policy, ...)`; the VLM always off-thread."""
         if self.policy == "dwa":
             return {"planner": self.planner}
+        if self.policy != "vlm_social_nav":
+            return dict(self.extra_policy_options)
         return {
             "vlm": self.vlm,
             "vlm_options": dict(self.vlm_options),

@@ -35,6 +35,7 @@ vlm_social_nav:
       z_min: 0.05
     detector: yolo
     detector_options: '{}'
+    extra_policy_options: '{}'
     frames:
       base: base_footprint
       world: odom
