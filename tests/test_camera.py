@@ -71,6 +71,8 @@ def test_person_pixels_are_where_the_projection_says():
     seg_box = segmentation_box(seg, with_person.person_geoms(0), 1)
     np.testing.assert_allclose(seg_box, projected.box, atol=2.0)
     # the RGB frame differs from the empty room exactly around the person
+    # the segmentation pass leaves the RGB rendering as it was
+    np.testing.assert_array_equal(with_person.render_camera(), frame)
     empty = World(room()).reset(0).image()
     changed = np.any(np.abs(frame.astype(int) - empty.astype(int)) > 30, axis=2)
     rows, cols = np.nonzero(changed)

@@ -242,3 +242,22 @@ def test_stale_observation_cannot_render():
     world.step(Command(0.1, 0.0))
     with pytest.raises(RuntimeError, match="stale observation"):
         obs.image()
+
+
+@pytest.mark.parametrize("behavior", ["SocialForce", "ORCA"])
+def test_a_person_walks_through_the_narrow_door(behavior: str):
+    sc = load_scenario("narrow_doorway")
+    data = sc.model_dump()
+    data["pedestrians"][0]["behavior"] = behavior
+    data["robot"]["start"] = [0.0, -2.0, 0.0]  # out of the way
+    world = World(parse_scenario(data))
+    world.reset(0)
+    xs = []
+    for _ in range(200):
+        world.step(Command(0.0, 0.0))
+        p = world.pedestrians[0]
+        xs.append(p.x)
+        if abs(p.x - 5.0) < 0.1:  # in the door: between the posts
+            assert abs(p.y) < 0.95 / 2 - 0.1
+    assert min(xs) < 2.0  # came through to the robot's room
+    assert any(e["event"] == "arrived" for e in world.events)
