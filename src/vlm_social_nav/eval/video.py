@@ -120,8 +120,12 @@ class EpisodeVideo:
         c = self.config
         self.figure = Figure(figsize=(c.width / 100, c.height / 100), dpi=100)
         self.map_ax = self.figure.add_axes((0.01, 0.02, 0.47, 0.90))
-        self.ego_ax = self.figure.add_axes((0.51, 0.02, 0.48, 0.90))
-        self.title = self.figure.text(0.01, 0.95, title, fontsize=10, family="monospace")
+        self.title = title
+        self.title_text = self.figure.text(0.01, 0.95, title, fontsize=10, family="monospace")
+        # The camera frame is pasted into the pixels (matplotlib's imshow costs ~50 ms a frame):
+        # the right half below the title line.
+        self.ego_region = (c.width // 2 + 10, 30, c.width - c.width // 2 - 20, c.height - 40)
+        self._captions: dict[str, np.ndarray] = {}
 
         ax = self.map_ax
         xmin, xmax, ymin, ymax = map_extent(walls, [goal, start], c.margin)
@@ -144,20 +148,6 @@ class EpisodeVideo:
         self.people_discs: dict[int, Any] = {}
         self.ax_ref = ax
 
-        self.ego_ax.set_xticks([])
-        self.ego_ax.set_yticks([])
-        self.ego_image = None
-        self.caption = self.ego_ax.text(
-            0.02,
-            0.97,
-            "",
-            transform=self.ego_ax.transAxes,
-            va="top",
-            ha="left",
-            fontsize=11,
-            color="white",
-            bbox={"facecolor": "black", "alpha": 0.65, "pad": 3, "lw": 0},
-        )
         self.writer = imageio.get_writer(
             self.tmp, format="FFMPEG", mode="I", fps=c.fps, quality=c.quality, macro_block_size=16
         )
@@ -194,23 +184,34 @@ class EpisodeVideo:
             if pid not in seen:
                 disc.set_visible(False)
 
-        if ego is not None:
-            if self.ego_image is None:
-                self.ego_image = self.ego_ax.imshow(ego, interpolation="nearest")
-            else:
-                self.ego_image.set_data(ego)
-        caption = f'VLM: "{self.answer}"' if self.answer else "VLM: (no answer yet)"
-        self.caption.set_text(f"{caption}\nt = {step.t:5.1f} s   v = {step.v:.2f} m/s")
-
+        self.title_text.set_text(f"{self.title}   t = {step.t:5.1f} s   v = {step.v:.2f} m/s")
         canvas = self.figure.canvas
         if not hasattr(canvas, "buffer_rgba"):
             from matplotlib.backends.backend_agg import FigureCanvasAgg
 
             canvas = FigureCanvasAgg(self.figure)
         canvas.draw()
-        rgba = np.asarray(canvas.buffer_rgba())
-        self.writer.append_data(np.ascontiguousarray(rgba[:, :, :3]))
+        frame = np.array(np.asarray(canvas.buffer_rgba())[:, :, :3])
+        caption = f'VLM: "{self.answer}"' if self.answer else "VLM: (no answer yet)"
+        paste_camera(frame, ego, self.ego_region, self._caption(caption))
+        self.writer.append_data(frame)
         self.frames += 1
+
+    def _caption(self, text: str) -> np.ndarray:
+        """The caption as an RGBA patch (white on translucent black), made once per text."""
+        if text not in self._captions:
+            from matplotlib.backends.backend_agg import FigureCanvasAgg
+            from matplotlib.figure import Figure
+
+            width = self.ego_region[2]
+            figure = Figure(figsize=(width / 100, 0.3), dpi=100)
+            figure.patch.set_alpha(0.0)
+            figure.text(0.01, 0.5, text, va="center", ha="left", fontsize=11, color="white",
+                        bbox={"facecolor": "black", "alpha": 0.65, "pad": 3, "lw": 0})
+            canvas = FigureCanvasAgg(figure)
+            canvas.draw()
+            self._captions[text] = np.array(np.asarray(canvas.buffer_rgba()))
+        return self._captions[text]
 
     def close(self, keep: bool = True) -> None:
         """Finish the file: renamed to `path` when `keep`, removed otherwise."""
@@ -225,6 +226,31 @@ class EpisodeVideo:
 
     def __exit__(self, exc_type: object, exc: object, tb: object) -> None:
         self.close(keep=exc_type is None)
+
+
+def paste_camera(
+    frame: np.ndarray,
+    camera: np.ndarray | None,
+    region: tuple[int, int, int, int],
+    caption: np.ndarray | None = None,
+) -> None:
+    """Scale `camera` (nearest neighbour) into `region` (x, y, w, h [px]) of `frame`, in place,
+    centred, with the RGBA `caption` blended over its top-left corner. No camera: dark gray."""
+    x, y, w, h = region
+    if camera is None:
+        camera = np.full((3, 4, 3), 60, np.uint8)
+    ch, cw = camera.shape[:2]
+    scale = min(w / cw, h / ch)
+    tw, th = max(1, int(cw * scale)), max(1, int(ch * scale))
+    x0, y0 = x + (w - tw) // 2, y + (h - th) // 2
+    rows = (np.arange(th) * ch / th).astype(int)
+    cols = (np.arange(tw) * cw / tw).astype(int)
+    frame[y0 : y0 + th, x0 : x0 + tw] = camera[rows][:, cols, :3]
+    if caption is not None:
+        patch = caption[: th - 8, : tw - 8]
+        alpha = patch[:, :, 3:4].astype(np.float32) / 255.0
+        target = frame[y0 + 4 : y0 + 4 + patch.shape[0], x0 + 4 : x0 + 4 + patch.shape[1]]
+        target[:] = (target * (1.0 - alpha) + patch[:, :, :3] * alpha).astype(np.uint8)
 
 
 def _circle(ax: Any, center: Sequence[float], radius: float, color: str) -> Any:
