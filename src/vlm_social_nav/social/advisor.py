@@ -129,6 +129,7 @@ class _Query:
     error: BaseException | None = None
     release_t: float = math.inf  # simulated mode: when the outcome becomes visible
     image_hash: str | None = None  # for the query log, computed by the worker
+    behavior: Behavior | None = None  # the parsed reply, parsed by the worker
 
 
 @dataclass
@@ -340,6 +341,7 @@ class SocialAdvisor:
             query.image_hash = image_sha256(query.request.image)
         try:
             query.reply = self.backend.query(query.request)
+            query.behavior = parse_answer(query.reply.text)  # off the control thread
         except Exception as exc:  # any backend failure is a failed query, never a crash
             query.error = exc
         query.done.set()
@@ -388,7 +390,7 @@ class SocialAdvisor:
         reply = query.reply
         assert reply is not None
         self._latencies.append(reply.latency_s)
-        behavior = parse_answer(reply.text)
+        behavior = query.behavior
         if behavior is None:
             self._finish_failed(query, t_done, "unparseable", "no single 'Move X with Y' answer")
             return
