@@ -120,10 +120,14 @@ class ObstacleField:
         y = np.ravel(y)
         inv = 1.0 / self.resolution
         columns = self.shape[1]
-        if in_box:
-            i = ((x - self.origin[0]) * inv).astype(np.intp)
+        if in_box:  # in place, int32: fewer and smaller temporaries
+            u = x - self.origin[0]
+            u *= inv
+            i = u.astype(np.int32)
             i *= columns
-            i += ((y - self.origin[1]) * inv).astype(np.intp)
+            np.subtract(y, self.origin[1], out=u)
+            u *= inv
+            i += u.astype(np.int32)
             return self.grid[i].reshape(shape)
         u = (x - self.origin[0]) * inv
         w = (y - self.origin[1]) * inv

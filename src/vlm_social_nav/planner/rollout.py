@@ -73,8 +73,12 @@ def rollout_grid(
     cos_sum = np.cumsum(np.cos(theta_w), axis=1)  # (W, T)
     sin_sum = np.cumsum(np.sin(theta_w), axis=1)
     scale = (v_values * dt)[:, None, None]  # (V, 1, 1)
-    x = (state.x + scale * cos_sum).reshape(n_v * n_w, steps)
-    y = (state.y + scale * sin_sum).reshape(n_v * n_w, steps)
+    x = scale * cos_sum
+    x += state.x
+    y = scale * sin_sum
+    y += state.y
+    x = x.reshape(n_v * n_w, steps)
+    y = y.reshape(n_v * n_w, steps)
     theta = np.broadcast_to(theta_w, (n_v, n_w, steps)).reshape(n_v * n_w, steps)
     vv, ww = np.meshgrid(v_values, w_values, indexing="ij")
     candidates = np.stack([vv.ravel(), ww.ravel()], axis=1)

@@ -21,9 +21,13 @@ class GoalCritic(Critic):
     def score(self, trajectories: Trajectories) -> np.ndarray:
         ctx = self.context
         gx, gy = ctx.goal
+        # in place: fewer large temporaries (their allocation costs as much as the arithmetic)
         dx = trajectories.x - gx
+        dx *= dx
         dy = trajectories.y - gy
-        closest = np.sqrt(np.min(dx * dx + dy * dy, axis=1))  # (K,)
+        dy *= dy
+        dx += dy
+        closest = np.sqrt(dx.min(axis=1))  # (K,)
         d0 = np.hypot(ctx.state.x - gx, ctx.state.y - gy)
         reach = ctx.config.limits.max_speed * ctx.config.steps * ctx.config.dt
         return (closest - d0) / reach

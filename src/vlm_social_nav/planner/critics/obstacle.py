@@ -108,7 +108,8 @@ def _colliding(
     that are not surely colliding already. Refined clearances are written back in place.
     """
     sure = np.any(clearance < -field.error, axis=1)
-    undecided = np.abs(clearance) <= field.error
+    undecided = clearance <= field.error
+    undecided &= clearance >= -field.error
     undecided[sure] = False
     colliding = sure
     if np.any(undecided):
