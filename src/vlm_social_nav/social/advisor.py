@@ -208,11 +208,9 @@ class SocialAdvisor:
         self.limits = limits or RobotLimits()
         self.mode: AdvisorMode = mode
         self._rules = self.config.prompt.rule_lines()
-        self._log = (
-            QueryLog(self.config.log_path, self.config.log_images)
-            if (self.config.log_path)
-            else None
-        )
+        self._log: QueryLog | None = None
+        if self.config.log_path:
+            self._log = QueryLog(self.config.log_path, self.config.log_images)
         self._worker: _Worker | None = None
         self.reset()
 
