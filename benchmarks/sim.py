@@ -32,6 +32,17 @@ SCENARIOS = ("frontal_approach", "frontal_gesture", "intersection", "narrow_door
              "open_crowd")
 
 
+def cpu_model() -> str:
+    try:
+        with open("/proc/cpuinfo") as info:
+            for line in info:
+                if line.startswith("model name"):
+                    return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or platform.machine()
+
+
 def pin_to_one_core() -> tuple[int | None, set[int] | None]:
     """Run on one CPU core (the episode target is per core): (the core, the previous set)."""
     try:
@@ -113,7 +124,7 @@ def main() -> None:
     core, all_cores = pin_to_one_core()
     result = {
         "machine": {
-            "cpu": platform.processor() or platform.machine(),
+            "cpu": cpu_model(),
             "cpus_visible": os.cpu_count(),
             "pinned_core": core,
             "load_avg_1m": os.getloadavg()[0],
