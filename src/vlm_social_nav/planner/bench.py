@@ -40,10 +40,25 @@ def _stats(ms: list[float]) -> dict[str, float]:
     }
 
 
+CPU_MS: list[float] = []  # thread CPU time of every _timed call, in order [ms]
+
+
 def _timed(call: Callable[[], Any]) -> tuple[Any, float]:
+    """(result, wall ms); the call's thread CPU time goes to CPU_MS (robust to a busy machine)."""
+    c0 = time.thread_time()
     t0 = time.perf_counter()
     out = call()
-    return out, (time.perf_counter() - t0) * 1e3
+    elapsed = (time.perf_counter() - t0) * 1e3
+    CPU_MS.append((time.thread_time() - c0) * 1e3)
+    return out, elapsed
+
+
+def _cpu_stats(since: int) -> dict[str, float]:
+    ms = CPU_MS[since:]
+    return {
+        "cpu_median_ms": round(float(np.median(ms)), 4),
+        "cpu_p90_ms": round(float(np.percentile(ms, 90)), 4),
+    }
 
 
 def machine_info() -> dict[str, Any]:
@@ -73,6 +88,7 @@ def bench_default(runs: int, max_steps: int = 400) -> dict[str, Any]:
     ms: list[float] = []
     points_per_plan: list[int] = []
     reached = 0
+    since = len(CPU_MS)
     for run in range(runs):
         rng = np.random.default_rng(run)
         state = RobotState(*room.start[:2], theta=float(rng.uniform(-math.pi, math.pi)))
@@ -95,9 +111,10 @@ def bench_default(runs: int, max_steps: int = 400) -> dict[str, Any]:
         "candidates": cfg.v_samples * cfg.w_samples,
         "rollout_steps": cfg.steps,
         **_stats(ms),
+        **_cpu_stats(since),
         "target_median_ms": TARGET_MEDIAN_MS,
     }
-    out["meets_target"] = out["median_ms"] <= TARGET_MEDIAN_MS
+    out["meets_target"] = max(out["median_ms"], out["cpu_median_ms"]) <= TARGET_MEDIAN_MS
     return out
 
 
@@ -161,6 +178,7 @@ def bench_textbook(
     loop_ms: list[float] = []
     loop_candidates: list[int] = []
     state = list(problem.start)
+    since_loop = len(CPU_MS)
     for _ in range(states):
         sequence.append(state)
         (u, count), elapsed = _timed(lambda s=state: textbook.plan(s, problem))
@@ -168,15 +186,21 @@ def bench_textbook(
         loop_candidates.append(count)
         state = textbook.step_state(state, u[0], u[1], problem.dt)
 
+    loop_cpu = _cpu_stats(since_loop)
+    loop_cpu_ms = np.array(CPU_MS[since_loop:])
     config = textbook_config(problem)
     planner = DWAPlanner(config)
     ours_ms: list[float] = []
+    since = len(CPU_MS)
     for _ in range(repeats):
         for s in sequence:
             robot = RobotState(*s)
             _, elapsed = _timed(lambda r=robot: planner.plan(r, problem.goal, problem.obstacles))
             ours_ms.append(elapsed)
     ours_candidates = config.v_samples * config.w_samples
+    ours_cpu = _cpu_stats(since)
+    loop_cpu_per_candidate = float(np.median(loop_cpu_ms / np.array(loop_candidates))) * 1e3
+    ours_cpu_per_candidate = ours_cpu["cpu_median_ms"] / ours_candidates * 1e3
 
     loop_per_candidate = float(np.median(np.array(loop_ms) / np.array(loop_candidates))) * 1e3
     ours_per_candidate = float(np.median(ours_ms)) / ours_candidates * 1e3
@@ -186,6 +210,7 @@ def bench_textbook(
         "states": states,
         "ours": {
             **_stats(ours_ms),
+            **ours_cpu,
             "candidates": ours_candidates,
             "us_per_candidate": round(ours_per_candidate, 3),
         },
@@ -193,17 +218,22 @@ def bench_textbook(
             "source": "our own pure-Python-loop rendition of the textbook algorithm "
             "(vlm_social_nav.planner.textbook), not the original file",
             **_stats(loop_ms),
+            **loop_cpu,
             "candidates_median": int(np.median(loop_candidates)),
             "us_per_candidate": round(loop_per_candidate, 3),
         },
         "speedup_per_candidate_vs_loop": round(loop_per_candidate / ours_per_candidate, 1),
+        "cpu_speedup_per_candidate_vs_loop": round(
+            loop_cpu_per_candidate / ours_cpu_per_candidate, 1
+        ),
         "target_speedup": TARGET_SPEEDUP,
     }
-    speedups = [out["speedup_per_candidate_vs_loop"]]
+    speedups = [out["speedup_per_candidate_vs_loop"], out["cpu_speedup_per_candidate_vs_loop"]]
     if module is None and textbook_path is not None:
         module = _load_textbook_file(textbook_path)
     if module is not None:
         original_ms: list[float] = []
+        since_original = len(CPU_MS)
         for s in sequence:
             x = np.array(s, dtype=float)
             goal = np.array(problem.goal)
@@ -214,16 +244,27 @@ def bench_textbook(
         original_per_candidate = (
             float(np.median(np.array(original_ms) / np.array(loop_candidates))) * 1e3
         )
+        original_cpu = _cpu_stats(since_original)
+        original_cpu_per_candidate = (
+            float(np.median(np.array(CPU_MS[since_original:]) / np.array(loop_candidates))) * 1e3
+        )
         out["textbook_original"] = {
             "source": f"PythonRobotics dynamic_window_approach.py, local copy at {textbook_path}",
             **_stats(original_ms),
+            **original_cpu,
             "candidates_median": int(np.median(loop_candidates)),
             "us_per_candidate": round(original_per_candidate, 3),
         }
         out["speedup_per_candidate_vs_original"] = round(
             original_per_candidate / ours_per_candidate, 1
         )
-        speedups.append(out["speedup_per_candidate_vs_original"])
+        out["cpu_speedup_per_candidate_vs_original"] = round(
+            original_cpu_per_candidate / ours_cpu_per_candidate, 1
+        )
+        speedups += [
+            out["speedup_per_candidate_vs_original"],
+            out["cpu_speedup_per_candidate_vs_original"],
+        ]
     out["meets_target"] = min(speedups) >= TARGET_SPEEDUP
     return out
 
