@@ -120,7 +120,7 @@ def test_advice_right_with_slow_down_veers_right_and_slows() -> None:
     start = RobotState(0.0, 0.0, 0.0, v=0.5)
     goal = (6.0, 0.0)
     person = disc(3.5, -0.1, 0.25)
-    advice = Advice(v_h=0.5 - 0.25, w_h=-0.3)
+    advice = Advice(v_h=0.5 - 0.15, w_h=-0.3)  # the social scoring module's default tables
     plain = simulate(DWAPlanner(), start, goal, person, 200, 0.15)
     advised = simulate(DWAPlanner(), start, goal, person, 10, 0.15, advice=advice)
     after = simulate(DWAPlanner(), advised.states[-1], goal, person, 200, 0.15)
@@ -128,7 +128,8 @@ def test_advice_right_with_slow_down_veers_right_and_slows() -> None:
     assert not (plain.collided or advised.collided or after.collided)
     assert y_when_passing(plain, 3.5) > 0.2  # plain DWA: left of the person
     assert y_when_passing(after, 3.5) < -0.4  # advised: right of the person
-    assert advised.states[-1].v < 0.3 < plain.states[10].v  # and it slowed down meanwhile
+    # and it slowed down to v_h meanwhile, where plain DWA sped up
+    assert advised.states[-1].v <= advice.v_h + 0.01 and plain.states[10].v > 0.6
     assert advised.states[-1].y < plain.states[10].y  # veering right at once
 
 
