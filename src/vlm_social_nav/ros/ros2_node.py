@@ -50,6 +50,7 @@ def make_node_class() -> type:
     import_rclpy()
     from geometry_msgs.msg import Point, PoseStamped, Twist
     from nav_msgs.msg import Odometry
+    from rcl_interfaces.msg import ParameterDescriptor
     from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
     from rclpy.node import Node
     from rclpy.qos import qos_profile_sensor_data
@@ -95,8 +96,10 @@ def make_node_class() -> type:
             self._closed = False
 
         def _load_config(self) -> RosNodeConfig:
+            # dynamic typing: `rate_hz: 10` (an integer) is as good as 10.0; pydantic validates
+            loose = ParameterDescriptor(dynamic_typing=True)
             for name, default in ros2_parameter_defaults().items():
-                self.declare_parameter(name, default)
+                self.declare_parameter(name, default, loose)
 
             def lookup(name: str, default: Any) -> Any:
                 if not self.has_parameter(name):
