@@ -24,7 +24,17 @@ from typing import Any
 import numpy as np
 import pytest
 
-from ros_messages import Image, LaserScan, MarkerArray, Odometry, PoseStamped, String, Twist
+from ros_messages import (
+    Image,
+    LaserScan,
+    MarkerArray,
+    Odometry,
+    PointCloud2,
+    PointField,
+    PoseStamped,
+    String,
+    Twist,
+)
 from vlm_social_nav.perception.base import register_detector
 from vlm_social_nav.policies.base import make_policy
 from vlm_social_nav.ros import convert
@@ -183,11 +193,13 @@ class StandInPolicy:
 
     def __init__(self) -> None:
         self.last_plan = None
+        self.last_obs: Observation | None = None
 
     def reset(self, seed: int | None = None) -> None:
         pass
 
     def act(self, obs: Observation) -> Command:
+        self.last_obs = obs
         self.last_plan = SimpleNamespace(
             trajectories=np.zeros((3, 4, 3)), best_index=1, admissible=None
         )
@@ -240,6 +252,40 @@ def test_node_drives_on_fresh_data_and_stops_safely(ros_master: dict[str, str]) 
         robot.close()
         node.shutdown()
     wait_for(lambda: cmd.last().linear.x == 0.0, "the zero command at shutdown")
+
+
+def test_node_plans_around_a_flattened_point_cloud(ros_master: dict[str, str]) -> None:
+    topics = TopicsConfig(**{**_topics("c").model_dump(), "cloud": "/c/cloud"})
+    policy = StandInPolicy()
+    node = Ros1PolicyNode(RosNodeConfig(rate_hz=20.0, topics=topics), policy=policy)
+    advice = Inbox(topics.advice, String)
+    robot = FakeRobot(topics, RobotState(1.0, 0.0, 0.0))
+    robot.send_scan = False  # this robot has a 3D lidar only
+    cloud_pub = rospy.Publisher(topics.cloud, PointCloud2, queue_size=1)
+    points = np.array([[2.0, 0.0, 0.5], [0.0, 1.5, 0.3], [3.0, 3.0, 0.01]], np.float32)
+    fields = [PointField(name=c, offset=4 * i, datatype=PointField.FLOAT32, count=1)
+              for i, c in enumerate("xyz")]  # fmt: skip
+    cloud = PointCloud2(height=1, width=3, fields=fields, point_step=12, row_step=36,
+                        data=points.tobytes(), is_dense=True)  # fmt: skip
+    stop = threading.Event()
+
+    def stream() -> None:
+        while not stop.wait(0.05):
+            cloud_pub.publish(cloud)
+
+    thread = threading.Thread(target=stream, daemon=True)
+    thread.start()
+    try:
+        robot.goal((5.0, 0.0))
+        wait_for(lambda: (_advice(advice) or {}).get("reason") == "policy", "driving on clouds")
+        obstacles = sorted(map(tuple, np.round(policy.last_obs.obstacles, 1)))
+        assert obstacles == [(1.0, 1.5), (3.0, 0.0)]  # the floor point is dropped; world frame
+    finally:
+        stop.set()
+        thread.join(timeout=5)
+        cloud_pub.unregister()
+        robot.close()
+        node.shutdown()
 
 
 # -- the VLM runs off the control thread ----------------------------------------------------
