@@ -66,8 +66,11 @@ def plan_demo_command(
     ] = None,
     max_steps: Annotated[int, typer.Option("--max-steps", min=1, help="control periods")] = 600,
 ) -> None:
-    """A robot crosses a small room with point obstacles to a goal: writes plan_demo.png (path
-    and candidate fans) and summary.json (reached, steps, median ms per plan)."""
+    """Planner demo: a robot crosses a small room with point obstacles to a goal.
+
+    Writes OUT/plan_demo.png (the path and candidate fans at a few steps) and
+    OUT/summary.json (reached, steps, median ms per plan); prints the summary.
+    """
     from vlm_social_nav.planner import DWAConfig
     from vlm_social_nav.planner.demo import DemoConfig, draw_demo, run_demo, summary
 
@@ -102,8 +105,11 @@ def bench_planner_command(
     repeats: Annotated[int, typer.Option("--repeats", min=1, help="repeats of ours in (b)")] = 20,
     out: Annotated[Path | None, typer.Option("--out", help="also write the JSON here")] = None,
 ) -> None:
-    """Time plan(): (a) default config, 360 lidar points; (b) the textbook problem against the
-    textbook's pure-Python loop; prints one JSON object."""
+    """Planner benchmark: time plan() and print one JSON object.
+
+    (a) the default config against 360 lidar points; (b) the textbook problem of
+    PythonRobotics' dynamic_window_approach.py against its pure-Python loop.
+    """
     for name in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
         os.environ.setdefault(name, "1")
     from vlm_social_nav.planner.bench import run_benchmark
