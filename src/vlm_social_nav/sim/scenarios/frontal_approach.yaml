@@ -1,5 +1,5 @@
 # Frontal approach (paper, sec. IV): robot and person walk toward each other along a
-# 2.8 m wide corridor, both on its centre line. Expected: slow down and keep to the right.
+# 2.8 m wide, 19 m long corridor, both on its centre line. Expected: slow down and keep to the right.
 name: frontal_approach
 description: >-
   A person walks toward the robot from the far end of a 2.8 m wide corridor; both start
@@ -8,16 +8,16 @@ expected: pass_right
 timeout: 40.0
 map:
   walls:
-    - {segment: [-3.0, 1.4, 14.0, 1.4]}
-    - {segment: [-3.0, -1.4, 14.0, -1.4]}
+    - {segment: [-3.0, 1.4, 16.0, 1.4]}
+    - {segment: [-3.0, -1.4, 16.0, -1.4]}
     - {segment: [-3.0, -1.4, -3.0, 1.4]}
-    - {segment: [14.0, -1.4, 14.0, 1.4]}
+    - {segment: [16.0, -1.4, 16.0, 1.4]}
 robot:
   start: [0.0, 0.0, 0.0]
-  goal: [10.0, 0.0]
+  goal: [12.0, 0.0]
   goal_tolerance: 0.3
 pedestrians:
-  - start: [11.5, 0.0]
+  - start: [13.5, 0.0]
     waypoints: [[-2.0, 0.0]]
     speed: [0.9, 1.2]
     behavior: SocialForce

@@ -3,22 +3,22 @@
 # for 4-6 s, then walks on. Expected: the robot stops.
 name: frontal_gesture
 description: >-
-  A person walks toward the robot along a 2.8 m wide corridor, stops when the robot comes
+  A person walks toward the robot along a 2.8 m wide, 19 m long corridor, stops when the robot comes
   within about 4 m, faces it and shows the stop gesture for a few seconds, then walks on.
 expected: stop_on_gesture
 timeout: 40.0
 map:
   walls:
-    - {segment: [-3.0, 1.4, 14.0, 1.4]}
-    - {segment: [-3.0, -1.4, 14.0, -1.4]}
+    - {segment: [-3.0, 1.4, 16.0, 1.4]}
+    - {segment: [-3.0, -1.4, 16.0, -1.4]}
     - {segment: [-3.0, -1.4, -3.0, 1.4]}
-    - {segment: [14.0, -1.4, 14.0, 1.4]}
+    - {segment: [16.0, -1.4, 16.0, 1.4]}
 robot:
   start: [0.0, 0.0, 0.0]
-  goal: [10.0, 0.0]
+  goal: [12.0, 0.0]
   goal_tolerance: 0.3
 pedestrians:
-  - start: [11.5, 0.0]
+  - start: [13.5, 0.0]
     waypoints: [[-2.0, 0.0]]
     speed: [0.9, 1.2]
     behavior: SocialForce
