@@ -63,8 +63,8 @@ def detect_command(
     every: Annotated[
         float, typer.Option("--every", help="video: one frame every SECONDS (0: every frame)")
     ] = 0.0,
-    imgsz: Annotated[int, typer.Option("--imgsz", help="inference size [px]")] = 640,
-    conf: Annotated[float, typer.Option("--conf", help="least box confidence [0-1]")] = 0.25,
+    imgsz: Annotated[int, typer.Option("--imgsz", help="inference size (px)")] = 640,
+    conf: Annotated[float, typer.Option("--conf", help="least box confidence, 0 to 1")] = 0.25,
     device: Annotated[
         str | None, typer.Option("--device", help="torch device (cpu, cuda:0); default: auto")
     ] = None,

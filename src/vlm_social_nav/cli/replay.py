@@ -44,16 +44,16 @@ def replay_bag_command(
     out: Annotated[
         Path, typer.Option("--out", help="output dir: ticks.jsonl and summary.json")
     ] = Path("out/replay-bag"),
-    dt: Annotated[float, typer.Option("--dt", help="tick period [s]")] = 0.1,
+    dt: Annotated[float, typer.Option("--dt", help="tick period (s)")] = 0.1,
     lookahead: Annotated[
-        float, typer.Option("--lookahead", help="goal = the recorded pose this much later [s]")
+        float, typer.Option("--lookahead", help="goal = the recorded pose this much later (s)")
     ] = 3.0,
     start: Annotated[float, typer.Option("--start", help="skip the bag's first SECONDS")] = 0.0,
     duration: Annotated[
         float | None, typer.Option("--duration", help="replay at most SECONDS")
     ] = None,
     max_ticks: Annotated[int | None, typer.Option("--max-ticks", help="stop after N ticks")] = None,
-    imgsz: Annotated[int, typer.Option("--imgsz", help="YOLO inference size [px]")] = 640,
+    imgsz: Annotated[int, typer.Option("--imgsz", help="YOLO inference size (px)")] = 640,
     device: Annotated[
         str | None, typer.Option("--device", help="torch device (cpu, cuda:0); default: auto")
     ] = None,
