@@ -126,16 +126,38 @@ def test_always_a_valid_behavior(people):
     s = scene(*[person(x, y, vx, vy, g, i) for i, (x, y, vx, vy, g) in enumerate(people)])
     behavior, name = oracle_behavior(s)
     assert isinstance(behavior, Behavior)
-    assert name in {"gesture", "doorway", "crossing", "approach", "resume", "default"}
+    assert name in {
+        "gesture", "doorway", "crossing", "approach", "through_door", "resume", "default"
+    }
 
 
 def test_resume_after_a_stop_when_the_way_is_clear():
     clear = scene(person(4.0, 0.0, vx=1.0))  # walking away: no hazard
     assert oracle_behavior(clear, speed=0.0) == (Behavior("straight", "speed up"), "resume")
-    assert oracle_behavior(clear, speed=0.5) == (Behavior("straight", "constant"), "default")
+    assert oracle_behavior(clear, speed=0.3) == (Behavior("straight", "speed up"), "resume")
+    assert oracle_behavior(clear, speed=0.6) == (Behavior("straight", "constant"), "default")
     assert oracle_behavior(clear, speed=None)[1] == "default"
     gesture = scene(person(3.0, 0.0, gesturing=True))
     assert oracle_behavior(gesture, speed=0.0) == (Behavior("straight", "stop"), "gesture")
+
+
+def test_a_stopped_robot_waits_for_an_approaching_person():
+    coming = scene(person(3.0, 0.3, vx=-1.0))
+    assert oracle_behavior(coming, speed=0.0) == (Behavior("straight", "stop"), "approach")
+    assert oracle_behavior(coming, speed=0.5) == (Behavior("right", "slow down"), "approach")
+
+
+def test_after_waiting_it_lines_up_with_a_free_door():
+    off_left = DoorState(3.0, 1.0, 0.9)  # 18 deg to the left
+    ahead = DoorState(3.0, 0.2, 0.9)  # 4 deg: already lined up
+    assert oracle_behavior(scene(doors=[off_left]), speed=0.0) == (
+        Behavior("left", "speed up"), "through_door")
+    assert oracle_behavior(scene(doors=[DoorState(3.0, -1.0, 0.9)]), speed=0.6) == (
+        Behavior("right", "constant"), "through_door")
+    assert oracle_behavior(scene(doors=[ahead]), speed=0.0) == (
+        Behavior("straight", "speed up"), "resume")
+    busy = scene(person(3.2, 1.0), doors=[off_left])  # someone in the door: wait
+    assert oracle_behavior(busy, speed=0.0) == (Behavior("straight", "stop"), "doorway")
 
 
 def test_reads_the_ego_speed_from_the_papers_prompt():
@@ -144,6 +166,6 @@ def test_reads_the_ego_speed_from_the_papers_prompt():
     assert ego_speed("no ego state here") is None
     backend = make_backend("oracle")
     stopped = backend.query(VLMRequest(prompt=build_prompt(0.0, 0.0), scene=scene()))
-    moving = backend.query(VLMRequest(prompt=build_prompt(0.5, 0.0), scene=scene()))
+    moving = backend.query(VLMRequest(prompt=build_prompt(0.6, 0.0), scene=scene()))
     assert parse_answer(stopped.text) == Behavior("straight", "speed up")
     assert parse_answer(moving.text) == Behavior("straight", "constant")

@@ -160,3 +160,21 @@ def test_a_vlm_sees_the_rendered_camera_frame_and_the_paper_prompt():
                 if e["event"] == "query_answered"]
     assert answered and answered[0][1] == started[0]
     assert answered[0][0] == pytest.approx(started[0] + 1.0)
+
+
+def test_the_oracle_makes_the_robot_let_the_person_through_the_door():
+    def first_time(record, through):
+        return next((s.t for s in record.steps if through(s)), np.inf)
+
+    def robot_through(s):
+        return s.x > 5.0  # the dividing wall is at x = 5 m
+
+    def person_through(s):
+        return s.pedestrians[0].x < 5.0
+
+    dwa = run_episode("narrow_doorway", "dwa", seed=0)
+    social = run_episode("narrow_doorway", "vlm_social_nav", seed=0)
+    assert first_time(dwa, robot_through) < first_time(dwa, person_through)  # DWA goes first
+    assert first_time(social, person_through) < first_time(social, robot_through)  # it waits
+    answers = {e.get("answer") for s in social.steps for e in s.queries}
+    assert "Move straight with stop" in answers

@@ -25,13 +25,20 @@ only people the camera would see count, see `OracleConfig.view_half_angle_deg`):
 4. `approach`: a person ahead within `approach_range`, within `path_half_width` of the robot's
    path, coming toward the robot faster than `approach_min_speed`
    -> "Move right with slow down" (keep right), "Move left with slow down" with the
-   `left-hand` rule set.
-5. `resume`: nothing of the above, and the prompt's ego state says the robot moves slower than
-   `resume_speed` -> "Move straight with speed up". The paper's preferred speed is
+   `left-hand` rule set. When the prompt's ego speed is below `yield_speed` the robot is
+   already yielding: "Move straight with stop" (at v_t = 0, "right with slow down" would only
+   turn it on the spot).
+5. `through_door`: nothing of the above, and a (free) door gap ahead within `door_range` lies
+   more than `door_align_deg` off the heading -> "Move left/right with ..." toward the gap,
+   with "speed up" below `cruise_speed` and "constant" above: after waiting at the door, go
+   through it (with w_h = 0, "straight" would hold a heading that misses the gap).
+6. `resume`: nothing of the above, and the prompt's ego state says the robot moves slower than
+   `cruise_speed` -> "Move straight with speed up". The paper's preferred speed is
    v_h = v_t + delta_s, so at a standstill "constant" would mean "stay stopped" for as long as
-   a cue (a door, a person walking away) stays in view; a careful VLM reading "linear
-   velocity: 0.00" with a clear way ahead says "speed up".
-6. `default`: "Move straight with constant".
+   a cue (a door, a person walking away) stays in view, and "constant" after slowing down
+   would hold the slow speed; a careful VLM reading "linear velocity: 0.00" with a clear way
+   ahead says "speed up".
+7. `default`: "Move straight with constant".
 
 Like a VLM, the oracle reads the ego state from the prompt ("- linear velocity: 0.28", paper
 Fig. 3); the image is replaced by the scene. Velocities in the scene are the people's own
@@ -47,7 +54,7 @@ from typing import Literal
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
-from vlm_social_nav.types import Behavior, PersonState, SceneDescription
+from vlm_social_nav.types import Behavior, DoorState, PersonState, SceneDescription
 from vlm_social_nav.vlm.base import VLMError, VLMReply, VLMRequest, register_backend
 
 
@@ -96,8 +103,14 @@ class OracleConfig(BaseModel):
     approach_min_speed: float = Field(
         0.1, ge=0, description="minimum speed toward the robot of an approaching person [m/s]"
     )
-    resume_speed: float = Field(
-        0.2, ge=0, description="below this ego speed, with no hazard, answer 'speed up' [m/s]"
+    door_align_deg: float = Field(
+        10.0, ge=0, le=180, description="steer to a free door gap further off the heading [deg]"
+    )
+    yield_speed: float = Field(
+        0.2, ge=0, description="below this ego speed the robot is already yielding [m/s]"
+    )
+    cruise_speed: float = Field(
+        0.5, ge=0, description="below this ego speed, with no hazard, answer 'speed up' [m/s]"
     )
     latency_s: float = Field(
         0.0,
@@ -122,14 +135,18 @@ def closest_approach(
     return math.hypot(px + vx * t - qx, py + vy * t - qy)
 
 
-def _gesture(scene: SceneDescription, config: OracleConfig) -> Behavior | None:
+def _gesture(
+    scene: SceneDescription, config: OracleConfig, speed: float | None
+) -> Behavior | None:
     for p in scene.people:
         if p.gesturing and in_view(p, config) and math.hypot(p.x, p.y) <= config.gesture_range:
             return Behavior("straight", "stop")
     return None
 
 
-def _doorway(scene: SceneDescription, config: OracleConfig) -> Behavior | None:
+def _doorway(
+    scene: SceneDescription, config: OracleConfig, speed: float | None
+) -> Behavior | None:
     for door in scene.doors:
         if door.x <= 0.0 or math.hypot(door.x, door.y) > config.door_range:
             continue
@@ -140,7 +157,9 @@ def _doorway(scene: SceneDescription, config: OracleConfig) -> Behavior | None:
     return None
 
 
-def _crossing(scene: SceneDescription, config: OracleConfig) -> Behavior | None:
+def _crossing(
+    scene: SceneDescription, config: OracleConfig, speed: float | None
+) -> Behavior | None:
     crossing = []
     for p in scene.people:
         if not in_view(p, config) or math.hypot(p.x, p.y) > config.crossing_range:
@@ -162,10 +181,14 @@ def _crossing(scene: SceneDescription, config: OracleConfig) -> Behavior | None:
     return Behavior("right" if nearest.vy > 0.0 else "left", "slow down")
 
 
-def _approach(scene: SceneDescription, config: OracleConfig) -> Behavior | None:
+def _approach(
+    scene: SceneDescription, config: OracleConfig, speed: float | None
+) -> Behavior | None:
     for p in scene.people:
         ahead = in_view(p, config) and math.hypot(p.x, p.y) <= config.approach_range
         if ahead and abs(p.y) <= config.path_half_width and -p.vx >= config.approach_min_speed:
+            if speed is not None and speed < config.yield_speed:
+                return Behavior("straight", "stop")  # already yielding: wait, do not spin
             side = "right" if config.rules == "right-hand" else "left"
             return Behavior(side, "slow down")
     return None
@@ -196,12 +219,24 @@ def oracle_behavior(
     """
     config = config or OracleConfig()
     for name, rule in RULES:
-        behavior = rule(scene, config)
+        behavior = rule(scene, config, speed)
         if behavior is not None:
             return behavior, name
-    if speed is not None and speed < config.resume_speed:
+    pace = "speed up" if speed is not None and speed < config.cruise_speed else "constant"
+    door = _door_ahead(scene, config)
+    if door is not None:
+        bearing = math.degrees(math.atan2(door.y, door.x))
+        if abs(bearing) > config.door_align_deg:
+            return Behavior("left" if bearing > 0 else "right", pace), "through_door"
+    if pace == "speed up":
         return Behavior("straight", "speed up"), "resume"
     return Behavior("straight", "constant"), "default"
+
+
+def _door_ahead(scene: SceneDescription, config: OracleConfig) -> DoorState | None:
+    """The nearest door gap ahead within `door_range`, or None."""
+    ahead = [d for d in scene.doors if d.x > 0.0 and math.hypot(d.x, d.y) <= config.door_range]
+    return min(ahead, key=lambda d: math.hypot(d.x, d.y), default=None)
 
 
 class OracleBackend:
