@@ -7,9 +7,13 @@ Like Fox et al.'s dist(v, w) this looks as far whatever the speed, so creeping s
 an obstacle, or turning on the spot, never looks cheaper than turning away from it.
 
 clearance_j = distance(p_j, nearest point) - radius - safety_margin - step_j / 2   [m]
-    (step_j: path length between samples; the path between two samples stays within
-    step / 2 of one of them, so a positive clearance holds for the continuous path)
-C_obst = clip(1 - min_j clearance_j / obstacle_influence, 0, 1)
+    (step_j: path length between rollout samples; the path between two samples stays within
+    step / 2 of one of them, so a positive clearance holds for the continuous path; the
+    continuation, which only prices and never vetoes, goes without that margin)
+C_obst = clip(1 - min_j clearance_j / obstacle_influence, 0, 1) when the whole path is free,
+C_obst = 1 + (1 - free / lookahead_length) in [1, 2] when its continuation runs into an
+    obstacle after `free` metres (Fox et al.'s dist(v, w)): among blocked directions the one
+    that stays free longest is cheapest, which turns a robot facing a wall toward open space.
 
 Inadmissible (inf):
 - colliding: a sample of the horizon's rollout has clearance_j < 0;
@@ -49,25 +53,36 @@ class ObstacleCritic(Critic):
         continuation = np.clip(cfg.lookahead_length - horizon_length, 0.0, to_goal)  # (K,) [m]
         step_c = continuation / extra
 
-        # samples: the rollout (K, T) and its straight continuation (K, extra)
+        # samples: the rollout (K, T) and two straight continuations (K, extra) from its end,
+        # along the end heading and toward the goal
         s = step_c[:, None] * np.arange(1, extra + 1)
+        x_end, y_end = trajectories.x[:, -1:], trajectories.y[:, -1:]
         heading = trajectories.theta[:, -1:]
-        x_c = trajectories.x[:, -1:] + s * np.cos(heading)
-        y_c = trajectories.y[:, -1:] + s * np.sin(heading)
+        bearing = np.arctan2(ctx.goal[1] - y_end, ctx.goal[0] - x_end)
+        x_h, y_h = x_end + s * np.cos(heading), y_end + s * np.sin(heading)
+        x_g, y_g = x_end + s * np.cos(bearing), y_end + s * np.sin(bearing)
         field = ctx.obstacle_field(
-            np.array([trajectories.x.min(), trajectories.x.max(), x_c.min(), x_c.max()]),
-            np.array([trajectories.y.min(), trajectories.y.max(), y_c.min(), y_c.max()]),
-        )
+            np.array([trajectories.x.min(), trajectories.x.max(), x_h.min(), x_h.max(),
+                      x_g.min(), x_g.max()]),
+            np.array([trajectories.y.min(), trajectories.y.max(), y_h.min(), y_h.max(),
+                      y_g.min(), y_g.max()]),
+        )  # fmt: skip
         base = cfg.limits.radius + cfg.safety_margin
         threshold = base + 0.5 * step  # (K,) collision threshold of each rollout sample [m]
         # clearances, within field.error of the truth until `_colliding` makes them exact
         clearance = field.distance_xy(trajectories.x, trajectories.y, in_box=True)
         clearance -= threshold[:, None]
-        clearance_c = field.distance_xy(x_c, y_c, in_box=True)
-        clearance_c -= (base + 0.5 * step_c)[:, None]
         inadmissible = _colliding(clearance, trajectories.x, trajectories.y, threshold, field)
-        self.clearance = np.minimum(clearance.min(axis=1), clearance_c.min(axis=1))
-        cost = np.clip(1.0 - self.clearance / cfg.obstacle_influence, 0.0, 1.0)
+        # the continuations only price, so no sampling margin there
+        clearance_h = field.distance_xy(x_h, y_h, in_box=True) - base
+        clearance_g = field.distance_xy(x_g, y_g, in_box=True) - base
+        along = (horizon_length, step_c, cfg.obstacle_influence, cfg.lookahead_length)
+        ahead = np.minimum(
+            _continuation_cost(clearance_h, *along), _continuation_cost(clearance_g, *along)
+        )
+        rollout_clearance = clearance.min(axis=1)
+        cost = np.maximum(_ramp(rollout_clearance, cfg.obstacle_influence), ahead)
+        self.clearance = np.minimum(rollout_clearance, clearance_h.min(axis=1))
 
         if cfg.braking_check:
             # Within the rollout the collision veto already implies the braking rule; only
@@ -78,6 +93,29 @@ class ObstacleCritic(Critic):
                 free = _free_length(clearance[long_stop], step[long_stop], step_c[long_stop], steps)
                 inadmissible[long_stop] |= stop_distance[long_stop] > free
         return np.where(inadmissible, np.inf, cost)
+
+
+def _ramp(clearance: np.ndarray, influence: float) -> np.ndarray:
+    """clip(1 - clearance / influence, 0, 1): 0 far from everything, 1 at contact."""
+    return np.clip(1.0 - clearance / influence, 0.0, 1.0)
+
+
+def _continuation_cost(
+    clearance: np.ndarray,
+    horizon_length: np.ndarray,
+    step: np.ndarray,
+    influence: float,
+    lookahead: float,
+) -> np.ndarray:
+    """(K,) price of a straight continuation: the clearance ramp if it stays free, else
+    1 + the share of the look-ahead lost before it runs into something (in [1, 2])."""
+    cost = _ramp(clearance.min(axis=1), influence)
+    hit = clearance < 0.0
+    blocked = hit.any(axis=1)
+    if np.any(blocked):
+        free = horizon_length + step * np.argmax(hit, axis=1)
+        cost = np.where(blocked, 1.0 + np.clip(1.0 - free / lookahead, 0.0, 1.0), cost)
+    return cost
 
 
 def _free_length(
