@@ -123,6 +123,8 @@ def textbook_config(problem: textbook.TextbookProblem) -> DWAConfig:
 
     The textbook's to-goal cost is a heading cost (our `heading` critic), its speed cost
     max_speed - v (our `speed` critic's shape away from the goal), its obstacle cost 1 / r.
+    The distance grid's cells scale with the 1 m robot: 0.1 m (collision decisions stay
+    exact, see planner.distance).
     """
     limits = RobotLimits(
         max_speed=problem.max_speed,
@@ -144,6 +146,7 @@ def textbook_config(problem: textbook.TextbookProblem) -> DWAConfig:
         heading_weight=problem.to_goal_gain,
         speed_weight=problem.speed_gain,
         beta=problem.obstacle_gain,
+        grid_resolution=0.1,
     )
 
 
