@@ -159,3 +159,21 @@ def test_configs_as_dicts_and_obstacles_are_used(cues):
 def test_bad_options_are_clear_errors(name, options, match):
     with pytest.raises(ValueError, match=match):
         make_policy(name, **options)
+
+
+def test_thread_mode_never_waits_and_the_advice_arrives(cues):
+    """On a robot: the oracle answers on a worker thread; act() returns meanwhile."""
+    import time
+
+    cues.detections = [Detection("gesture", BOX)]
+    social = make_policy("vlm_social_nav", detector="test_fixed", mode="thread")
+    deadline = time.monotonic() + 10.0
+    t, advice = 0.0, None
+    while advice is None and time.monotonic() < deadline:
+        social.act(observation(t, gesturing()))
+        advice = social.step_info()["advice"]
+        t += 0.1
+        time.sleep(0.01)
+    assert advice is not None and advice["behavior"]["speed"] == "stop"
+    assert social.stats()["mode"] == "thread"
+    social.close()
