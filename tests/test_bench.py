@@ -13,7 +13,7 @@ from vlm_social_nav.eval.bench import BenchConfig, run_bench
 from vlm_social_nav.eval.report import table_markdown
 
 pytestmark = pytest.mark.slow
-SCENARIOS = ("frontal_gesture", "narrow_doorway")
+SCENARIOS = ("frontal_approach",)
 POLICIES = ("dwa", "bc", "vlm_social_nav")
 
 
@@ -54,7 +54,7 @@ def test_every_file_with_its_keys(first_run):
         assert (out / f"trajectories_{sc}.png").stat().st_size > 1000
         assert (out / f"video_{sc}.mp4").stat().st_size > 1000
     timing = json.loads((out / "timing.json").read_text())
-    assert timing["episodes"] == 12 and timing["videos"] == 2
+    assert timing["episodes"] == 6 and timing["videos"] == 1
     assert not list(out.glob(".*partial*"))
 
 

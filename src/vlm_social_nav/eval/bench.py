@@ -48,6 +48,9 @@ class BenchConfig(BaseModel):
     bc_weights: str | None = Field(None, description="BC weights; None: the shipped model")
     jobs: int = Field(0, ge=0, description="worker processes; 0 = one per CPU core")
     video: bool = Field(True, description="one vlm_social_nav video per scenario (seed 0)")
+    video_size: tuple[int, int] = Field(
+        (640, 272), description="video width, height [px] (multiples of 16; smaller is faster)"
+    )
     metrics: m.MetricsConfig = Field(default_factory=m.MetricsConfig)
 
 
@@ -96,15 +99,19 @@ def trajectory(record: Any) -> dict[str, Any]:
 def run_task(task: dict[str, Any]) -> dict[str, Any]:
     """One episode in a worker: returns its row and trajectory (and writes a video if asked)."""
     _init_worker()
-    from vlm_social_nav.eval.runner import run_episode
+    from vlm_social_nav.eval.runner import EpisodeRunner
+    from vlm_social_nav.eval.video import VideoConfig
     from vlm_social_nav.policies.base import make_policy
 
     tick = time.perf_counter()
     policy = make_policy(task["policy"], **task["options"])
+    video = task.get("video")
     try:
-        record = run_episode(task["scenario"], policy, task["seed"],
-                             render_video=task.get("video") is not None,
-                             video_path=task.get("video"))
+        width, height = task.get("video_size", (640, 272))
+        runner = EpisodeRunner(task["scenario"], policy, render_video=video is not None,
+                               video_path=video,
+                               video_config=VideoConfig(width=width, height=height))
+        record = runner.run(task["seed"])
     finally:
         policy.close()
     row = episode_row(record, m.MetricsConfig(**task["metrics"]))
@@ -203,7 +210,8 @@ def make_tasks(config: BenchConfig, out: Path) -> list[dict[str, Any]]:
             tasks.append({"scenario": sc, "policy": "vlm_social_nav", "seed": 0,
                           "options": policy_options("vlm_social_nav", config.vlm, None),
                           "metrics": config.metrics.model_dump(),
-                          "video": str(out / f"video_{name}.mp4")})
+                          "video": str(out / f"video_{name}.mp4"),
+                          "video_size": list(config.video_size)})
     return tasks
 
 

@@ -55,6 +55,12 @@ PROTOCOL = (
     ("vlm_queries", "VLM queries per episode", ""),
     ("advice_latency", "advice latency", "s"),
 )
+# the protocol check that belongs to each of the paper's scenarios (others show all checks)
+PROTOCOL_OF = {
+    "frontal_approach": "kept_right", "frontal_gesture": "kept_right",
+    "intersection": "passed_behind", "narrow_doorway": "yielded_at_door",
+}
+CHECKS = {"kept_right", "passed_behind", "yielded_at_door"}
 
 
 def _fmt(value: float | None, digits: int = 1) -> str:
@@ -133,6 +139,8 @@ def table_markdown(results: dict[str, Any]) -> str:
         lines.append(f"| {_scenario_label(sc)} | paper's user study score (real robot) | "
                      + " | ".join(paper) + " |")
         for key, label, unit in PROTOCOL:
+            if key in CHECKS and sc in PROTOCOL_OF and PROTOCOL_OF[sc] != key:
+                continue
             values = [cells.get(p, {}).get(key) for p in policies]
             if all(v is None for v in values):
                 continue
