@@ -25,8 +25,12 @@ def episode_json(record: EpisodeRecord, tmp_path, name: str) -> bytes:
 
 
 @pytest.mark.parametrize("scenario", SCENARIOS)
-def test_each_scenario_runs_to_an_outcome_with_dwa(scenario):
+def test_each_scenario_runs_to_an_outcome_with_dwa_reproducibly(scenario, tmp_path):
     record = run_episode(scenario, "dwa", seed=0)
+    again = run_episode(scenario, "dwa", seed=0)
+    other = run_episode(scenario, "dwa", seed=1)
+    assert episode_json(record, tmp_path, "a") == episode_json(again, tmp_path, "b")
+    assert episode_json(record, tmp_path, "a") != episode_json(other, tmp_path, "c")
     assert record.outcome in ("success", "collision", "timeout")
     assert record.scenario == scenario and record.policy == "dwa" and record.seed == 0
     last = record.steps[-1]
@@ -66,8 +70,8 @@ def test_the_record_is_complete_and_round_trips(tmp_path):
     )
 
 
-@pytest.mark.parametrize("policy", ["dwa", "vlm_social_nav"])
-def test_same_seed_same_episode_json_different_seeds_differ(policy, tmp_path):
+def test_vlm_social_nav_same_seed_same_episode_json_different_seeds_differ(tmp_path):
+    policy = "vlm_social_nav"
     first = episode_json(run_episode("frontal_gesture", policy, seed=5), tmp_path, "a")
     second = episode_json(run_episode("frontal_gesture", policy, seed=5), tmp_path, "b")
     other = episode_json(run_episode("frontal_gesture", policy, seed=6), tmp_path, "c")
