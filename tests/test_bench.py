@@ -63,3 +63,32 @@ def test_rerun_gives_identical_results(first_run, tmp_path):
     run_bench(config, tmp_path)
     assert (tmp_path / "results.json").read_bytes() == (first_run / "results.json").read_bytes()
     assert (tmp_path / "episodes.csv").read_bytes() == (first_run / "episodes.csv").read_bytes()
+
+
+def test_sweep_writes_its_files(tmp_path):
+    from vlm_social_nav.eval.sweep import SweepConfig, faulty_spec, run_sweep
+
+    config = SweepConfig(scenarios=("frontal_gesture",), latencies=(0.0, 5.0),
+                         wrong_rates=(0.0, 0.3), runs=1, jobs=2)
+    result = run_sweep(config, tmp_path)
+    pooled = [c for c in result["cells"] if c["scenario"] == "all"]
+    assert len(pooled) == 4 and all(c["n"] == 1 for c in pooled)
+    for name in ("sweep.json", "sweep.csv", "sweep.md", "sweep.png"):
+        assert (tmp_path / name).stat().st_size > 100
+    assert result["wrong_answer_kind"] in ("wrong_rate", "nonsense_rate")
+    assert faulty_spec("oracle", 2.0, 0.1, 7, "nonsense_rate") == \
+        "faulty:oracle?latency_s=2&nonsense_rate=0.1&seed=7"
+
+
+def test_cli_rejects_bad_input(tmp_path):
+    from typer.testing import CliRunner
+
+    from vlm_social_nav.cli import app
+
+    runner = CliRunner()
+    bad = runner.invoke(app, ["bench", "--out", str(tmp_path), "--policies", "dwa,nope"])
+    assert bad.exit_code == 2 and "unknown policy 'nope'" in bad.output
+    bad = runner.invoke(app, ["sweep", "--out", str(tmp_path), "--wrong-rates", "0,2"])
+    assert bad.exit_code == 2 and "[0, 1]" in bad.output
+    bad = runner.invoke(app, ["bc", "train", str(tmp_path), "--out", str(tmp_path / "m.txt")])
+    assert bad.exit_code == 2 and ".pt or .npz" in bad.output
