@@ -133,10 +133,18 @@ def test_gesture_and_door_models_by_class_id(tiny_yolo_weights, frames):
         door_classes=["0", 1],  # a name (random models are named "0".."79") and an id
     )
     det = YoloDetector(cfg)
+    calls = []
+    predict = det.person_model.predict
+    det.person_model.predict = lambda *a, **k: calls.append(1) or predict(*a, **k)
     found = det.detect_image(frames[0])
     check_detections(found, frames[0], {"person", "gesture", "door"})
     kinds = {d.kind for d in found}
     assert {"gesture", "door"} <= kinds
+    # one file for three roles: loaded once, run once per frame
+    assert det.person_model is det.gesture_model is det.door_model
+    assert len(calls) == 1
+    n_people = sum(d.kind == "person" for d in found)
+    assert sum(d.kind == "gesture" for d in found) >= n_people  # all 80 classes vs class 0
 
 
 def test_detect_reads_the_observation_image_and_uses_bgr(tiny_yolo_weights, frames):

@@ -103,15 +103,12 @@ def boxes_to_detections(
     ]
 
 
-def _load(yolo_cls: Any, path: Path, role: str, option: str, task: str | None = None) -> Any:
-    model = yolo_cls(str(require_weights(path, role, option)))
-    if task is not None and model.task != task:
-        raise ValueError(f"{option}: {path} is a {model.task!r} model, a {task!r} model is needed")
-    return model
-
-
 class YoloDetector:
-    """People, stop gestures and doors in an RGB frame, from up to four ultralytics models."""
+    """People, stop gestures and doors in an RGB frame, from up to four ultralytics models.
+
+    A weights file named for several roles (e.g. one custom model with person and door
+    classes) is loaded once and run once per frame.
+    """
 
     name = "yolo"
 
@@ -122,35 +119,57 @@ class YoloDetector:
                 "yolo detector: set `weights` (a person detection model, e.g. yolov8m.pt) "
                 "or `pose_weights` (a pose model, e.g. yolov8m-pose.pt)"
             )
-        YOLO = import_yolo()
+        self._yolo = import_yolo()
+        self._loaded: dict[Path, Any] = {}
         self.person_model = self.pose_model = self.gesture_model = self.door_model = None
         if cfg.weights is not None:
-            self.person_model = _load(YOLO, cfg.weights, "YOLO person detection", "weights")
+            self.person_model = self._load(cfg.weights, "YOLO person detection", "weights")
             self.person_ids = resolve_classes(
                 self.person_model.names, cfg.person_classes, "person_classes"
             )
         if cfg.pose_weights is not None:
-            self.pose_model = _load(YOLO, cfg.pose_weights, "YOLO pose", "pose_weights", "pose")
+            self.pose_model = self._load(cfg.pose_weights, "YOLO pose", "pose_weights", "pose")
         if cfg.gesture_weights is not None:
-            self.gesture_model = _load(YOLO, cfg.gesture_weights, "Gesture", "gesture_weights")
+            self.gesture_model = self._load(cfg.gesture_weights, "Gesture", "gesture_weights")
             self.gesture_ids = resolve_classes(
                 self.gesture_model.names, cfg.gesture_classes, "gesture_classes"
             )
         if cfg.door_weights is not None:
-            self.door_model = _load(YOLO, cfg.door_weights, "Door detection", "door_weights")
+            self.door_model = self._load(cfg.door_weights, "Door detection", "door_weights")
             self.door_ids = resolve_classes(self.door_model.names, cfg.door_classes, "door_classes")
 
-    def _predict(self, model: Any, bgr: np.ndarray) -> Any:
-        cfg = self.config
-        return model.predict(
-            bgr,
-            conf=cfg.conf,
-            iou=cfg.iou,
-            imgsz=cfg.imgsz,
-            max_det=cfg.max_det,
-            device=cfg.device,
-            verbose=False,
-        )[0]
+    def _load(self, path: Path, role: str, option: str, task: str | None = None) -> Any:
+        key = require_weights(path, role, option).resolve()
+        if key not in self._loaded:
+            self._loaded[key] = self._yolo(str(key))
+        model = self._loaded[key]
+        if task is not None and model.task != task:
+            raise ValueError(f"{option}: {path} is a {model.task!r} model, not a {task!r} model")
+        return model
+
+    def _predict(self, model: Any, bgr: np.ndarray, cache: dict[int, Any]) -> Any:
+        """One model's result for this frame (`cache`: results already computed this frame)."""
+        if id(model) not in cache:
+            cfg = self.config
+            cache[id(model)] = model.predict(
+                bgr,
+                conf=cfg.conf,
+                iou=cfg.iou,
+                imgsz=cfg.imgsz,
+                max_det=cfg.max_det,
+                device=cfg.device,
+                verbose=False,
+            )[0]
+        return cache[id(model)]
+
+    def _boxes(
+        self, model: Any, class_ids: list[int], kind: DetectionKind, bgr: np.ndarray, cache: dict
+    ) -> list[Detection]:
+        r = self._predict(model, bgr, cache)
+        return boxes_to_detections(
+            r.boxes.xyxy.cpu().numpy(), r.boxes.cls.cpu().numpy(), r.boxes.conf.cpu().numpy(),
+            class_ids, kind,
+        )  # fmt: skip
 
     def detect_image(self, image: np.ndarray) -> list[Detection]:
         """Social cues in an HxWx3 uint8 RGB frame: people, then gestures, then doors."""
@@ -158,32 +177,21 @@ class YoloDetector:
         if img.ndim != 3 or img.shape[2] != 3 or img.dtype != np.uint8:
             raise ValueError(f"image must be HxWx3 uint8 RGB, got {img.shape} {img.dtype}")
         bgr = np.ascontiguousarray(img[:, :, ::-1])
+        cache: dict[int, Any] = {}
         found: list[Detection] = []
         if self.person_model is not None:
-            r = self._predict(self.person_model, bgr)
-            found += boxes_to_detections(
-                r.boxes.xyxy.cpu().numpy(), r.boxes.cls.cpu().numpy(),
-                r.boxes.conf.cpu().numpy(), self.person_ids, "person",
-            )  # fmt: skip
+            found += self._boxes(self.person_model, self.person_ids, "person", bgr, cache)
         if self.pose_model is not None:
-            found += self._pose_detections(bgr)
+            found += self._pose_detections(bgr, cache)
         if self.gesture_model is not None:
-            r = self._predict(self.gesture_model, bgr)
-            found += boxes_to_detections(
-                r.boxes.xyxy.cpu().numpy(), r.boxes.cls.cpu().numpy(),
-                r.boxes.conf.cpu().numpy(), self.gesture_ids, "gesture",
-            )  # fmt: skip
+            found += self._boxes(self.gesture_model, self.gesture_ids, "gesture", bgr, cache)
         if self.door_model is not None:
-            r = self._predict(self.door_model, bgr)
-            found += boxes_to_detections(
-                r.boxes.xyxy.cpu().numpy(), r.boxes.cls.cpu().numpy(),
-                r.boxes.conf.cpu().numpy(), self.door_ids, "door",
-            )  # fmt: skip
+            found += self._boxes(self.door_model, self.door_ids, "door", bgr, cache)
         return found
 
-    def _pose_detections(self, bgr: np.ndarray) -> list[Detection]:
+    def _pose_detections(self, bgr: np.ndarray, cache: dict[int, Any]) -> list[Detection]:
         """Gestures by the keypoint rule (without a gesture model); people without `weights`."""
-        r = self._predict(self.pose_model, bgr)
+        r = self._predict(self.pose_model, bgr, cache)
         xyxy = r.boxes.xyxy.cpu().numpy().reshape(-1, 4)
         conf = r.boxes.conf.cpu().numpy().reshape(-1)
         found = []
