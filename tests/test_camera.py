@@ -93,3 +93,28 @@ def test_tilted_camera_render_and_projection_agree(pitch: float):
     level_centre = (level.box[1] + level.box[3]) / 2
     # looking down moves the person up in the image, looking up moves it down
     assert (centre < level_centre) == (pitch > 0)
+
+
+def test_osmesa_renders_too(tmp_path):
+    """The OSMesa fallback (MUJOCO_GL=osmesa) renders the same scene in a fresh process."""
+    import ctypes.util
+    import os
+    import subprocess
+    import sys
+
+    if ctypes.util.find_library("OSMesa") is None:
+        pytest.skip("libOSMesa is not installed")
+    script = (
+        "from vlm_social_nav.sim.scenario import load_scenario\n"
+        "from vlm_social_nav.sim.world import World\n"
+        "w = World(load_scenario('frontal_approach'))\n"
+        "f = w.reset(0).image()\n"
+        "print(f.shape, round(float(f.std()), 1))\n"
+        "w.close()\n"
+    )
+    env = dict(os.environ, MUJOCO_GL="osmesa", PYOPENGL_PLATFORM="osmesa")
+    done = subprocess.run([sys.executable, "-c", script], env=env, capture_output=True,
+                          text=True, timeout=120, cwd=tmp_path)
+    assert done.returncode == 0, done.stderr[-2000:]
+    shape, std = done.stdout.strip().rsplit(" ", 1)
+    assert shape == "(240, 320, 3)" and float(std) > 10.0

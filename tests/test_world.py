@@ -261,3 +261,23 @@ def test_a_person_walks_through_the_narrow_door(behavior: str):
             assert abs(p.y) < 0.95 / 2 - 0.1
     assert min(xs) < 2.0  # came through to the robot's room
     assert any(e["event"] == "arrived" for e in world.events)
+
+
+def test_people_avoid_each_other_and_wait_on_cue():
+    east = {"start": [-4.0, 0.05], "waypoints": [[4.0, 0.05]], "speed": 1.0}
+    west = {"start": [4.0, -0.05], "waypoints": [[-4.0, -0.05]], "speed": 1.0,
+            "events": [{"action": "wait", "when": {"at_time": 6.0}, "duration": 1.5}]}
+    world = World(room([east, west], start=(0.0, -2.5, 0.0), goal=(1.0, -2.5)))
+    world.reset(0)
+    gaps = []
+    for _ in range(90):
+        world.step(Command(0.0, 0.0))
+        a, b = world.pedestrians
+        gaps.append(math.hypot(a.x - b.x, a.y - b.y))
+    assert min(gaps) > 0.5  # two 0.25 m people never overlap
+    a, b = world.pedestrians
+    assert a.x > 2.0 and b.x < -2.0  # and both got past
+    wait = next(e for e in world.events if e["event"] == "wait")
+    resume = next(e for e in world.events if e["event"] == "resume")
+    assert wait["ped"] == 1 and wait["t"] == pytest.approx(6.0)
+    assert resume["t"] - wait["t"] == pytest.approx(1.5)
