@@ -78,6 +78,20 @@ def test_stops_before_a_wall_it_cannot_pass() -> None:
     assert max(abs(s.v) for s in tail) < 0.1  # it ends up (nearly) standing before the wall
 
 
+@pytest.mark.parametrize("braking_check", [True, False])
+def test_braking_rule_keeps_a_short_horizon_safe(braking_check: bool) -> None:
+    """With a 0.5 s horizon the rollout (0.35 m) is shorter than the stop from 0.7 m/s (0.89 m):
+    only the braking rule sees the wall in time; without it the robot runs into the wall."""
+    obstacles = np.concatenate(
+        [wall(1.4, -0.6, 1.4, 0.6), wall(-3.0, 0.6, 1.4, 0.6), wall(-3.0, -0.6, 1.4, -0.6)]
+    )
+    config = DWAConfig(horizon=0.5, braking_check=braking_check)
+    result = simulate(
+        DWAPlanner(config), RobotState(0.0, 0.0, 0.0, v=0.7), (4.0, 0.0), obstacles, 60, 0.15
+    )
+    assert result.collided is (not braking_check)
+
+
 def test_goes_around_a_point_cluster() -> None:
     obstacles = disc(2.0, 0.0, 0.3)
     config = DWAConfig()

@@ -90,7 +90,8 @@ class ObstacleCritic(Critic):
             stop_distance = step + speed**2 / (2.0 * cfg.limits.max_accel)
             long_stop = np.flatnonzero(stop_distance > horizon_length + 1e-12)
             if len(long_stop):
-                free = _free_length(clearance[long_stop], step[long_stop], step_c[long_stop], steps)
+                path = np.concatenate([clearance[long_stop], clearance_h[long_stop]], axis=1)
+                free = _free_length(path, step[long_stop], step_c[long_stop], steps, field.error)
                 inadmissible[long_stop] |= stop_distance[long_stop] > free
         return np.where(inadmissible, np.inf, cost)
 
@@ -119,9 +120,11 @@ def _continuation_cost(
 
 
 def _free_length(
-    clearance: np.ndarray, step: np.ndarray, step_c: np.ndarray, steps: int
+    clearance: np.ndarray, step: np.ndarray, step_c: np.ndarray, steps: int, error: float
 ) -> np.ndarray:
-    """(k,) path length before the first sample with clearance < 0 (inf if none) [m].
+    """(k,) free path length [m]: up to the sample before the first with clearance < 0, or,
+    when none is hit, the whole path plus the end sample's clearance (less the grid error):
+    a disc of that radius around the end is free, and any rest of the stop lies inside it.
 
     Sample j < steps lies at (j + 1) * step on the rollout, sample j >= steps at
     steps * step + (j - steps + 1) * step_c on the continuation.
@@ -130,7 +133,9 @@ def _free_length(
     first = np.argmax(hit, axis=1)
     on_rollout = first < steps
     before = np.where(on_rollout, first * step, steps * step + (first - steps) * step_c)
-    return np.where(hit.any(axis=1), before, np.inf)
+    extra = clearance.shape[1] - steps
+    whole = steps * step + extra * step_c + np.maximum(clearance[:, -1] - error, 0.0)
+    return np.where(hit.any(axis=1), before, whole)
 
 
 def _colliding(
