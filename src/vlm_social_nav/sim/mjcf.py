@@ -54,7 +54,7 @@ class StaticBox:
                          self.cy + s * local[:, 0] + c * local[:, 1]], axis=1)
 
     def edges(self) -> list[tuple[float, float, float, float]]:
-        k = self.corners()
+        k = self.corners().tolist()
         return [(*k[i], *k[(i + 1) % 4]) for i in range(4)]
 
 

@@ -170,8 +170,9 @@ class Crowd:
                     event.fired = True
                     ped.mode = event.action
                     ped.mode_until = now + event.duration
+                    duration = event.duration if math.isfinite(event.duration) else None
                     out.append({"t": round(now, 6), "ped": ped.id, "event": event.action,
-                                "duration": event.duration})
+                                "duration": duration})
                     break
         return out
 
