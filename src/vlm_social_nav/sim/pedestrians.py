@@ -88,7 +88,9 @@ class Pedestrian:
     gesture: float = 0.0  # arm raise blend in [0, 1]
 
 
-def make_behavior(name: str, radius: float, speed: float, config: PedestrianConfig):
+def make_behavior(
+    name: str, radius: float, speed: float, config: PedestrianConfig
+) -> core.Behavior:
     """A navground behaviour for a walking person."""
     behavior = core.Behavior.make_type(name)
     if behavior is None:

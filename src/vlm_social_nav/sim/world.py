@@ -228,8 +228,10 @@ class World:
         return self._make_pedestrian(index, start, list(spec.waypoints), speed, spec.radius,
                                      delay, spec.loop, events, spec.behavior)
 
-    def _make_pedestrian(self, index, start, waypoints, speed, radius, delay, loop, events,
-                         behavior) -> Pedestrian:
+    def _make_pedestrian(
+        self, index: int, start: np.ndarray, waypoints: list[tuple[float, float]], speed: float,
+        radius: float, delay: float, loop: bool, events: list[ScriptedEvent], behavior: str,
+    ) -> Pedestrian:
         first = np.asarray(waypoints[0]) - start
         return Pedestrian(
             id=index, position=start, waypoints=waypoints, speed=speed, radius=radius,
@@ -254,7 +256,10 @@ class World:
                                              True, [], crowd.behavior))
         return out
 
-    def _free_point(self, rng, area, taken, separation, tries: int = 200) -> np.ndarray:
+    def _free_point(
+        self, rng: np.random.Generator, area: tuple[float, float, float, float],
+        taken: list[np.ndarray], separation: float, tries: int = 200,
+    ) -> np.ndarray:
         """A uniform point in `area`, clear of the map's boxes and of the `taken` points."""
         xmin, ymin, xmax, ymax = area
         point = np.array([rng.uniform(xmin, xmax), rng.uniform(ymin, ymax)])
