@@ -122,7 +122,7 @@ class World:
         self.lidar = Lidar(self.model, config.lidar, self._robot_body)
         self.camera = Camera(self.model, config.camera)
 
-        # Boxes lower than the robot collide with it and steer the pedestrians.
+        # Boxes that start below the robot's top (not lintels) collide with it.
         solid = [b for b in self.boxes if b.z0 < limits.height]
         self._solid_centers = np.array([[b.cx, b.cy] for b in solid]).reshape(-1, 2)
         self._solid_half = np.array([[b.hx, b.hy] for b in solid]).reshape(-1, 2)
