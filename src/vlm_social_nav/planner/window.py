@@ -35,11 +35,15 @@ def dynamic_window(state: RobotState, limits: RobotLimits, dt: float) -> Dynamic
     v_lo, v_hi = limits.min_speed, limits.max_speed
     w_lim = limits.max_yaw_rate
     return DynamicWindow(
-        v_min=float(np.clip(state.v - dv, v_lo, v_hi)),
-        v_max=float(np.clip(state.v + dv, v_lo, v_hi)),
-        w_min=float(np.clip(state.w - dw, -w_lim, w_lim)),
-        w_max=float(np.clip(state.w + dw, -w_lim, w_lim)),
+        v_min=_clamp(state.v - dv, v_lo, v_hi),
+        v_max=_clamp(state.v + dv, v_lo, v_hi),
+        w_min=_clamp(state.w - dw, -w_lim, w_lim),
+        w_max=_clamp(state.w + dw, -w_lim, w_lim),
     )
+
+
+def _clamp(value: float, lo: float, hi: float) -> float:
+    return float(min(max(value, lo), hi))
 
 
 def _axis_samples(lo: float, hi: float, n: int) -> np.ndarray:

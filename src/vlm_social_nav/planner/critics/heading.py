@@ -24,5 +24,5 @@ class HeadingCritic(Critic):
         cost = np.abs(np.arctan2(np.sin(error), np.cos(error))) / np.pi
         fade = ctx.config.heading_fade
         if fade > 0:
-            cost *= np.clip(np.hypot(dx, dy) / fade, 0.0, 1.0)
+            cost *= np.minimum(np.hypot(dx, dy) / fade, 1.0)
         return cost

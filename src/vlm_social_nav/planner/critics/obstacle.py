@@ -44,13 +44,16 @@ class ObstacleCritic(Critic):
     def score(self, trajectories: Trajectories) -> np.ndarray:
         ctx = self.context
         cfg = ctx.config
+        if len(ctx.obstacles) == 0:  # nothing to hit, nothing to brake for
+            self.clearance = np.full(len(trajectories), np.inf)
+            return np.zeros(len(trajectories))
         steps, extra = trajectories.steps, cfg.lookahead_samples
         speed = np.abs(trajectories.v)
         step = speed * cfg.dt  # (K,) path length between rollout samples [m]
         horizon_length = step * steps
         # never look past the goal: the robot stops there
         to_goal = np.hypot(ctx.goal[0] - trajectories.x[:, -1], ctx.goal[1] - trajectories.y[:, -1])
-        continuation = np.clip(cfg.lookahead_length - horizon_length, 0.0, to_goal)  # (K,) [m]
+        continuation = np.minimum(np.maximum(cfg.lookahead_length - horizon_length, 0.0), to_goal)
         step_c = continuation / extra
 
         # samples: the rollout (K, T) and two straight continuations (K, extra) from its end,
@@ -98,7 +101,7 @@ class ObstacleCritic(Critic):
 
 def _ramp(clearance: np.ndarray, influence: float) -> np.ndarray:
     """clip(1 - clearance / influence, 0, 1): 0 far from everything, 1 at contact."""
-    return np.clip(1.0 - clearance / influence, 0.0, 1.0)
+    return np.minimum(np.maximum(1.0 - clearance / influence, 0.0), 1.0)
 
 
 def _continuation_cost(
@@ -115,7 +118,7 @@ def _continuation_cost(
     blocked = hit.any(axis=1)
     if np.any(blocked):
         free = horizon_length + step * np.argmax(hit, axis=1)
-        cost = np.where(blocked, 1.0 + np.clip(1.0 - free / lookahead, 0.0, 1.0), cost)
+        cost = np.where(blocked, 2.0 - np.minimum(free / lookahead, 1.0), cost)
     return cost
 
 
