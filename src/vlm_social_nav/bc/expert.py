@@ -4,7 +4,8 @@ Stands in for the human teleoperators of SCAND (the paper's BC data): it sees wh
 sees (the laser scan and where the goal is) and drives like one, in three steps per tick:
 
 1. Heading, social-force style (Helbing & Molnar 1995): an attraction towards the goal plus a
-   repulsion from every scan point within `influence` metres, strength
+   repulsion from the nearest scan point of each angular sector (so a long wall pushes like
+   one obstacle, not like its hundreds of beams) within `influence` metres, strength
    `repulsion * exp((contact - d) / falloff)`, weighted anisotropically (points ahead count
    fully, points behind `behind_weight`) the way people attend to what is in front of them.
 2. Speed, a human-like profile: a cruise speed below the robot's maximum, eased down when the
@@ -39,6 +40,7 @@ class ExpertConfig(BaseModel):
     repulsion: float = Field(1.2, ge=0, description="repulsion strength at contact [-]")
     falloff: float = Field(0.35, gt=0, description="repulsion decay length [m]")
     influence: float = Field(2.0, gt=0, description="scan points beyond this are ignored [m]")
+    sectors: int = Field(36, ge=4, description="one repulsive point (the nearest) per sector")
     behind_weight: float = Field(0.2, ge=0, le=1, description="weight of points behind [-]")
     robot_radius: float = Field(_LIMITS.radius, gt=0, description="footprint radius [m]")
     safety_margin: float = Field(0.25, ge=0, description="free space kept around the body [m]")
@@ -73,6 +75,11 @@ class HumanLikeExpert:
             d = np.hypot(pts[:, 0], pts[:, 1])
             near = (d < c.influence) & (d > 1e-6)
             p, dn = pts[near], d[near]
+            sector = ((np.arctan2(p[:, 1], p[:, 0]) + math.pi) / (2 * math.pi) * c.sectors)
+            sector = np.minimum(sector.astype(int), c.sectors - 1)
+            order = np.lexsort((dn, sector))
+            _, first = np.unique(sector[order], return_index=True)
+            p, dn = p[order][first], dn[order][first]
             contact = c.robot_radius + c.safety_margin
             cos_phi = p[:, 0] / dn
             weight = c.behind_weight + (1 - c.behind_weight) * (1 + cos_phi) / 2
