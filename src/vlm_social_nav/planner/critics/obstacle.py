@@ -1,27 +1,31 @@
 """Obstacle critic (C_obst, paper eq. 1): clearance of the footprint along the candidate's path.
 
-The path scored is the candidate's rollout over the horizon, continued straight along its end
-heading until it is `lookahead_length` long (the continuation of a fast candidate is empty),
-but never farther than the goal, where the robot will stop.
-Like Fox et al.'s dist(v, w) this looks as far whatever the speed, so creeping slowly toward
-an obstacle, or turning on the spot, never looks cheaper than turning away from it.
+The path priced is the candidate's rollout over the horizon and, from its end, two straight
+continuations, each `lookahead_length - |v| * horizon` long (empty for a fast candidate) and
+never longer than the distance to the goal, where the robot will stop: one along the end
+heading, one toward the goal. Like Fox et al.'s dist(v, w) this looks as far whatever the
+speed, so creeping slowly toward an obstacle, or turning on the spot, never looks cheaper than
+turning away from it; pricing the way to the goal as well keeps a robot that approaches a gap
+at an angle aiming for the gap rather than veering along the wall.
 
 clearance_j = distance(p_j, nearest point) - radius - safety_margin - step_j / 2   [m]
     (step_j: path length between rollout samples; the path between two samples stays within
     step / 2 of one of them, so a positive clearance holds for the continuous path; the
-    continuation, which only prices and never vetoes, goes without that margin)
-C_obst = clip(1 - min_j clearance_j / obstacle_influence, 0, 1) when the whole path is free,
-C_obst = 1 + (1 - free / lookahead_length) in [1, 2] when its continuation runs into an
-    obstacle after `free` metres (Fox et al.'s dist(v, w)): among blocked directions the one
-    that stays free longest is cheapest, which turns a robot facing a wall toward open space.
+    continuations, which only price and never veto, go without that margin)
+ramp(path) = clip(1 - min_j clearance_j / obstacle_influence, 0, 1)
+price(continuation) = ramp, or 1 + (1 - free / lookahead_length) in [1, 2] when it runs into an
+    obstacle after `free` metres: among blocked directions the one that stays free longest is
+    cheapest, which turns a robot facing a wall toward open space
+C_obst = max(ramp(rollout), min(price(heading continuation), price(goal continuation)))
 
 Inadmissible (inf):
-- colliding: a sample of the horizon's rollout has clearance_j < 0;
+- colliding: a sample of the horizon's rollout has clearance_j < 0 (decided exactly);
 - braking (classic DWA admissibility, `braking_check`): the distance needed to stop, one
   control period at v then full braking, |v| dt + v^2 / (2 max_accel), exceeds the free path
-  length (up to the first colliding sample, the straight continuation included). With the
-  default horizon the stop always fits inside the rollout, so this binds only for short
-  horizons or strong robots; there the straight continuation stands in for the arc.
+  length: up to the sample before the first colliding one along the rollout and the heading
+  continuation, or, when none collides, that whole path plus its end clearance. Inside the
+  rollout the collision veto implies it, so it binds only when the stop is longer than the
+  rollout (short horizons, strong robots).
 """
 
 from __future__ import annotations
