@@ -166,7 +166,8 @@ def run_demo(
     # snapshots spread over the expected run: straight-line time at full speed, plus slack
     span = math.dist(config.start[:2], config.goal) / planner.config.limits.max_speed
     expected = max(1, round(1.3 * span / planner.config.dt))
-    steps = tuple(round(i * expected / max(1, config.snapshots)) for i in range(config.snapshots))
+    n = max(1, config.snapshots)
+    steps = tuple(round((i + 0.5) * expected / n) for i in range(config.snapshots))
     result = simulate(
         planner,
         start,
