@@ -221,6 +221,8 @@ def test_bad_advice_raises(advice: Advice, match: str) -> None:
         ({"limits": {"max_speed": -0.5}}, "max_speed"),
         ({"limits": {"max_accel": 0.0}}, "max_accel"),
         ({"limits": {"radius": -1.0}}, "radius"),
+        ({"limits": {"max_sped": 1.0}}, "max_sped"),
+        ({"limits": {"max_speed": "fast"}}, "must be a number"),
         ({"dt": -0.1}, "dt"),
         ({"horizon": 0.05}, "horizon"),
         ({"v_samples": 0}, "v_samples"),

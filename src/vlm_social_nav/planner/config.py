@@ -6,6 +6,7 @@ C = alpha*C_goal + beta*C_obst + gamma*C_social (paper eq. 1) plus the helper cr
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
@@ -77,9 +78,16 @@ class DWAConfig(BaseModel):
     @field_validator("limits", mode="before")
     @classmethod
     def _limits_from_dict(cls, value: object) -> object:
-        if isinstance(value, dict):
-            return RobotLimits(**value)  # RobotLimits validates itself (ValueError)
-        return value
+        if not isinstance(value, dict):
+            return value
+        allowed = [f.name for f in dataclasses.fields(RobotLimits)]
+        unknown = sorted(set(value) - set(allowed))
+        if unknown:
+            raise ValueError(f"unknown RobotLimits field(s) {unknown}; allowed: {allowed}")
+        for name, number in value.items():
+            if isinstance(number, bool) or not isinstance(number, (int, float)):
+                raise ValueError(f"RobotLimits.{name}={number!r} must be a number")
+        return RobotLimits(**{k: float(v) for k, v in value.items()})  # validates itself
 
     @field_validator("dt", "horizon", "alpha", "beta", "gamma", "w_l", "w_a")
     @classmethod
