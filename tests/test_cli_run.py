@@ -69,6 +69,7 @@ def test_same_command_same_episode_json(tmp_path, short_scenario):
         (["--scenario", "no_such_place"], "unknown scenario"),
         (["--scenario", "frontal_approach", "--policy", "teleport"], "--policy"),
         (["--scenario", "frontal_approach", "--vlm", "oracle"], "--vlm applies"),
+        (["--scenario", "frontal_approach", "--rules", "left-hand"], "--rules applies"),
         (["--scenario", "frontal_approach", "--policy", "vlm_social_nav", "--vlm", "gpt:4"],
          "unknown VLM spec"),
     ],
@@ -99,3 +100,40 @@ def test_scenarios_lists_the_four_of_the_paper():
         assert rows[name]["expected"] and rows[name]["timeout"] > 0
     table = runner.invoke(app, ["scenarios"])
     assert table.exit_code == 0 and "frontal_gesture" in table.output
+
+
+def test_rules_policy_and_world_config_files(tmp_path, short_scenario):
+    (tmp_path / "policy.yaml").write_text("planner: {dt: 0.2}\nadvisor: {min_interval_s: 0.5}\n")
+    (tmp_path / "world.yaml").write_text("dt: 0.2\ncamera: {fovy: 94}\n")
+    out = tmp_path / "configured"
+    result = runner.invoke(
+        app, ["run", "--scenario", "frontal_approach", "--policy", "vlm_social_nav",
+              "--rules", "left-hand", "--policy-config", str(tmp_path / "policy.yaml"),
+              "--world-config", str(tmp_path / "world.yaml"), "--out", str(out)]
+    )
+    assert result.exit_code == 0, result.output
+    record = EpisodeRecord.load(out / "episode.json")
+    assert record.dt == 0.2 and record.steps[1].t == pytest.approx(0.2)
+    answers = {e.get("answer") for s in record.steps for e in s.queries}
+    assert "Move left with slow down" in answers  # the oracle keeps left too
+
+
+@pytest.mark.parametrize(
+    ("content", "option", "message"),
+    [
+        ("advisor: {bogus: 1}\n", "--policy-config", "bogus"),
+        ("- a list\n", "--policy-config", "expected a mapping"),
+        ("camera: {fovy: 500}\n", "--world-config", "camera.fovy"),
+        ("key: [unclosed\n", "--world-config", "not valid YAML"),
+    ],
+)
+def test_bad_config_files_name_the_file_and_field(tmp_path, content, option, message):
+    path = tmp_path / "config.yaml"
+    path.write_text(content)
+    result = runner.invoke(
+        app, ["run", "--scenario", "frontal_approach", "--policy", "vlm_social_nav", option,
+              str(path), "--out", str(tmp_path / "x")]
+    )
+    assert result.exit_code == 2
+    assert message in result.output and "config.yaml" in result.output
+    assert "Traceback" not in result.output

@@ -15,7 +15,25 @@ POLICIES_WITH_VLM = ("vlm_social_nav",)
 
 def one_line(exc: BaseException) -> str:
     """An exception's message on one line (pydantic's errors span several)."""
-    return "; ".join(line.strip() for line in str(exc).splitlines() if line.strip())
+    lines = [line.strip() for line in str(exc).splitlines()]
+    return "; ".join(x for x in lines if x and not x.startswith("For further information"))
+
+
+def yaml_mapping(path: Path, option: str) -> dict:
+    """A YAML file holding one mapping; a clear one-line error (and exit 2) otherwise."""
+    import yaml
+
+    try:
+        data = yaml.safe_load(path.read_text())
+    except OSError as exc:
+        fail(f"{option} {str(path)!r}: cannot read it ({exc.strerror or exc})")
+    except yaml.YAMLError as exc:
+        fail(f"{option} {str(path)!r}: not valid YAML: {one_line(exc)}")
+    if data is None:
+        return {}
+    if not isinstance(data, dict):
+        fail(f"{option} {str(path)!r}: expected a mapping of option names to values")
+    return data
 
 
 @app.command("run")
@@ -32,6 +50,28 @@ def run_command(
             "--vlm",
             help="VLM spec for vlm_social_nav: oracle (default), openai:MODEL, hf:PATH, "
             "replay:FILE.jsonl",
+        ),
+    ] = None,
+    rules: Annotated[
+        str | None,
+        typer.Option(
+            "--rules",
+            help="walking etiquette for vlm_social_nav: right-hand (default), left-hand or a "
+            "rule YAML file (the oracle follows right-hand/left-hand)",
+        ),
+    ] = None,
+    policy_config: Annotated[
+        Path | None,
+        typer.Option(
+            "--policy-config",
+            help="YAML mapping of policy options (vlm, vlm_options, detector, advisor, prompt, "
+            "planner; see docs/run.md); --vlm and --rules override it",
+        ),
+    ] = None,
+    world_config: Annotated[
+        Path | None,
+        typer.Option(
+            "--world-config", help="YAML mapping of WorldConfig fields (dt, camera, lidar, ...)"
         ),
     ] = None,
     seed: Annotated[int, typer.Option("--seed", help="episode seed (all random draws)")] = 0,
@@ -62,13 +102,30 @@ def run_command(
         fail(one_line(exc))
     if policy not in policy_names():
         fail(f"--policy {policy!r} is unknown: allowed are {policy_names()}")
-    if vlm is not None and policy not in POLICIES_WITH_VLM:
-        fail(f"--vlm applies to --policy {' or '.join(POLICIES_WITH_VLM)} only, not {policy!r}")
-    options = {"vlm": vlm} if vlm is not None else {}
+    allowed = " or ".join(POLICIES_WITH_VLM)
+    for name, value in (("--vlm", vlm), ("--rules", rules)):
+        if value is not None and policy not in POLICIES_WITH_VLM:
+            fail(f"{name} applies to --policy {allowed} only, not {policy!r}")
+    world = None
+    if world_config is not None:
+        from vlm_social_nav.sim.world import WorldConfig
+
+        try:
+            world = WorldConfig(**yaml_mapping(world_config, "--world-config"))
+        except (TypeError, ValueError) as exc:
+            fail(f"--world-config {str(world_config)!r}: {one_line(exc)}")
+    options = yaml_mapping(policy_config, "--policy-config") if policy_config else {}
+    if vlm is not None:
+        options["vlm"] = vlm
+    if rules is not None:
+        options["prompt"] = {**dict(options.get("prompt") or {}), "rules": rules}
     try:
         policy_obj = make_policy(policy, **options)
-    except ValueError as exc:
-        fail(f"--vlm {vlm!r}: {one_line(exc)}" if vlm is not None else one_line(exc))
+    except (TypeError, ValueError) as exc:
+        where = f"--vlm {vlm!r}: " if vlm is not None else ""
+        if policy_config is not None:
+            where = f"--policy-config {str(policy_config)!r}: {where}"
+        fail(f"{where}{one_line(exc)}")
 
     if bag is not None:
         from vlm_social_nav.ros.record import BagRecorder
@@ -80,7 +137,9 @@ def run_command(
             fail(f"--bag {bag}: {one_line(exc)}")
     out.mkdir(parents=True, exist_ok=True)
     video_path = out / "episode.mp4" if video else None
-    runner = EpisodeRunner(scenario_obj, policy_obj, render_video=video, video_path=video_path)
+    runner = EpisodeRunner(
+        scenario_obj, policy_obj, world, render_video=video, video_path=video_path
+    )
     try:
         record = runner.run(seed)
     except BaseException:
