@@ -26,7 +26,6 @@ import numpy as np
 
 from vlm_social_nav.planner.config import DWAConfig
 from vlm_social_nav.planner.critics import Critic, PlanContext, make_critic
-from vlm_social_nav.planner.critics.obstacle import ObstacleCritic
 from vlm_social_nav.planner.rollout import Trajectories, rollout_grid
 from vlm_social_nav.planner.window import DynamicWindow, dynamic_window, window_samples
 from vlm_social_nav.types import Advice, Command, RobotState
@@ -143,13 +142,6 @@ class DWAPlanner:
         change = np.abs(trajectories.w[row] - context.state.w)
         order = np.lexsort((change, -room, -free_steps))
         return int(row[order[0]])
-
-    @property
-    def obstacle_critic(self) -> ObstacleCritic | None:
-        for critic in self.critics:
-            if isinstance(critic, ObstacleCritic):
-                return critic
-        return None
 
 
 def _check_state(state: RobotState) -> None:
