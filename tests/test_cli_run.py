@@ -137,3 +137,13 @@ def test_bad_config_files_name_the_file_and_field(tmp_path, content, option, mes
     assert result.exit_code == 2
     assert message in result.output and "config.yaml" in result.output
     assert "Traceback" not in result.output
+
+
+def test_world_and_planner_periods_must_agree(tmp_path):
+    (tmp_path / "world.yaml").write_text("dt: 0.2\n")
+    result = runner.invoke(
+        app, ["run", "--scenario", "frontal_approach", "--world-config",
+              str(tmp_path / "world.yaml"), "--out", str(tmp_path / "x")]
+    )
+    assert result.exit_code == 2 and "dt" in result.output
+    assert not (tmp_path / "x").exists()

@@ -13,6 +13,7 @@ from vlm_social_nav.eval.record import EpisodeRecord
 from vlm_social_nav.eval.runner import EpisodeRunner, run_episode
 from vlm_social_nav.policies.base import make_policy
 from vlm_social_nav.sim.scenario import load_scenario
+from vlm_social_nav.sim.world import WorldConfig
 from vlm_social_nav.vlm.base import VLMReply, VLMRequest, register_backend
 
 SCENARIOS = ("frontal_approach", "frontal_gesture", "intersection", "narrow_doorway")
@@ -126,6 +127,8 @@ def test_video_of_a_short_run(tmp_path):
 
 
 def test_bad_arguments():
+    with pytest.raises(ValueError, match="dt"):
+        EpisodeRunner("frontal_approach", make_policy("dwa"), WorldConfig(dt=0.2))
     with pytest.raises(ValueError, match="video_path"):
         EpisodeRunner("frontal_approach", "dwa", render_video=True)
     with pytest.raises(ValueError, match="policy"):

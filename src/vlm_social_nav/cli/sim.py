@@ -127,6 +127,14 @@ def run_command(
             where = f"--policy-config {str(policy_config)!r}: {where}"
         fail(f"{where}{one_line(exc)}")
 
+    video_path = out / "episode.mp4" if video else None
+    try:
+        runner = EpisodeRunner(
+            scenario_obj, policy_obj, world, render_video=video, video_path=video_path
+        )
+    except ValueError as exc:
+        policy_obj.close()
+        fail(one_line(exc))
     if bag is not None:
         from vlm_social_nav.ros.record import BagRecorder
 
@@ -135,11 +143,8 @@ def run_command(
         except ValueError as exc:
             policy_obj.close()
             fail(f"--bag {bag}: {one_line(exc)}")
+        runner.policy = policy_obj
     out.mkdir(parents=True, exist_ok=True)
-    video_path = out / "episode.mp4" if video else None
-    runner = EpisodeRunner(
-        scenario_obj, policy_obj, world, render_video=video, video_path=video_path
-    )
     try:
         record = runner.run(seed)
     except BaseException:

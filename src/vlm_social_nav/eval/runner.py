@@ -92,6 +92,13 @@ class EpisodeRunner:
         self.owns_policy = isinstance(policy, str)
         self.policy: Policy = make_policy(policy) if isinstance(policy, str) else policy
         self.world_config = world_config or WorldConfig()
+        planner = getattr(self.policy, "planner_config", None)
+        if planner is not None and abs(planner.dt - self.world_config.dt) > 1e-9:
+            raise ValueError(
+                f"the policy's planner dt={planner.dt} s differs from the world's "
+                f"dt={self.world_config.dt} s: the policy acts once per world step, so set "
+                "both (planner: {dt: ...} and the world config's dt) to the same period"
+            )
         self.render_video = render_video
         self.video_path = Path(video_path) if video_path is not None else None
         self.video_config = video_config
