@@ -219,6 +219,11 @@ def test_pedestrian_delay_counts_slowdown_near_robot():
     ped = np.stack([x, np.full(n, 1.0), speed, np.zeros(n)], axis=1)
     rec = make_record(robot, {1: ped})
     assert m.pedestrian_delays(rec)[1] == pytest.approx(2.0, abs=1e-9)
+    gesture = make_record(robot, {1: ped}, gesture_from=3.0)  # the stop is the gesture's
+    for step in gesture.steps:
+        for p in step.pedestrians:
+            p.gesturing = 3.0 - 1e-9 <= step.t < 5.0
+    assert m.pedestrian_delays(gesture)[1] == pytest.approx(0.0, abs=1e-9)
     standing = np.tile([3.0, 1.0, 0.0, 0.0], (n, 1))
     assert m.pedestrian_delays(make_record(robot, {1: standing}))[1] == 0.0
 

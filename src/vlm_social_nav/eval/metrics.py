@@ -423,14 +423,20 @@ def pedestrian_delays(
 
     Without a robot-free rerun the free speed is estimated as the pedestrian's 90th-percentile
     speed over the episode; each step with the robot within social_distance counts
-    dt * (1 - speed / free_speed) of lost time. Pedestrians slower than min_free_speed (people
-    who stand by design) get 0.
+    dt * (1 - speed / free_speed) of lost time, except while the person shows the stop gesture
+    (a scripted stop, not one the robot caused). Pedestrians slower than min_free_speed
+    (people who stand by design) get 0.
     """
     ids, peds, _ = pedestrian_arrays(record)
     c = clearances(record)
+    col = {pid: j for j, pid in enumerate(ids)}
+    gesturing = np.zeros((len(record.steps), len(ids)), dtype=bool)
+    for k, step in enumerate(record.steps):
+        for p in step.pedestrians:
+            gesturing[k, col[p.id]] = p.gesturing
     out: dict[int, float] = {}
     for j, pid in enumerate(ids):
-        present = ~np.isnan(peds[:, j, 0])
+        present = ~np.isnan(peds[:, j, 0]) & ~gesturing[:, j]
         speed = np.linalg.norm(peds[present, j, 2:], axis=1)
         if len(speed) == 0:
             continue
