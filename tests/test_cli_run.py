@@ -29,8 +29,18 @@ def short_scenario(tmp_path):
 def test_run_writes_episode_json_and_timing(tmp_path):
     out = tmp_path / "run"
     result = runner.invoke(
-        app, ["run", "--scenario", "frontal_approach", "--policy", "dwa", "--seed", "3",
-              "--out", str(out)]
+        app,
+        [
+            "run",
+            "--scenario",
+            "frontal_approach",
+            "--policy",
+            "dwa",
+            "--seed",
+            "3",
+            "--out",
+            str(out),
+        ],
     )
     assert result.exit_code == 0, result.output
     record = EpisodeRecord.load(out / "episode.json")
@@ -43,8 +53,21 @@ def test_run_writes_episode_json_and_timing(tmp_path):
 def test_run_with_video_on_a_short_user_scenario(tmp_path, short_scenario):
     out = tmp_path / "video"
     result = runner.invoke(
-        app, ["run", "--scenario", str(short_scenario), "--policy", "vlm_social_nav",
-              "--vlm", "oracle", "--seed", "0", "--out", str(out), "--video"]
+        app,
+        [
+            "run",
+            "--scenario",
+            str(short_scenario),
+            "--policy",
+            "vlm_social_nav",
+            "--vlm",
+            "oracle",
+            "--seed",
+            "0",
+            "--out",
+            str(out),
+            "--video",
+        ],
     )
     assert result.exit_code == 0, result.output
     record = EpisodeRecord.load(out / "episode.json")
@@ -70,8 +93,10 @@ def test_same_command_same_episode_json(tmp_path, short_scenario):
         (["--scenario", "frontal_approach", "--policy", "teleport"], "--policy"),
         (["--scenario", "frontal_approach", "--vlm", "oracle"], "--vlm applies"),
         (["--scenario", "frontal_approach", "--rules", "left-hand"], "--rules applies"),
-        (["--scenario", "frontal_approach", "--policy", "vlm_social_nav", "--vlm", "gpt:4"],
-         "unknown VLM spec"),
+        (
+            ["--scenario", "frontal_approach", "--policy", "vlm_social_nav", "--vlm", "gpt:4"],
+            "unknown VLM spec",
+        ),
     ],
 )
 def test_errors_are_one_line_without_traceback(tmp_path, args, message):
@@ -107,9 +132,22 @@ def test_rules_policy_and_world_config_files(tmp_path, short_scenario):
     (tmp_path / "world.yaml").write_text("dt: 0.2\ncamera: {fovy: 94}\n")
     out = tmp_path / "configured"
     result = runner.invoke(
-        app, ["run", "--scenario", "frontal_approach", "--policy", "vlm_social_nav",
-              "--rules", "left-hand", "--policy-config", str(tmp_path / "policy.yaml"),
-              "--world-config", str(tmp_path / "world.yaml"), "--out", str(out)]
+        app,
+        [
+            "run",
+            "--scenario",
+            "frontal_approach",
+            "--policy",
+            "vlm_social_nav",
+            "--rules",
+            "left-hand",
+            "--policy-config",
+            str(tmp_path / "policy.yaml"),
+            "--world-config",
+            str(tmp_path / "world.yaml"),
+            "--out",
+            str(out),
+        ],
     )
     assert result.exit_code == 0, result.output
     record = EpisodeRecord.load(out / "episode.json")
@@ -131,8 +169,18 @@ def test_bad_config_files_name_the_file_and_field(tmp_path, content, option, mes
     path = tmp_path / "config.yaml"
     path.write_text(content)
     result = runner.invoke(
-        app, ["run", "--scenario", "frontal_approach", "--policy", "vlm_social_nav", option,
-              str(path), "--out", str(tmp_path / "x")]
+        app,
+        [
+            "run",
+            "--scenario",
+            "frontal_approach",
+            "--policy",
+            "vlm_social_nav",
+            option,
+            str(path),
+            "--out",
+            str(tmp_path / "x"),
+        ],
     )
     assert result.exit_code == 2
     assert message in result.output and "config.yaml" in result.output
@@ -142,8 +190,16 @@ def test_bad_config_files_name_the_file_and_field(tmp_path, content, option, mes
 def test_world_and_planner_periods_must_agree(tmp_path):
     (tmp_path / "world.yaml").write_text("dt: 0.2\n")
     result = runner.invoke(
-        app, ["run", "--scenario", "frontal_approach", "--world-config",
-              str(tmp_path / "world.yaml"), "--out", str(tmp_path / "x")]
+        app,
+        [
+            "run",
+            "--scenario",
+            "frontal_approach",
+            "--world-config",
+            str(tmp_path / "world.yaml"),
+            "--out",
+            str(tmp_path / "x"),
+        ],
     )
     assert result.exit_code == 2 and "dt" in result.output
     assert not (tmp_path / "x").exists()

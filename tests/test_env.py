@@ -18,8 +18,9 @@ def test_check_env_passes_through_gym_make():
 
 
 def test_check_env_with_camera_images():
-    env = gym.make(ENV_ID, scenario="intersection", config={"with_image": True},
-                   render_mode="rgb_array").unwrapped
+    env = gym.make(
+        ENV_ID, scenario="intersection", config={"with_image": True}, render_mode="rgb_array"
+    ).unwrapped
     check_env(env)
     obs, _ = env.reset(seed=0)
     assert obs["image"].shape == (240, 320, 3) and obs["image"].dtype == np.uint8

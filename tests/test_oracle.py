@@ -127,7 +127,13 @@ def test_always_a_valid_behavior(people):
     behavior, name = oracle_behavior(s)
     assert isinstance(behavior, Behavior)
     assert name in {
-        "gesture", "doorway", "crossing", "approach", "through_door", "resume", "default"
+        "gesture",
+        "doorway",
+        "crossing",
+        "approach",
+        "through_door",
+        "resume",
+        "default",
     }
 
 
@@ -151,11 +157,17 @@ def test_after_waiting_it_lines_up_with_a_free_door():
     off_left = DoorState(3.0, 1.0, 0.9)  # 18 deg to the left
     ahead = DoorState(3.0, 0.2, 0.9)  # 4 deg: already lined up
     assert oracle_behavior(scene(doors=[off_left]), speed=0.0) == (
-        Behavior("left", "speed up"), "through_door")
+        Behavior("left", "speed up"),
+        "through_door",
+    )
     assert oracle_behavior(scene(doors=[DoorState(3.0, -1.0, 0.9)]), speed=0.6) == (
-        Behavior("right", "constant"), "through_door")
+        Behavior("right", "constant"),
+        "through_door",
+    )
     assert oracle_behavior(scene(doors=[ahead]), speed=0.0) == (
-        Behavior("straight", "speed up"), "resume")
+        Behavior("straight", "speed up"),
+        "resume",
+    )
     busy = scene(person(3.2, 1.0), doors=[off_left])  # someone in the door: wait
     assert oracle_behavior(busy, speed=0.0) == (Behavior("straight", "stop"), "doorway")
 

@@ -112,8 +112,9 @@ def test_the_oracle_makes_the_robot_keep_right_in_a_frontal_approach():
 
 def test_video_of_a_short_run(tmp_path):
     short = load_scenario("frontal_approach").model_copy(update={"timeout": 1.5})
-    runner = EpisodeRunner(short, "vlm_social_nav", render_video=True,
-                           video_path=tmp_path / "episode.mp4")
+    runner = EpisodeRunner(
+        short, "vlm_social_nav", render_video=True, video_path=tmp_path / "episode.mp4"
+    )
     record = runner.run(3)
     runner.close()
     assert record.outcome == "timeout"
@@ -163,8 +164,12 @@ def test_a_vlm_sees_the_rendered_camera_frame_and_the_paper_prompt():
     assert "linear velocity:" in request.prompt and "Move DIRECTION with SPEED" in request.prompt
     # The answer arrives latency_s = 1.0 s of simulated time after the query started.
     started = [e["t"] for s in record.steps for e in s.queries if e["event"] == "query_started"]
-    answered = [(e["t"], e["t_start"]) for s in record.steps for e in s.queries
-                if e["event"] == "query_answered"]
+    answered = [
+        (e["t"], e["t_start"])
+        for s in record.steps
+        for e in s.queries
+        if e["event"] == "query_answered"
+    ]
     assert answered and answered[0][1] == started[0]
     assert answered[0][0] == pytest.approx(started[0] + 1.0)
 

@@ -23,14 +23,30 @@ def make_record(n: int = 12) -> EpisodeRecord:
         t = 0.1 * i
         steps.append(
             StepRecord(
-                t=t, x=0.5 * t, y=0.0, theta=0.0, v=0.5, w=0.0, cmd_v=0.5, cmd_w=0.0,
+                t=t,
+                x=0.5 * t,
+                y=0.0,
+                theta=0.0,
+                v=0.5,
+                w=0.0,
+                cmd_v=0.5,
+                cmd_w=0.0,
                 pedestrians=[PedestrianStep(7, 6.0 - t, 0.3, -1.0, 0.0, 0.25, gesturing=i > 8)],
                 advice={"answer": "Move right with slow down"} if i >= 6 else None,
             )
         )
     return EpisodeRecord(
-        scenario="toy", seed=3, policy="dwa", outcome="timeout", dt=0.1, robot_radius=0.177,
-        start=(0.0, 0.0), goal=(6.0, 0.0), goal_tolerance=0.3, timeout=1.2, expected="none",
+        scenario="toy",
+        seed=3,
+        policy="dwa",
+        outcome="timeout",
+        dt=0.1,
+        robot_radius=0.177,
+        start=(0.0, 0.0),
+        goal=(6.0, 0.0),
+        goal_tolerance=0.3,
+        timeout=1.2,
+        expected="none",
         walls=[(-1.0, -1.4, 7.0, -1.4), (-1.0, 1.4, 7.0, 1.4)],
         doors=[{"center": [3.0, 1.4], "width": 1.0, "yaw": 0.0, "zone_depth": 1.0}],
         steps=steps,
@@ -72,9 +88,10 @@ def test_failures_leave_nothing_behind(tmp_path):
     record = make_record()
     with pytest.raises(ValueError, match="frames"):
         write_video(record, [None], tmp_path / "v.mp4")
-    with pytest.raises(RuntimeError), EpisodeVideo(
-        tmp_path / "w.mp4", record.walls, record.goal, record.start, 0.177
-    ) as video:
+    with (
+        pytest.raises(RuntimeError),
+        EpisodeVideo(tmp_path / "w.mp4", record.walls, record.goal, record.start, 0.177) as video,
+    ):
         video.add(record.steps[0], None)
         raise RuntimeError("boom")
     assert list(tmp_path.iterdir()) == []

@@ -38,7 +38,7 @@ STOP = Command(0.0, 0.0)
 
 
 def episode_outcome(world: World) -> str | None:
-    """"collision", "success", "timeout", or None while the episode goes on."""
+    """ "collision", "success", "timeout", or None while the episode goes on."""
     if world.collision():
         return "collision"
     if world.at_goal():

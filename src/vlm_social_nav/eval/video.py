@@ -206,8 +206,16 @@ class EpisodeVideo:
             width = self.ego_region[2]
             figure = Figure(figsize=(width / 100, 0.3), dpi=100)
             figure.patch.set_alpha(0.0)
-            figure.text(0.01, 0.5, text, va="center", ha="left", fontsize=11, color="white",
-                        bbox={"facecolor": "black", "alpha": 0.65, "pad": 3, "lw": 0})
+            figure.text(
+                0.01,
+                0.5,
+                text,
+                va="center",
+                ha="left",
+                fontsize=11,
+                color="white",
+                bbox={"facecolor": "black", "alpha": 0.65, "pad": 3, "lw": 0},
+            )
             canvas = FigureCanvasAgg(figure)
             canvas.draw()
             self._captions[text] = np.array(np.asarray(canvas.buffer_rgba()))

@@ -135,18 +135,14 @@ def closest_approach(
     return math.hypot(px + vx * t - qx, py + vy * t - qy)
 
 
-def _gesture(
-    scene: SceneDescription, config: OracleConfig, speed: float | None
-) -> Behavior | None:
+def _gesture(scene: SceneDescription, config: OracleConfig, speed: float | None) -> Behavior | None:
     for p in scene.people:
         if p.gesturing and in_view(p, config) and math.hypot(p.x, p.y) <= config.gesture_range:
             return Behavior("straight", "stop")
     return None
 
 
-def _doorway(
-    scene: SceneDescription, config: OracleConfig, speed: float | None
-) -> Behavior | None:
+def _doorway(scene: SceneDescription, config: OracleConfig, speed: float | None) -> Behavior | None:
     for door in scene.doors:
         if door.x <= 0.0 or math.hypot(door.x, door.y) > config.door_range:
             continue
