@@ -43,7 +43,9 @@ def run_command(
         typer.Option("--scenario", help="packaged scenario name (`vsn scenarios`) or a YAML path"),
     ],
     out: Annotated[Path, typer.Option("--out", help="output directory (created if missing)")],
-    policy: Annotated[str, typer.Option("--policy", help="dwa | vlm_social_nav")] = "dwa",
+    policy: Annotated[
+        str, typer.Option("--policy", help="dwa | vlm_social_nav | bc (any registered policy)")
+    ] = "dwa",
     vlm: Annotated[
         str | None,
         typer.Option(
