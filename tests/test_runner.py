@@ -190,3 +190,19 @@ def test_the_oracle_makes_the_robot_let_the_person_through_the_door():
     assert first_time(social, person_through) < first_time(social, robot_through)  # it waits
     answers = {e.get("answer") for s in social.steps for e in s.queries}
     assert "Move straight with stop" in answers
+
+
+def test_the_oracle_makes_the_robot_give_a_crossing_person_room():
+    def min_gap(record):
+        return min(
+            np.hypot(s.x - p.x, s.y - p.y) - p.radius - record.robot_radius
+            for s in record.steps
+            for p in s.pedestrians
+        )
+
+    for seed in (0, 1):
+        dwa = run_episode("intersection", "dwa", seed=seed)
+        social = run_episode("intersection", "vlm_social_nav", seed=seed)
+        assert min_gap(social) > min_gap(dwa) + 0.2
+        answers = {e.get("answer") for s in social.steps for e in s.queries}
+        assert answers & {"Move straight with slow down", "Move straight with stop"}
