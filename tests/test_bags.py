@@ -14,8 +14,9 @@ from vlm_social_nav.types import Command, LaserScan, RobotState
 def _scan(k: int) -> LaserScan:
     ranges = np.full(36, np.inf)
     ranges[k % 36] = 1.5 + 0.1 * k
-    return LaserScan(ranges=ranges, angle_min=-math.pi, angle_increment=2 * math.pi / 36,
-                     range_max=10.0)
+    return LaserScan(
+        ranges=ranges, angle_min=-math.pi, angle_increment=2 * math.pi / 36, range_max=10.0
+    )
 
 
 def _write_episode(writer: BagWriter, n: int = 5) -> None:
@@ -27,9 +28,14 @@ def _write_episode(writer: BagWriter, n: int = 5) -> None:
         writer.write_cmd(t, Command(0.25 * k, 0.05 * k))
 
 
-@pytest.mark.parametrize(("version", "storage", "name"), [
-    ("ros2", "sqlite3", "ep_sqlite"), ("ros2", "mcap", "ep_mcap"), ("ros1", "sqlite3", "ep.bag"),
-])
+@pytest.mark.parametrize(
+    ("version", "storage", "name"),
+    [
+        ("ros2", "sqlite3", "ep_sqlite"),
+        ("ros2", "mcap", "ep_mcap"),
+        ("ros1", "sqlite3", "ep.bag"),
+    ],
+)
 def test_round_trip(tmp_path, version, storage, name):
     path = tmp_path / name
     with BagWriter(path, version=version, storage=storage) as w:

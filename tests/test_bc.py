@@ -46,12 +46,20 @@ def drive(expert: HumanLikeExpert, start: RobotState, goal, obstacles, steps=150
         cmd = expert.act(s, goal, scan)
         yield k * dt, s, scan, cmd
         th = s.theta + cmd.w * dt
-        s = RobotState(s.x + cmd.v * math.cos(th) * dt, s.y + cmd.v * math.sin(th) * dt, th,
-                       cmd.v, cmd.w)
+        s = RobotState(
+            s.x + cmd.v * math.cos(th) * dt, s.y + cmd.v * math.sin(th) * dt, th, cmd.v, cmd.w
+        )
 
 
-def write_demos(tmp_path, n: int = 4, seed: int = 0, version: str = "ros2", topics=None,
-                goal_topic: bool = True, cmd_topic: bool = True):
+def write_demos(
+    tmp_path,
+    n: int = 4,
+    seed: int = 0,
+    version: str = "ros2",
+    topics=None,
+    goal_topic: bool = True,
+    cmd_topic: bool = True,
+):
     rng = np.random.default_rng(seed)
     paths = []
     for i in range(n):
@@ -110,8 +118,9 @@ def test_dataset_aligns_scan_odom_and_commands(tmp_path):
 
 def test_scand_style_bag_without_goal_or_commands(tmp_path):
     topics = TopicMap.parse("scan=/velodyne_2dscan,odom=/jackal_velocity_controller/odom")
-    paths = write_demos(tmp_path, n=1, version="ros1", topics=topics, goal_topic=False,
-                        cmd_topic=False)
+    paths = write_demos(
+        tmp_path, n=1, version="ros1", topics=topics, goal_topic=False, cmd_topic=False
+    )
     X, _ = load_dataset(paths, topics=topics)
     assert len(X) == 80
     with pytest.raises(ValueError, match="needs LaserScan"):
@@ -124,8 +133,7 @@ def test_training_learns_and_the_policy_drives(tmp_path):
     model = BCModelConfig(hidden=(64, 64))
     losses = []
     train = TrainConfig(epochs=40, batch_size=64, seed=3)
-    summary = train_bc(paths, out, model, train,
-                       progress=lambda e, fit, val: losses.append(fit))
+    summary = train_bc(paths, out, model, train, progress=lambda e, fit, val: losses.append(fit))
     assert out.exists() and summary["samples"] == 8 * 80
     assert losses[-1] < 0.5 * losses[0]
     net, meta = load_model(out)

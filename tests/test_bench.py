@@ -43,13 +43,24 @@ def test_every_file_with_its_keys(first_run):
     with (out / "episodes.csv").open() as f:
         rows = list(csv.DictReader(f))
     assert len(rows) == len(SCENARIOS) * len(POLICIES) * 2
-    assert {"scenario", "policy", "seed", "outcome", "questionnaire_proxy",
-            *m.NUMERIC_METRICS} <= set(rows[0])
+    assert {
+        "scenario",
+        "policy",
+        "seed",
+        "outcome",
+        "questionnaire_proxy",
+        *m.NUMERIC_METRICS,
+    } <= set(rows[0])
     table = (out / "table.md").read_text()
     assert "paper, real robot" in table and "PROXY" in table
-    assert "38.10 / 42.86" in (table_markdown({
-        "scenarios": {"frontal_approach": {}}, "config": {
-            "policies": ["bc"], "runs": 2, "vlm": "oracle"}}))
+    assert "38.10 / 42.86" in (
+        table_markdown(
+            {
+                "scenarios": {"frontal_approach": {}},
+                "config": {"policies": ["bc"], "runs": 2, "vlm": "oracle"},
+            }
+        )
+    )
     for sc in SCENARIOS:
         assert (out / f"trajectories_{sc}.png").stat().st_size > 1000
         assert (out / f"video_{sc}.mp4").stat().st_size > 1000
@@ -68,16 +79,19 @@ def test_rerun_gives_identical_results(first_run, tmp_path):
 def test_sweep_writes_its_files(tmp_path):
     from vlm_social_nav.eval.sweep import SweepConfig, faulty_spec, run_sweep
 
-    config = SweepConfig(scenarios=("frontal_gesture",), latencies=(0.0, 5.0),
-                         wrong_rates=(0.0, 0.3), runs=1, jobs=2)
+    config = SweepConfig(
+        scenarios=("frontal_gesture",), latencies=(0.0, 5.0), wrong_rates=(0.0, 0.3), runs=1, jobs=2
+    )
     result = run_sweep(config, tmp_path)
     pooled = [c for c in result["cells"] if c["scenario"] == "all"]
     assert len(pooled) == 4 and all(c["n"] == 1 for c in pooled)
     for name in ("sweep.json", "sweep.csv", "sweep.md", "sweep.png"):
         assert (tmp_path / name).stat().st_size > 100
     assert result["wrong_answer_kind"] in ("wrong_rate", "nonsense_rate")
-    assert faulty_spec("oracle", 2.0, 0.1, 7, "nonsense_rate") == \
-        "faulty:oracle?latency_s=2&nonsense_rate=0.1&seed=7"
+    assert (
+        faulty_spec("oracle", 2.0, 0.1, 7, "nonsense_rate")
+        == "faulty:oracle?latency_s=2&nonsense_rate=0.1&seed=7"
+    )
 
 
 def test_cli_rejects_bad_input(tmp_path):

@@ -40,10 +40,21 @@ def make_record(
         steps.append(StepRecord(t, x, y, th, v, w, v, w, pedestrians=ps))
     events = [] if gesture_from is None else [{"t": gesture_from, "ped": 1, "event": "gesture"}]
     return EpisodeRecord(
-        scenario=scenario, seed=0, policy="test", outcome=outcome, dt=DT,
-        robot_radius=R_ROBOT, start=(float(robot[0, 0]), float(robot[0, 1])), goal=goal,
-        goal_tolerance=0.3, timeout=60.0, expected="", walls=walls or [], doors=doors or [],
-        events=events, steps=steps,
+        scenario=scenario,
+        seed=0,
+        policy="test",
+        outcome=outcome,
+        dt=DT,
+        robot_radius=R_ROBOT,
+        start=(float(robot[0, 0]), float(robot[0, 1])),
+        goal=goal,
+        goal_tolerance=0.3,
+        timeout=60.0,
+        expected="",
+        walls=walls or [],
+        doors=doors or [],
+        events=events,
+        steps=steps,
     )
 
 
@@ -258,7 +269,10 @@ def test_irregular_path_is_irregular():
 
 @settings(max_examples=50, deadline=None)
 @given(
-    px=st.floats(-5, 5), py=st.floats(-5, 5), vx=st.floats(-2, 2), vy=st.floats(-2, 2),
+    px=st.floats(-5, 5),
+    py=st.floats(-5, 5),
+    vx=st.floats(-2, 2),
+    vy=st.floats(-2, 2),
     r=st.floats(0.1, 1.0),
 )
 def test_ttc_is_a_real_contact_time(px, py, vx, vy, r):

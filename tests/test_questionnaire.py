@@ -43,8 +43,12 @@ def test_wide_pass_scores_higher_than_a_brush_past():
 def test_stopping_for_the_gesture_scores_high():
     good = gesture_episode(stop_at=4.0)
     n = 150
-    ignore = make_record(straight_line(n), {1: np.tile([40.0, 0.0, 0.0, 0.0], (n, 1))},
-                         scenario="frontal_gesture", gesture_from=2.0)
+    ignore = make_record(
+        straight_line(n),
+        {1: np.tile([40.0, 0.0, 0.0, 0.0], (n, 1))},
+        scenario="frontal_gesture",
+        gesture_from=2.0,
+    )
     sg, si = q.score_items(good), q.score_items(ignore)
     assert sg["q8"] == 5.0 and si["q8"] == 1.0
     assert sg["q9"] == 5.0 and si["q9"] == 1.0

@@ -23,8 +23,10 @@ EVALUATION_SCENARIOS = ("frontal_approach", "frontal_gesture", "intersection", "
 class CollectConfig(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True)
 
-    scenario: str = Field("open_crowd", description="scene name or YAML path (not one of the "
-                          "four evaluation scenarios)")
+    scenario: str = Field(
+        "open_crowd",
+        description="scene name or YAML path (not one of the four evaluation scenarios)",
+    )
     episodes: int = Field(30, ge=1, description="episodes to record")
     seed: int = Field(1000, description="first seed; episode i uses seed + i")
     keep_collisions: bool = Field(False, description="also keep episodes that end in collision")
@@ -32,7 +34,8 @@ class CollectConfig(BaseModel):
 
 
 def collect(
-    out_dir: str | Path, config: CollectConfig | None = None,
+    out_dir: str | Path,
+    config: CollectConfig | None = None,
     expert: ExpertConfig | None = None,
     progress: Callable[[int, str], None] | None = None,
 ) -> dict[str, Any]:
@@ -92,5 +95,10 @@ def collect(
             kept.append(path.name)
         if progress is not None:
             progress(i, result)
-    return {"scenario": scenario.name, "episodes": config.episodes, "kept": kept,
-            "outcomes": outcomes, "ticks": samples}
+    return {
+        "scenario": scenario.name,
+        "episodes": config.episodes,
+        "kept": kept,
+        "outcomes": outcomes,
+        "ticks": samples,
+    }

@@ -69,20 +69,30 @@ def bag_samples(
         else:
             j = min(_latest(t_odom, t + config.goal_lookahead), len(xy) - 1)
             goal = (float(xy[j, 0]), float(xy[j, 1]))
-        X.append(np.concatenate([scan_features(scans[i_s], features),
-                                 goal_features(state, goal, features)]))
+        X.append(
+            np.concatenate(
+                [scan_features(scans[i_s], features), goal_features(state, goal, features)]
+            )
+        )
         Y.append(action)
-    return (np.asarray(X, dtype=np.float32).reshape(-1, features.size),
-            np.asarray(Y, dtype=np.float32).reshape(-1, 2))
+    return (
+        np.asarray(X, dtype=np.float32).reshape(-1, features.size),
+        np.asarray(Y, dtype=np.float32).reshape(-1, 2),
+    )
 
 
 def load_dataset(
-    paths: Sequence[str | Path], topics: TopicMap | None = None,
-    features: FeatureConfig | None = None, config: DatasetConfig | None = None,
+    paths: Sequence[str | Path],
+    topics: TopicMap | None = None,
+    features: FeatureConfig | None = None,
+    config: DatasetConfig | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Concatenated samples of every bag; ValueError when there are none."""
-    topics, features, config = topics or TopicMap(), features or FeatureConfig(), \
-        config or DatasetConfig()
+    topics, features, config = (
+        topics or TopicMap(),
+        features or FeatureConfig(),
+        config or DatasetConfig(),
+    )
     parts = [bag_samples(p, topics, features, config) for p in paths]
     X = np.concatenate([p[0] for p in parts]) if parts else np.zeros((0, features.size))
     Y = np.concatenate([p[1] for p in parts]) if parts else np.zeros((0, 2))

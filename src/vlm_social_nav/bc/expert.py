@@ -44,8 +44,9 @@ class ExpertConfig(BaseModel):
     behind_weight: float = Field(0.2, ge=0, le=1, description="weight of points behind [-]")
     robot_radius: float = Field(_LIMITS.radius, gt=0, description="footprint radius [m]")
     safety_margin: float = Field(0.25, ge=0, description="free space kept around the body [m]")
-    slow_distance: float = Field(1.2, gt=0, description="slow down when an obstacle ahead is "
-                                 "closer than this [m]")
+    slow_distance: float = Field(
+        1.2, gt=0, description="slow down when an obstacle ahead is closer than this [m]"
+    )
 
 
 class HumanLikeExpert:
@@ -59,23 +60,29 @@ class HumanLikeExpert:
     def reset(self) -> None:
         self.last = Command(0.0, 0.0)
 
-    def act(self, state: RobotState, goal: tuple[float, float], scan: LaserScan | None,
-            obstacles_world: np.ndarray | None = None) -> Command:
+    def act(
+        self,
+        state: RobotState,
+        goal: tuple[float, float],
+        scan: LaserScan | None,
+        obstacles_world: np.ndarray | None = None,
+    ) -> Command:
         c = self.config
         g = world_to_robot(np.array([goal], dtype=float), state)[0]
         dist_goal = float(np.hypot(*g))
         if scan is not None:
             pts = scan.points()
         else:
-            pts = world_to_robot(np.zeros((0, 2)) if obstacles_world is None else obstacles_world,
-                                 state)
+            pts = world_to_robot(
+                np.zeros((0, 2)) if obstacles_world is None else obstacles_world, state
+            )
         force = g / max(dist_goal, 1e-6)
         ahead_free = math.inf
         if len(pts):
             d = np.hypot(pts[:, 0], pts[:, 1])
             near = (d < c.influence) & (d > 1e-6)
             p, dn = pts[near], d[near]
-            sector = ((np.arctan2(p[:, 1], p[:, 0]) + math.pi) / (2 * math.pi) * c.sectors)
+            sector = (np.arctan2(p[:, 1], p[:, 0]) + math.pi) / (2 * math.pi) * c.sectors
             sector = np.minimum(sector.astype(int), c.sectors - 1)
             order = np.lexsort((dn, sector))
             _, first = np.unique(sector[order], return_index=True)
@@ -95,7 +102,8 @@ class HumanLikeExpert:
         v *= max(math.cos(heading_error), 0.0)
         w = float(np.clip(c.heading_gain * heading_error, -c.max_yaw_rate, c.max_yaw_rate))
         v = float(np.clip(v, self.last.v - c.accel * self.dt, self.last.v + c.accel * self.dt))
-        w = float(np.clip(w, self.last.w - c.yaw_accel * self.dt,
-                          self.last.w + c.yaw_accel * self.dt))
+        w = float(
+            np.clip(w, self.last.w - c.yaw_accel * self.dt, self.last.w + c.yaw_accel * self.dt)
+        )
         self.last = Command(max(v, 0.0), w)
         return self.last

@@ -38,8 +38,9 @@ def sector_ranges(angles: np.ndarray, ranges: np.ndarray, config: FeatureConfig)
     ok = np.isfinite(r) & (r > 0)
     if np.any(ok):
         a = (np.asarray(angles, dtype=float)[ok] + math.pi) % (2 * math.pi)
-        idx = np.minimum((a / (2 * math.pi) * config.scan_sectors).astype(int),
-                         config.scan_sectors - 1)
+        idx = np.minimum(
+            (a / (2 * math.pi) * config.scan_sectors).astype(int), config.scan_sectors - 1
+        )
         np.minimum.at(out, idx, np.minimum(r[ok], config.max_range))
     return out / config.max_range
 
@@ -66,8 +67,11 @@ def goal_features(
 
 
 def features(
-    state: RobotState, goal: tuple[float, float], scan: LaserScan | None,
-    obstacles_world: np.ndarray | None, config: FeatureConfig,
+    state: RobotState,
+    goal: tuple[float, float],
+    scan: LaserScan | None,
+    obstacles_world: np.ndarray | None,
+    config: FeatureConfig,
 ) -> np.ndarray:
     """The full input vector; the scan is used when present, else the world obstacle points."""
     if scan is not None:

@@ -65,8 +65,12 @@ def save_model(net: BCNet, path: str | Path, meta: dict[str, Any] | None = None)
         save_npz(path, net.config.model_dump(mode="json"), state, meta or {})
         return
     tmp = path.with_name(f".{path.name}.partial")
-    payload = {"format": FORMAT, "config": net.config.model_dump(mode="json"),
-               "state_dict": net.state_dict(), "meta": meta or {}}
+    payload = {
+        "format": FORMAT,
+        "config": net.config.model_dump(mode="json"),
+        "state_dict": net.state_dict(),
+        "meta": meta or {},
+    }
     torch.save(payload, tmp)
     tmp.replace(path)
 

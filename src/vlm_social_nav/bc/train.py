@@ -27,8 +27,11 @@ class TrainConfig(BaseModel):
 
 
 def train_bc(
-    bags: Sequence[str | Path], out: str | Path, model: BCModelConfig | None = None,
-    train: TrainConfig | None = None, topics: TopicMap | None = None,
+    bags: Sequence[str | Path],
+    out: str | Path,
+    model: BCModelConfig | None = None,
+    train: TrainConfig | None = None,
+    topics: TopicMap | None = None,
     dataset: DatasetConfig | None = None,
     progress: Callable[[int, float, float], None] | None = None,
 ) -> dict[str, Any]:
@@ -59,7 +62,7 @@ def train_bc(
         perm = fit[rng.permutation(len(fit))]
         total = 0.0
         for start in range(0, len(perm), train.batch_size):
-            idx = perm[start:start + train.batch_size]
+            idx = perm[start : start + train.batch_size]
             opt.zero_grad()
             loss = loss_of(idx)
             loss.backward()
@@ -73,9 +76,12 @@ def train_bc(
         if progress is not None:
             progress(epoch, fit_loss, val_loss)
     summary = {
-        "samples": len(X), "bags": [Path(b).name for b in bags],
-        "train_loss": history[-1][0], "val_loss": history[-1][1],
-        "train": train.model_dump(), "dataset": (dataset or DatasetConfig()).model_dump(),
+        "samples": len(X),
+        "bags": [Path(b).name for b in bags],
+        "train_loss": history[-1][0],
+        "val_loss": history[-1][1],
+        "train": train.model_dump(),
+        "dataset": (dataset or DatasetConfig()).model_dump(),
         "topics": (topics or TopicMap()).model_dump(),
     }
     save_model(net, out, meta=summary)

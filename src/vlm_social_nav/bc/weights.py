@@ -44,18 +44,26 @@ class MLPInference:
 
 
 def _layers_from_state(state: dict[str, Any]) -> list[tuple[np.ndarray, np.ndarray]]:
-    keys = sorted({k.rsplit(".", 1)[0] for k in state if k.startswith("mlp.")},
-                  key=lambda k: int(k.split(".")[1]))
+    keys = sorted(
+        {k.rsplit(".", 1)[0] for k in state if k.startswith("mlp.")},
+        key=lambda k: int(k.split(".")[1]),
+    )
     return [(np.asarray(state[f"{k}.weight"]), np.asarray(state[f"{k}.bias"])) for k in keys]
 
 
-def save_npz(path: Path, config: dict[str, Any], state: dict[str, np.ndarray],
-             meta: dict[str, Any]) -> None:
+def save_npz(
+    path: Path, config: dict[str, Any], state: dict[str, np.ndarray], meta: dict[str, Any]
+) -> None:
     """Write the .npz form atomically."""
     tmp = path.with_name(f".{path.name}.partial.npz")
     arrays = {k: np.asarray(v) for k, v in state.items() if k.startswith("mlp.")}
-    np.savez(tmp, __format__=np.array(FORMAT), __config__=np.array(json.dumps(config)),
-             __meta__=np.array(json.dumps(meta)), **arrays)
+    np.savez(
+        tmp,
+        __format__=np.array(FORMAT),
+        __config__=np.array(json.dumps(config)),
+        __meta__=np.array(json.dumps(meta)),
+        **arrays,
+    )
     tmp.replace(path)
 
 

@@ -10,8 +10,9 @@ import typer
 
 from vlm_social_nav.cli.app import app, fail
 
-bc_app = typer.Typer(help="Behaviour cloning: record demonstrations, train the MLP.",
-                     no_args_is_help=True)
+bc_app = typer.Typer(
+    help="Behaviour cloning: record demonstrations, train the MLP.", no_args_is_help=True
+)
 app.add_typer(bc_app, name="bc")
 
 
@@ -20,10 +21,12 @@ def collect_command(
     out: Annotated[Path, typer.Option("--out", help="directory for the demo_<seed> bags")],
     episodes: Annotated[int, typer.Option("--episodes", min=1, help="episodes to record")] = 30,
     seed: Annotated[int, typer.Option("--seed", help="first seed (episode i: seed + i)")] = 1000,
-    scenario: Annotated[str, typer.Option(
-        "--scenario", help="randomised scene, not an evaluation scenario")] = "open_crowd",
-    keep_collisions: Annotated[bool, typer.Option(
-        "--keep-collisions", help="also keep episodes where the expert collided")] = False,
+    scenario: Annotated[
+        str, typer.Option("--scenario", help="randomised scene, not an evaluation scenario")
+    ] = "open_crowd",
+    keep_collisions: Annotated[
+        bool, typer.Option("--keep-collisions", help="also keep episodes where the expert collided")
+    ] = False,
 ) -> None:
     """Drive the human-like expert through randomised open crowd scenes and record one rosbag2
     bag per episode (/scan, /odom, /cmd_vel, /goal)."""
@@ -36,29 +39,43 @@ def collect_command(
 
     for key, value in RENDER_ENV.items():
         os.environ.setdefault(key, value)
-    config = CollectConfig(scenario=scenario, episodes=episodes, seed=seed,
-                           keep_collisions=keep_collisions)
+    config = CollectConfig(
+        scenario=scenario, episodes=episodes, seed=seed, keep_collisions=keep_collisions
+    )
     try:
         with Progress() as bar:
             task = bar.add_task("collect", total=episodes)
             summary = collect(out, config, progress=lambda i, r: bar.update(task, completed=i + 1))
     except (ValueError, FileNotFoundError) as exc:
         fail(str(exc).splitlines()[0])
-    typer.echo(json.dumps({k: v for k, v in summary.items() if k != "kept"}
-                          | {"bags": len(summary["kept"]), "out": str(out)}))
+    typer.echo(
+        json.dumps(
+            {k: v for k, v in summary.items() if k != "kept"}
+            | {"bags": len(summary["kept"]), "out": str(out)}
+        )
+    )
 
 
 @bc_app.command("train")
 def train_command(
     bags: Annotated[list[Path], typer.Argument(help="bags or directories of bags")],
     out: Annotated[Path, typer.Option("--out", help="weights file: .pt (torch) or .npz")],
-    topics: Annotated[str | None, typer.Option(
-        "--topics", help="topic map, e.g. 'scan=/front/scan,odom=/jackal_velocity_controller/"
-        "odom' (defaults: /scan /cmd_vel /odom /goal)")] = None,
+    topics: Annotated[
+        str | None,
+        typer.Option(
+            "--topics",
+            help="topic map, e.g. 'scan=/front/scan,odom=/jackal_velocity_controller/"
+            "odom' (defaults: /scan /cmd_vel /odom /goal)",
+        ),
+    ] = None,
     epochs: Annotated[int, typer.Option("--epochs", min=1)] = 40,
     seed: Annotated[int, typer.Option("--seed")] = 0,
-    goal_lookahead: Annotated[float, typer.Option(
-        "--goal-lookahead", help="without /goal: the pose this many seconds ahead [s]")] = 5.0,
+    goal_lookahead: Annotated[
+        float,
+        typer.Option(
+            "--goal-lookahead", help="without /goal: the pose this many seconds ahead [s]"
+        ),
+    ] = 5.0,
 ) -> None:
     """Train the BC MLP (downsampled scan + goal in the robot frame -> v, w) on bags."""
     from vlm_social_nav.bc.dataset import DatasetConfig
@@ -73,9 +90,11 @@ def train_command(
             fail(f"bag {b} does not exist")
         is_bag_dir = b.is_dir() and any(b.glob("metadata.yaml"))
         if b.is_dir() and not is_bag_dir:  # a directory of bags
-            found = sorted(p for p in b.iterdir()
-                           if (p.is_dir() and (p / "metadata.yaml").exists())
-                           or p.suffix == ".bag")
+            found = sorted(
+                p
+                for p in b.iterdir()
+                if (p.is_dir() and (p / "metadata.yaml").exists()) or p.suffix == ".bag"
+            )
             if not found:
                 fail(f"{b} holds no rosbag2 directories or .bag files")
             paths += found
@@ -83,13 +102,26 @@ def train_command(
             paths.append(b)
     try:
         topic_map = TopicMap.parse(topics)
-        summary = train_bc(paths, out, train=TrainConfig(epochs=epochs, seed=seed),
-                           topics=topic_map, dataset=DatasetConfig(goal_lookahead=goal_lookahead))
+        summary = train_bc(
+            paths,
+            out,
+            train=TrainConfig(epochs=epochs, seed=seed),
+            topics=topic_map,
+            dataset=DatasetConfig(goal_lookahead=goal_lookahead),
+        )
     except ValueError as exc:
         fail(str(exc).splitlines()[0])
-    typer.echo(json.dumps({"out": str(out), "samples": summary["samples"],
-                           "bags": len(paths), "train_loss": round(summary["train_loss"], 5),
-                           "val_loss": round(summary["val_loss"], 5)}))
+    typer.echo(
+        json.dumps(
+            {
+                "out": str(out),
+                "samples": summary["samples"],
+                "bags": len(paths),
+                "train_loss": round(summary["train_loss"], 5),
+                "val_loss": round(summary["val_loss"], 5),
+            }
+        )
+    )
 
 
 @bc_app.command("topics")

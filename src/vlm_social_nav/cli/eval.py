@@ -53,9 +53,14 @@ class _Progress:
             TimeRemainingColumn,
         )
 
-        self.bar = Progress(TextColumn(label), BarColumn(), MofNCompleteColumn(),
-                            TimeElapsedColumn(), TimeRemainingColumn(),
-                            TextColumn("{task.description}"))
+        self.bar = Progress(
+            TextColumn(label),
+            BarColumn(),
+            MofNCompleteColumn(),
+            TimeElapsedColumn(),
+            TimeRemainingColumn(),
+            TextColumn("{task.description}"),
+        )
         self.task = None
 
     def __enter__(self) -> _Progress:
@@ -69,26 +74,32 @@ class _Progress:
         if self.task is None:
             self.task = self.bar.add_task("", total=total)
         row = result["row"]
-        self.bar.update(self.task, completed=done,
-                        description=f"{row['scenario']} {row['policy']} seed {row['seed']}: "
-                                    f"{row['outcome']}")
+        self.bar.update(
+            self.task,
+            completed=done,
+            description=f"{row['scenario']} {row['policy']} seed {row['seed']}: {row['outcome']}",
+        )
 
 
 @app.command("bench")
 def bench_command(
     out: Annotated[Path, typer.Option("--out", help="output directory (created if missing)")],
-    scenarios: Annotated[str, typer.Option(
-        "--scenarios", help="comma-separated scenario names or YAML paths")] =
-        "frontal_approach,frontal_gesture,intersection,narrow_doorway",
-    policies: Annotated[str, typer.Option(
-        "--policies", help="comma-separated policies")] = "dwa,bc,vlm_social_nav",
+    scenarios: Annotated[
+        str, typer.Option("--scenarios", help="comma-separated scenario names or YAML paths")
+    ] = "frontal_approach,frontal_gesture,intersection,narrow_doorway",
+    policies: Annotated[
+        str, typer.Option("--policies", help="comma-separated policies")
+    ] = "dwa,bc,vlm_social_nav",
     runs: Annotated[int, typer.Option("--runs", min=1, help="seeds 0..runs-1 per cell")] = 21,
     vlm: Annotated[str, typer.Option("--vlm", help="VLM spec for vlm_social_nav")] = "oracle",
-    bc_weights: Annotated[Path | None, typer.Option(
-        "--bc-weights", help="BC weights (.npz/.pt); default: the shipped model")] = None,
+    bc_weights: Annotated[
+        Path | None,
+        typer.Option("--bc-weights", help="BC weights (.npz/.pt); default: the shipped model"),
+    ] = None,
     jobs: Annotated[int, typer.Option("--jobs", min=0, help="processes; 0 = CPU cores")] = 0,
-    video: Annotated[bool, typer.Option(
-        "--video/--no-video", help="one vlm_social_nav video per scenario")] = True,
+    video: Annotated[
+        bool, typer.Option("--video/--no-video", help="one vlm_social_nav video per scenario")
+    ] = True,
     show: Annotated[bool, typer.Option("--print/--no-print", help="print table.md")] = True,
 ) -> None:
     """Run every scenario x policy x seed and write results.json, episodes.csv, table.md,
@@ -99,8 +110,15 @@ def bench_command(
     _check_names(sc, pol)
     if bc_weights is not None and not bc_weights.is_file():
         fail(f"--bc-weights {bc_weights}: no such file")
-    config = BenchConfig(scenarios=sc, policies=pol, runs=runs, vlm=vlm, jobs=jobs,
-                         bc_weights=str(bc_weights) if bc_weights else None, video=video)
+    config = BenchConfig(
+        scenarios=sc,
+        policies=pol,
+        runs=runs,
+        vlm=vlm,
+        jobs=jobs,
+        bc_weights=str(bc_weights) if bc_weights else None,
+        video=video,
+    )
     try:
         with _Progress("bench") as progress:
             run_bench(config, out, progress)
@@ -108,19 +126,24 @@ def bench_command(
         fail(str(exc).splitlines()[0])
     if show:
         typer.echo((out / "table.md").read_text())
-    typer.echo(f"wrote {out}/results.json, episodes.csv, table.md, trajectories_*.png"
-               + (", video_*.mp4" if video and "vlm_social_nav" in pol else ""))
+    typer.echo(
+        f"wrote {out}/results.json, episodes.csv, table.md, trajectories_*.png"
+        + (", video_*.mp4" if video and "vlm_social_nav" in pol else "")
+    )
 
 
 @app.command("sweep")
 def sweep_command(
     out: Annotated[Path, typer.Option("--out", help="output directory (created if missing)")],
-    scenarios: Annotated[str, typer.Option("--scenarios", help="comma-separated scenarios")] =
-        "frontal_approach,frontal_gesture,intersection,narrow_doorway",
-    latencies: Annotated[str, typer.Option(
-        "--latencies", help="VLM latencies [s], comma-separated")] = "0,1,2,3,5",
-    wrong_rates: Annotated[str, typer.Option(
-        "--wrong-rates", help="wrong-answer rates in [0, 1], comma-separated")] = "0,0.1,0.3",
+    scenarios: Annotated[
+        str, typer.Option("--scenarios", help="comma-separated scenarios")
+    ] = "frontal_approach,frontal_gesture,intersection,narrow_doorway",
+    latencies: Annotated[
+        str, typer.Option("--latencies", help="VLM latencies [s], comma-separated")
+    ] = "0,1,2,3,5",
+    wrong_rates: Annotated[
+        str, typer.Option("--wrong-rates", help="wrong-answer rates in [0, 1], comma-separated")
+    ] = "0,0.1,0.3",
     runs: Annotated[int, typer.Option("--runs", min=1, help="seeds per cell and scenario")] = 10,
     vlm: Annotated[str, typer.Option("--vlm", help="the VLM spec the faults wrap")] = "oracle",
     jobs: Annotated[int, typer.Option("--jobs", min=0, help="processes; 0 = CPU cores")] = 0,
@@ -136,8 +159,9 @@ def sweep_command(
         fail(f"--latencies={latencies!r}: latencies must be >= 0")
     if any(not 0 <= r <= 1 for r in rates):
         fail(f"--wrong-rates={wrong_rates!r}: rates must be in [0, 1]")
-    config = SweepConfig(scenarios=sc, latencies=lat, wrong_rates=rates, runs=runs,
-                         inner=vlm, jobs=jobs)
+    config = SweepConfig(
+        scenarios=sc, latencies=lat, wrong_rates=rates, runs=runs, inner=vlm, jobs=jobs
+    )
     try:
         with _Progress("sweep") as progress:
             run_sweep(config, out, progress)

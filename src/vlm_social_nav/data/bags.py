@@ -110,8 +110,9 @@ class _Builder:
 
     def header(self, t: float, frame_id: str) -> Any:
         if self.version == "ros1":
-            return self.T["std_msgs/msg/Header"](seq=0, stamp=_stamp(self.store, t),
-                                                 frame_id=frame_id)
+            return self.T["std_msgs/msg/Header"](
+                seq=0, stamp=_stamp(self.store, t), frame_id=frame_id
+            )
         return self.T["std_msgs/msg/Header"](stamp=_stamp(self.store, t), frame_id=frame_id)
 
     def vec3(self, x: float = 0.0, y: float = 0.0, z: float = 0.0) -> Any:
@@ -132,8 +133,12 @@ class _Builder:
             angle_min=float(scan.angle_min),
             angle_max=float(scan.angle_min + scan.angle_increment * max(n - 1, 0)),
             angle_increment=float(scan.angle_increment),
-            time_increment=0.0, scan_time=0.0, range_min=0.0, range_max=float(scan.range_max),
-            ranges=ranges, intensities=np.zeros(0, dtype=np.float32),
+            time_increment=0.0,
+            scan_time=0.0,
+            range_min=0.0,
+            range_max=float(scan.range_max),
+            ranges=ranges,
+            intensities=np.zeros(0, dtype=np.float32),
         )
 
     def twist(self, cmd: Command) -> Any:
@@ -143,16 +148,20 @@ class _Builder:
     def odom(self, t: float, state: RobotState, frame_id: str, child_frame_id: str) -> Any:
         cov = np.zeros(36, dtype=np.float64)
         return self.T["nav_msgs/msg/Odometry"](
-            header=self.header(t, frame_id), child_frame_id=child_frame_id,
+            header=self.header(t, frame_id),
+            child_frame_id=child_frame_id,
             pose=self.T["geometry_msgs/msg/PoseWithCovariance"](
-                pose=self.pose(state.x, state.y, state.theta), covariance=cov),
+                pose=self.pose(state.x, state.y, state.theta), covariance=cov
+            ),
             twist=self.T["geometry_msgs/msg/TwistWithCovariance"](
-                twist=self.twist(Command(state.v, state.w)), covariance=cov.copy()),
+                twist=self.twist(Command(state.v, state.w)), covariance=cov.copy()
+            ),
         )
 
     def goal(self, t: float, goal: tuple[float, float], frame_id: str) -> Any:
         return self.T["geometry_msgs/msg/PoseStamped"](
-            header=self.header(t, frame_id), pose=self.pose(goal[0], goal[1], 0.0))
+            header=self.header(t, frame_id), pose=self.pose(goal[0], goal[1], 0.0)
+        )
 
     def image(self, t: float, image: np.ndarray, frame_id: str) -> Any:
         img = np.ascontiguousarray(image, dtype=np.uint8)
@@ -160,8 +169,14 @@ class _Builder:
             raise ValueError(f"image must be HxWx3 uint8 RGB, got shape {img.shape}")
         h, w, _ = img.shape
         return self.T["sensor_msgs/msg/Image"](
-            header=self.header(t, frame_id), height=h, width=w, encoding="rgb8",
-            is_bigendian=0, step=3 * w, data=img.reshape(-1))
+            header=self.header(t, frame_id),
+            height=h,
+            width=w,
+            encoding="rgb8",
+            is_bigendian=0,
+            step=3 * w,
+            data=img.reshape(-1),
+        )
 
     def string(self, text: str) -> Any:
         return self.T["std_msgs/msg/String"](data=str(text))
@@ -209,8 +224,9 @@ class BagWriter:
         if version == "ros1":
             self._writer = rosbag1.Writer(self._tmp)
         else:
-            plugin = {"sqlite3": rosbag2.StoragePlugin.SQLITE3,
-                      "mcap": rosbag2.StoragePlugin.MCAP}[storage]
+            plugin = {"sqlite3": rosbag2.StoragePlugin.SQLITE3, "mcap": rosbag2.StoragePlugin.MCAP}[
+                storage
+            ]
             self._writer = rosbag2.Writer(self._tmp, version=9, storage_plugin=plugin)
         self._writer.open()
         self._connections: dict[str, Any] = {}
@@ -221,7 +237,8 @@ class BagWriter:
             raise ValueError(f"bag {self.path} is closed")
         if topic not in self._connections:
             self._connections[topic] = self._writer.add_connection(
-                topic, msgtype, typestore=self._build.store)
+                topic, msgtype, typestore=self._build.store
+            )
         stamp = round(t * 1e9)
         self._writer.write(self._connections[topic], stamp, self._build.serialize(msg, msgtype))
 
@@ -236,13 +253,14 @@ class BagWriter:
         self._write(self.topics.odom, MSGTYPES["odom"], t, msg)
 
     def write_goal(self, t: float, goal: tuple[float, float]) -> None:
-        self._write(self.topics.goal, MSGTYPES["goal"], t,
-                    self._build.goal(t, goal, self.frame_id))
+        self._write(self.topics.goal, MSGTYPES["goal"], t, self._build.goal(t, goal, self.frame_id))
 
-    def write_image(self, t: float, image: np.ndarray, topic: str | None = None,
-                    frame_id: str = "camera") -> None:
-        self._write(topic or self.topics.image, MSGTYPES["image"], t,
-                    self._build.image(t, image, frame_id))
+    def write_image(
+        self, t: float, image: np.ndarray, topic: str | None = None, frame_id: str = "camera"
+    ) -> None:
+        self._write(
+            topic or self.topics.image, MSGTYPES["image"], t, self._build.image(t, image, frame_id)
+        )
 
     def write_string(self, t: float, text: str, topic: str | None = None) -> None:
         self._write(topic or self.topics.text, MSGTYPES["text"], t, self._build.string(text))
@@ -284,8 +302,12 @@ class BagWriter:
 def to_laser_scan(msg: Any) -> LaserScan:
     ranges = np.asarray(msg.ranges, dtype=float)
     ranges = np.where(np.isfinite(ranges) & (ranges > 0), ranges, np.inf)
-    return LaserScan(ranges=ranges, angle_min=float(msg.angle_min),
-                     angle_increment=float(msg.angle_increment), range_max=float(msg.range_max))
+    return LaserScan(
+        ranges=ranges,
+        angle_min=float(msg.angle_min),
+        angle_increment=float(msg.angle_increment),
+        range_max=float(msg.range_max),
+    )
 
 
 def to_command(msg: Any) -> Command:
@@ -294,8 +316,13 @@ def to_command(msg: Any) -> Command:
 
 def to_robot_state(msg: Any) -> RobotState:
     p, q, tw = msg.pose.pose.position, msg.pose.pose.orientation, msg.twist.twist
-    return RobotState(x=float(p.x), y=float(p.y), theta=_quaternion_to_yaw(q),
-                      v=float(tw.linear.x), w=float(tw.angular.z))
+    return RobotState(
+        x=float(p.x),
+        y=float(p.y),
+        theta=_quaternion_to_yaw(q),
+        v=float(tw.linear.x),
+        w=float(tw.angular.z),
+    )
 
 
 def to_goal(msg: Any) -> tuple[float, float]:
@@ -317,8 +344,14 @@ def to_rgb(msg: Any) -> np.ndarray:
     return np.ascontiguousarray(img)
 
 
-_CONVERT = {"scan": to_laser_scan, "cmd_vel": to_command, "odom": to_robot_state,
-            "goal": to_goal, "image": to_rgb, "text": lambda m: str(m.data)}
+_CONVERT = {
+    "scan": to_laser_scan,
+    "cmd_vel": to_command,
+    "odom": to_robot_state,
+    "goal": to_goal,
+    "image": to_rgb,
+    "text": lambda m: str(m.data),
+}
 
 
 @dataclass(frozen=True)
@@ -378,8 +411,7 @@ def read_bag(
         for conn, stamp, raw in reader.messages(connections=selected):
             kind = topics.kind_of(conn.topic)
             msg = reader.deserialize(raw, conn.msgtype)
-            yield BagMessage(t=stamp * 1e-9, topic=conn.topic, kind=kind,
-                             data=_CONVERT[kind](msg))
+            yield BagMessage(t=stamp * 1e-9, topic=conn.topic, kind=kind, data=_CONVERT[kind](msg))
     finally:
         reader.close()
 

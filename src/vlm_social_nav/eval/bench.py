@@ -31,8 +31,12 @@ from vlm_social_nav.eval import questionnaire as q
 SCENARIOS = ("frontal_approach", "frontal_gesture", "intersection", "narrow_doorway")
 POLICIES = ("dwa", "bc", "vlm_social_nav")
 RENDER_ENV = {  # offscreen rendering, no hubs: set in every worker before mujoco is imported
-    "MUJOCO_GL": "egl", "PYOPENGL_PLATFORM": "egl", "HF_HUB_OFFLINE": "1",
-    "TRANSFORMERS_OFFLINE": "1", "YOLO_OFFLINE": "1", "YOLO_AUTOINSTALL": "0",
+    "MUJOCO_GL": "egl",
+    "PYOPENGL_PLATFORM": "egl",
+    "HF_HUB_OFFLINE": "1",
+    "TRANSFORMERS_OFFLINE": "1",
+    "YOLO_OFFLINE": "1",
+    "YOLO_AUTOINSTALL": "0",
 }
 
 
@@ -75,9 +79,13 @@ def _init_worker() -> None:
 
 def episode_row(record: Any, config: m.MetricsConfig) -> dict[str, Any]:
     """The CSV row of one episode: identifiers, every metric, the questionnaire proxy."""
-    row: dict[str, Any] = {"scenario": record.scenario, "policy": record.policy,
-                           "seed": record.seed, "sim_outcome": record.outcome,
-                           "steps": len(record.steps)}
+    row: dict[str, Any] = {
+        "scenario": record.scenario,
+        "policy": record.policy,
+        "seed": record.seed,
+        "sim_outcome": record.outcome,
+        "steps": len(record.steps),
+    }
     row.update(m.compute_metrics(record, config))
     row.update(q.score_items(record))
     row["questionnaire_proxy"] = q.questionnaire_score(record)
@@ -90,10 +98,15 @@ def trajectory(record: Any) -> dict[str, Any]:
     for s in record.steps:
         for p in s.pedestrians:
             people.setdefault(p.id, []).append([p.x, p.y])
-    return {"robot": [[s.x, s.y] for s in record.steps], "people": list(people.values()),
-            "walls": [list(w) for w in record.walls], "doors": record.doors,
-            "start": list(record.start), "goal": list(record.goal),
-            "outcome": None}
+    return {
+        "robot": [[s.x, s.y] for s in record.steps],
+        "people": list(people.values()),
+        "walls": [list(w) for w in record.walls],
+        "doors": record.doors,
+        "start": list(record.start),
+        "goal": list(record.goal),
+        "outcome": None,
+    }
 
 
 def run_task(task: dict[str, Any]) -> dict[str, Any]:
@@ -108,17 +121,26 @@ def run_task(task: dict[str, Any]) -> dict[str, Any]:
     video = task.get("video")
     try:
         width, height = task.get("video_size", (640, 272))
-        runner = EpisodeRunner(task["scenario"], policy, render_video=video is not None,
-                               video_path=video,
-                               video_config=VideoConfig(width=width, height=height))
+        runner = EpisodeRunner(
+            task["scenario"],
+            policy,
+            render_video=video is not None,
+            video_path=video,
+            video_config=VideoConfig(width=width, height=height),
+        )
         record = runner.run(task["seed"])
     finally:
         policy.close()
     row = episode_row(record, m.MetricsConfig(**task["metrics"]))
     path = trajectory(record)
     path["outcome"] = row["outcome"]
-    return {"row": row, "trajectory": path, "wall_s": time.perf_counter() - tick,
-            "video": task.get("video")}
+    path["collision_at"] = m.collision_step(record, m.MetricsConfig(**task["metrics"]))
+    return {
+        "row": row,
+        "trajectory": path,
+        "wall_s": time.perf_counter() - tick,
+        "video": task.get("video"),
+    }
 
 
 # -- aggregation ------------------------------------------------------------------------------
@@ -162,10 +184,15 @@ def aggregate(rows: Sequence[dict[str, Any]], config: BenchConfig) -> dict[str, 
             scenarios[name][pol] = summarize(cell)
     return {
         "scenarios": scenarios,
-        "config": {"scenarios": list(config.scenarios), "policies": list(config.policies),
-                   "runs": config.runs, "seeds": [0, config.runs - 1], "vlm": config.vlm,
-                   "bc_weights": config.bc_weights or "shipped default",
-                   "metrics": config.metrics.model_dump()},
+        "config": {
+            "scenarios": list(config.scenarios),
+            "policies": list(config.policies),
+            "runs": config.runs,
+            "seeds": [0, config.runs - 1],
+            "vlm": config.vlm,
+            "bc_weights": config.bc_weights or "shipped default",
+            "metrics": config.metrics.model_dump(),
+        },
         "questionnaire": q.LABEL,
     }
 
@@ -181,8 +208,9 @@ def write_csv(rows: Sequence[dict[str, Any]], path: Path) -> None:
         writer = csv.DictWriter(f, fieldnames=keys)
         writer.writeheader()
         for r in order:
-            writer.writerow({k: ("" if _clean(r.get(k)) is None else _clean(r.get(k)))
-                             for k in keys})
+            writer.writerow(
+                {k: ("" if _clean(r.get(k)) is None else _clean(r.get(k))) for k in keys}
+            )
     tmp.replace(path)
 
 
@@ -202,21 +230,35 @@ def make_tasks(config: BenchConfig, out: Path) -> list[dict[str, Any]]:
         for pol in config.policies:
             opts = policy_options(pol, config.vlm, config.bc_weights)
             for seed in range(config.runs):
-                tasks.append({"scenario": sc, "policy": pol, "seed": seed, "options": opts,
-                              "metrics": config.metrics.model_dump()})
+                tasks.append(
+                    {
+                        "scenario": sc,
+                        "policy": pol,
+                        "seed": seed,
+                        "options": opts,
+                        "metrics": config.metrics.model_dump(),
+                    }
+                )
     if config.video and "vlm_social_nav" in config.policies:
         for sc in config.scenarios:
             name = Path(sc).stem
-            tasks.append({"scenario": sc, "policy": "vlm_social_nav", "seed": 0,
-                          "options": policy_options("vlm_social_nav", config.vlm, None),
-                          "metrics": config.metrics.model_dump(),
-                          "video": str(out / f"video_{name}.mp4"),
-                          "video_size": list(config.video_size)})
+            tasks.append(
+                {
+                    "scenario": sc,
+                    "policy": "vlm_social_nav",
+                    "seed": 0,
+                    "options": policy_options("vlm_social_nav", config.vlm, None),
+                    "metrics": config.metrics.model_dump(),
+                    "video": str(out / f"video_{name}.mp4"),
+                    "video_size": list(config.video_size),
+                }
+            )
     return tasks
 
 
 def run_tasks(
-    tasks: Sequence[dict[str, Any]], jobs: int,
+    tasks: Sequence[dict[str, Any]],
+    jobs: int,
     progress: Callable[[int, int, dict[str, Any]], None] | None = None,
 ) -> list[dict[str, Any]]:
     """Run tasks in `jobs` spawned processes (1: in this process); results in task order."""
@@ -229,8 +271,9 @@ def run_tasks(
             if progress is not None:
                 progress(done, len(tasks), results[i])
         return results  # type: ignore[return-value]
-    with ProcessPoolExecutor(max_workers=jobs, mp_context=get_context("spawn"),
-                             initializer=_init_worker) as pool:
+    with ProcessPoolExecutor(
+        max_workers=jobs, mp_context=get_context("spawn"), initializer=_init_worker
+    ) as pool:
         futures = {pool.submit(run_task, tasks[i]): i for i in order}
         for done, future in enumerate(as_completed(futures), 1):
             i = futures[future]
@@ -241,7 +284,8 @@ def run_tasks(
 
 
 def run_bench(
-    config: BenchConfig, out: str | Path,
+    config: BenchConfig,
+    out: str | Path,
     progress: Callable[[int, int, dict[str, Any]], None] | None = None,
 ) -> dict[str, Any]:
     """Run the benchmark and write every output file into `out`; returns results.json's data."""
@@ -260,13 +304,22 @@ def run_bench(
     write_csv(rows, out / "episodes.csv")
     report.write_table(results, out / "table.md")
     for sc in results["scenarios"]:
-        paths = {pol: [d["trajectory"] for d in episodes
-                       if d["row"]["scenario"] == sc and d["row"]["policy"] == pol]
-                 for pol in config.policies}
+        paths = {
+            pol: [
+                d["trajectory"]
+                for d in episodes
+                if d["row"]["scenario"] == sc and d["row"]["policy"] == pol
+            ]
+            for pol in config.policies
+        }
         report.plot_trajectories(sc, paths, out / f"trajectories_{sc}.png")
-    timing = {"wall_s": round(time.perf_counter() - wall, 2), "jobs": jobs,
-              "episodes": len(episodes), "videos": len(tasks) - len(episodes),
-              "episode_wall_s_sum": round(sum(d["wall_s"] for d in episodes), 2),
-              "cpu_count": os.cpu_count()}
+    timing = {
+        "wall_s": round(time.perf_counter() - wall, 2),
+        "jobs": jobs,
+        "episodes": len(episodes),
+        "videos": len(tasks) - len(episodes),
+        "episode_wall_s_sum": round(sum(d["wall_s"] for d in episodes), 2),
+        "cpu_count": os.cpu_count(),
+    }
     write_json(timing, out / "timing.json")
     return results

@@ -212,9 +212,7 @@ def gesture_start(record: EpisodeRecord) -> tuple[float, int | None] | None:
     return None
 
 
-def stop_time(
-    record: EpisodeRecord, after: float, config: MetricsConfig = DEFAULT
-) -> float | None:
+def stop_time(record: EpisodeRecord, after: float, config: MetricsConfig = DEFAULT) -> float | None:
     """First time >= `after` at which |v| < stop_speed holds for `stop_hold` seconds, or None."""
     t = record.times()
     v = np.abs(record.robot_vw()[:, 0]) if len(t) else np.zeros(0)
@@ -337,16 +335,12 @@ def _percent_within(record: EpisodeRecord, radius: float) -> float:
     return 100.0 * float(np.mean(np.nan_to_num(near, nan=np.inf) < radius))
 
 
-def intimate_space_percent(
-    record: EpisodeRecord, config: MetricsConfig = DEFAULT
-) -> float:
+def intimate_space_percent(record: EpisodeRecord, config: MetricsConfig = DEFAULT) -> float:
     """% of steps with the nearest person's clearance < intimate_distance (0.45 m)."""
     return _percent_within(record, config.intimate_distance)
 
 
-def personal_space_percent(
-    record: EpisodeRecord, config: MetricsConfig = DEFAULT
-) -> float:
+def personal_space_percent(record: EpisodeRecord, config: MetricsConfig = DEFAULT) -> float:
     """% of steps with the nearest person's clearance < personal_distance (1.2 m); this
     includes the intimate-space steps."""
     return _percent_within(record, config.personal_distance)
@@ -373,9 +367,7 @@ def time_to_collision(
     return out
 
 
-def min_time_to_collision(
-    record: EpisodeRecord, config: MetricsConfig = DEFAULT
-) -> float:
+def min_time_to_collision(record: EpisodeRecord, config: MetricsConfig = DEFAULT) -> float:
     """Minimum over steps and persons of the constant-velocity time-to-collision [s] (SEAN,
     Arena), capped at ttc_horizon; NaN with nobody."""
     _, peds, radii = pedestrian_arrays(record)
@@ -416,9 +408,7 @@ def time_not_moving(record: EpisodeRecord, config: MetricsConfig = DEFAULT) -> f
     return float(np.sum(still) * record.dt)
 
 
-def pedestrian_delays(
-    record: EpisodeRecord, config: MetricsConfig = DEFAULT
-) -> dict[int, float]:
+def pedestrian_delays(record: EpisodeRecord, config: MetricsConfig = DEFAULT) -> dict[int, float]:
     """Delay [s] the robot caused each pedestrian (pedestrian id -> s).
 
     Without a robot-free rerun the free speed is estimated as the pedestrian's 90th-percentile
@@ -592,12 +582,28 @@ def advice_latency(record: EpisodeRecord) -> float:
 # -- everything at once -----------------------------------------------------------------------
 
 NUMERIC_METRICS = (
-    "success", "collision", "timeout", "time_to_goal", "path_length", "path_length_ratio",
-    "path_irregularity", "cumulative_heading_change", "min_person_distance",
-    "avg_person_distance", "intimate_space_percent", "personal_space_percent",
-    "min_time_to_collision", "jerk", "time_not_moving", "pedestrian_delay",
-    "kept_right", "passed_behind", "yielded_at_door", "door_conflict_time",
-    "vlm_queries", "advice_latency",
+    "success",
+    "collision",
+    "timeout",
+    "time_to_goal",
+    "path_length",
+    "path_length_ratio",
+    "path_irregularity",
+    "cumulative_heading_change",
+    "min_person_distance",
+    "avg_person_distance",
+    "intimate_space_percent",
+    "personal_space_percent",
+    "min_time_to_collision",
+    "jerk",
+    "time_not_moving",
+    "pedestrian_delay",
+    "kept_right",
+    "passed_behind",
+    "yielded_at_door",
+    "door_conflict_time",
+    "vlm_queries",
+    "advice_latency",
 )
 CATEGORICAL_METRICS = ("outcome", "passing_side", "crossing_order")
 
@@ -606,9 +612,7 @@ def _as_float(flag: bool | None) -> float:
     return math.nan if flag is None else float(flag)
 
 
-def compute_metrics(
-    record: EpisodeRecord, config: MetricsConfig = DEFAULT
-) -> dict[str, Any]:
+def compute_metrics(record: EpisodeRecord, config: MetricsConfig = DEFAULT) -> dict[str, Any]:
     """Every metric of one episode, flat: NUMERIC_METRICS as floats (booleans as 0/1, NaN when
     undefined), CATEGORICAL_METRICS as strings or None."""
     label = outcome(record, config)

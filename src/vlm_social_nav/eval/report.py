@@ -34,8 +34,10 @@ PAPER_TABLE_I: dict[str, dict[str, dict[str, Any]]] = {
 POLICY_LABELS = {"bc": "BC", "dwa": "DWA", "vlm_social_nav": "VLM-Social-Nav"}
 POLICY_COLORS = {"bc": "#2ca02c", "dwa": "#1f77b4", "vlm_social_nav": "#d62728"}
 SCENARIO_LABELS = {
-    "frontal_approach": "Frontal approach", "frontal_gesture": "Frontal approach w/ gesture",
-    "intersection": "Intersection", "narrow_doorway": "Narrow doorway",
+    "frontal_approach": "Frontal approach",
+    "frontal_gesture": "Frontal approach w/ gesture",
+    "intersection": "Intersection",
+    "narrow_doorway": "Narrow doorway",
 }
 # (results.json key, label, unit, digits) of the social metrics shown with their 95% CI
 KEY_METRICS: tuple[tuple[str, str, str, int], ...] = (
@@ -57,8 +59,10 @@ PROTOCOL = (
 )
 # the protocol check that belongs to each of the paper's scenarios (others show all checks)
 PROTOCOL_OF = {
-    "frontal_approach": "kept_right", "frontal_gesture": "kept_right",
-    "intersection": "passed_behind", "narrow_doorway": "yielded_at_door",
+    "frontal_approach": "kept_right",
+    "frontal_gesture": "kept_right",
+    "intersection": "passed_behind",
+    "narrow_doorway": "yielded_at_door",
 }
 CHECKS = {"kept_right", "passed_behind", "yielded_at_door"}
 
@@ -92,8 +96,12 @@ def table_markdown(results: dict[str, Any]) -> str:
         "",
         f"Ours: simulation (MuJoCo + navground pedestrians), {runs} runs per method and "
         f"scenario (seeds 0..{runs - 1}), VLM-Social-Nav advised by `{vlm}`"
-        + (" (simulator ground truth written as a VLM answer, not a VLM)" if vlm == "oracle"
-           else "") + ". "
+        + (
+            " (simulator ground truth written as a VLM answer, not a VLM)"
+            if vlm == "oracle"
+            else ""
+        )
+        + ". "
         "Paper: real TurtleBot 2 with GPT-4V, 21 runs (Song et al. 2024, Table I). "
         "Success in the frontal approach with gesture = the robot stops for the gesture. "
         "Collision includes an intervention-distance near miss (docs/eval.md).",
@@ -101,17 +109,23 @@ def table_markdown(results: dict[str, Any]) -> str:
         "## Success rate / collision rate (%)",
         "",
     ]
-    header = ["scenario"] + [f"{_policy_label(p)} (ours, sim)" for p in policies] + \
-        [f"{_policy_label(p)} (paper, real robot)" for p in policies]
+    header = (
+        ["scenario"]
+        + [f"{_policy_label(p)} (ours, sim)" for p in policies]
+        + [f"{_policy_label(p)} (paper, real robot)" for p in policies]
+    )
     lines += ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
     for sc, cells in scenarios.items():
-        ours = [f"{_rate(cells.get(p), 'success')} / {_rate(cells.get(p), 'collision')}"
-                for p in policies]
+        ours = [
+            f"{_rate(cells.get(p), 'success')} / {_rate(cells.get(p), 'collision')}"
+            for p in policies
+        ]
         paper = []
         for p in policies:
             ref = PAPER_TABLE_I.get(sc, {}).get(p)
-            paper.append("–" if ref is None else
-                         f"{_fmt(ref['success'], 2)} / {_fmt(ref['collision'], 2)}")
+            paper.append(
+                "–" if ref is None else f"{_fmt(ref['success'], 2)} / {_fmt(ref['collision'], 2)}"
+            )
         lines.append(f"| {_scenario_label(sc)} | " + " | ".join(ours + paper) + " |")
     lines += [
         "",
@@ -124,20 +138,28 @@ def table_markdown(results: dict[str, Any]) -> str:
     ]
     header = ["scenario", "metric"] + [_policy_label(p) for p in policies]
     for sc, cells in scenarios.items():
-        lines += [f"### {_scenario_label(sc)}", "",
-                  "| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+        lines += [
+            f"### {_scenario_label(sc)}",
+            "",
+            "| " + " | ".join(header) + " |",
+            "|" + "---|" * len(header),
+        ]
         for key, label, unit, digits in KEY_METRICS:
             row = []
             for p in policies:
                 cell = cells.get(p, {})
                 lo, hi = cell.get(f"{key}_ci95", [None, None])
-                row.append(f"{_fmt(cell.get(key), digits)} [{_fmt(lo, digits)}, "
-                           f"{_fmt(hi, digits)}]")
+                row.append(
+                    f"{_fmt(cell.get(key), digits)} [{_fmt(lo, digits)}, {_fmt(hi, digits)}]"
+                )
             name = f"{label} [{unit}]" if unit else label
             lines.append(f"| {_scenario_label(sc)} | {name} | " + " | ".join(row) + " |")
         paper = [PAPER_TABLE_I.get(sc, {}).get(p, {}).get("user_study", "–") for p in policies]
-        lines.append(f"| {_scenario_label(sc)} | paper's user study score (real robot) | "
-                     + " | ".join(paper) + " |")
+        lines.append(
+            f"| {_scenario_label(sc)} | paper's user study score (real robot) | "
+            + " | ".join(paper)
+            + " |"
+        )
         for key, label, unit in PROTOCOL:
             if key in CHECKS and sc in PROTOCOL_OF and PROTOCOL_OF[sc] != key:
                 continue
@@ -145,8 +167,7 @@ def table_markdown(results: dict[str, Any]) -> str:
             if all(v is None for v in values):
                 continue
             scale = 100.0 if unit == "%" else 1.0
-            row = [_fmt(None if v is None else v * scale, 1 if unit == "%" else 2)
-                   for v in values]
+            row = [_fmt(None if v is None else v * scale, 1 if unit == "%" else 2) for v in values]
             name = f"{label} [{unit}]" if unit else label
             lines.append(f"| {_scenario_label(sc)} | {name} | " + " | ".join(row) + " |")
         lines.append("")
@@ -170,8 +191,10 @@ def _door_outline(door: dict[str, Any]) -> list[list[float]] | None:
     except ValueError:
         return None
     ux, uy, nx, ny = math.cos(yaw), math.sin(yaw), -math.sin(yaw), math.cos(yaw)
-    return [[cx + su * a * ux + sn * c * nx, cy + su * a * uy + sn * c * ny]
-            for su, sn in ((1, 1), (-1, 1), (-1, -1), (1, -1))]
+    return [
+        [cx + su * a * ux + sn * c * nx, cy + su * a * uy + sn * c * ny]
+        for su, sn in ((1, 1), (-1, 1), (-1, -1), (1, -1))
+    ]
 
 
 def plot_trajectories(
@@ -201,10 +224,17 @@ def plot_trajectories(
                 ax.plot(xs, ys, color="0.6", lw=0.6, alpha=0.35)
             if ep["robot"]:
                 xs, ys = zip(*ep["robot"], strict=True)
-                ax.plot(xs, ys, color=color, lw=1.0, alpha=0.55,
-                        label=_policy_label(policy) if k == 0 else None)
-                if ep.get("outcome") == "collision":
-                    ax.plot(xs[-1], ys[-1], "x", color=color, ms=5)
+                ax.plot(
+                    xs,
+                    ys,
+                    color=color,
+                    lw=1.0,
+                    alpha=0.55,
+                    label=_policy_label(policy) if k == 0 else None,
+                )
+                k = ep.get("collision_at")
+                if k is not None and k < len(xs):
+                    ax.plot(xs[k], ys[k], "x", color=color, ms=6, mew=1.5)
     if first is not None:
         ax.plot(*first["start"], "ko", ms=5)
         ax.plot(*first["goal"], "k*", ms=11)
@@ -212,7 +242,7 @@ def plot_trajectories(
     ax.set_aspect("equal")
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
-    ax.set_title(f"{_scenario_label(scenario)}: robot paths (x: collision), simulation")
+    ax.set_title(f"{_scenario_label(scenario)}: robot paths (x: first collision), simulation")
     ax.legend(loc="best", fontsize=8)
     fig.tight_layout()
     out = Path(out)

@@ -46,7 +46,8 @@ def faulty_spec(inner: str, latency: float, rate: float, seed: int, field: str) 
 
 
 def run_sweep(
-    config: SweepConfig, out: str | Path,
+    config: SweepConfig,
+    out: str | Path,
     progress: Callable[[int, int, dict[str, Any]], None] | None = None,
 ) -> dict[str, Any]:
     """Run the sweep; writes sweep.json, sweep.csv, sweep.md and sweep.png into `out`."""
@@ -58,12 +59,17 @@ def run_sweep(
         for rate in config.wrong_rates:
             for sc in config.scenarios:
                 for seed in range(config.runs):
-                    tasks.append({
-                        "scenario": sc, "policy": "vlm_social_nav", "seed": seed,
-                        "options": {"vlm": faulty_spec(config.inner, lat, rate, seed, field)},
-                        "metrics": config.metrics.model_dump(), "latency_s": lat,
-                        "wrong_rate": rate,
-                    })
+                    tasks.append(
+                        {
+                            "scenario": sc,
+                            "policy": "vlm_social_nav",
+                            "seed": seed,
+                            "options": {"vlm": faulty_spec(config.inner, lat, rate, seed, field)},
+                            "metrics": config.metrics.model_dump(),
+                            "latency_s": lat,
+                            "wrong_rate": rate,
+                        }
+                    )
     wall = time.perf_counter()
     done = bench.run_tasks(tasks, config.jobs or os.cpu_count() or 1, progress)
     rows = []
@@ -82,16 +88,24 @@ def run_sweep(
                 cell = {"latency_s": lat, "wrong_rate": rate, "scenario": sc}
                 cell.update(_rates([r for r in sel if r["scenario"] == sc]))
                 cells.append(cell)
-    result = {"cells": cells, "wrong_answer_kind": field, "inner": config.inner,
-              "runs": config.runs, "latencies": list(config.latencies),
-              "wrong_rates": list(config.wrong_rates), "scenarios": list(config.scenarios)}
+    result = {
+        "cells": cells,
+        "wrong_answer_kind": field,
+        "inner": config.inner,
+        "runs": config.runs,
+        "latencies": list(config.latencies),
+        "wrong_rates": list(config.wrong_rates),
+        "scenarios": list(config.scenarios),
+    }
     bench.write_json(result, out / "sweep.json")
     rows.sort(key=lambda r: (r["latency_s"], r["wrong_rate"], r["scenario"], r["seed"]))
     bench.write_csv(rows, out / "sweep.csv")
     (out / "sweep.md").write_text(sweep_markdown(result))
     plot_sweep(result, out / "sweep.png")
-    bench.write_json({"wall_s": round(time.perf_counter() - wall, 2), "episodes": len(rows)},
-                     out / "sweep_timing.json")
+    bench.write_json(
+        {"wall_s": round(time.perf_counter() - wall, 2), "episodes": len(rows)},
+        out / "sweep_timing.json",
+    )
     return result
 
 
@@ -99,15 +113,20 @@ def _rates(rows: list[dict[str, Any]]) -> dict[str, Any]:
     n = len(rows)
     s = sum(int(r["success"]) for r in rows)
     c = sum(int(r["collision"]) for r in rows)
-    return {"n": n, "success_rate": bench._clean(100 * s / n) if n else None,
-            "collision_rate": bench._clean(100 * c / n) if n else None,
-            "min_person_distance": bench._clean(m.mean_ci([r["min_person_distance"]
-                                                           for r in rows])[0])}
+    return {
+        "n": n,
+        "success_rate": bench._clean(100 * s / n) if n else None,
+        "collision_rate": bench._clean(100 * c / n) if n else None,
+        "min_person_distance": bench._clean(m.mean_ci([r["min_person_distance"] for r in rows])[0]),
+    }
 
 
 def sweep_markdown(result: dict[str, Any]) -> str:
-    kind = ("valid but wrong answers" if result["wrong_answer_kind"] == "wrong_rate"
-            else "nonsense (unparseable) answers")
+    kind = (
+        "valid but wrong answers"
+        if result["wrong_answer_kind"] == "wrong_rate"
+        else "nonsense (unparseable) answers"
+    )
     lines = [
         "# vlm_social_nav under VLM latency and wrong answers (simulation)",
         "",
@@ -119,8 +138,10 @@ def sweep_markdown(result: dict[str, Any]) -> str:
         "|---|---|---|---|---|---|",
     ]
     for c in result["cells"]:
-        lines.append(f"| {c['latency_s']:g} | {c['wrong_rate']:g} | {c['scenario']} | {c['n']} "
-                     f"| {c['success_rate']} | {c['collision_rate']} |")
+        lines.append(
+            f"| {c['latency_s']:g} | {c['wrong_rate']:g} | {c['scenario']} | {c['n']} "
+            f"| {c['success_rate']} | {c['collision_rate']} |"
+        )
     return "\n".join(lines) + "\n"
 
 
