@@ -154,11 +154,12 @@ def plot_sweep(result: dict[str, Any], path: str | Path) -> None:
 
     fig, axes = plt.subplots(1, 2, figsize=(9, 3.6), dpi=110)
     pooled = [c for c in result["cells"] if c["scenario"] == "all"]
+    prefix = "wrong" if result["wrong_answer_kind"] == "wrong_rate" else "nonsense"
     for rate in result["wrong_rates"]:
         sel = sorted((c for c in pooled if c["wrong_rate"] == rate), key=lambda c: c["latency_s"])
         xs = [c["latency_s"] for c in sel]
-        axes[0].plot(xs, [c["success_rate"] for c in sel], "o-", label=f"wrong {rate:.0%}")
-        axes[1].plot(xs, [c["collision_rate"] for c in sel], "o-", label=f"wrong {rate:.0%}")
+        axes[0].plot(xs, [c["success_rate"] for c in sel], "o-", label=f"{prefix} {rate:.0%}")
+        axes[1].plot(xs, [c["collision_rate"] for c in sel], "o-", label=f"{prefix} {rate:.0%}")
     for ax, name in zip(axes, ("success rate [%]", "collision rate [%]"), strict=True):
         ax.set_xlabel("VLM latency [s] (simulated)")
         ax.set_ylabel(name)
