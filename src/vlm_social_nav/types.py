@@ -150,6 +150,19 @@ class PersonState:
     person_id: int = 0
 
 
+@dataclass
+class PedestrianStep:
+    """One pedestrian at one time step, in the world frame (simulator truth, episode logs)."""
+
+    id: int
+    x: float  # [m]
+    y: float  # [m]
+    vx: float  # [m/s]
+    vy: float  # [m/s]
+    radius: float  # [m]
+    gesturing: bool = False
+
+
 @dataclass(frozen=True)
 class DoorState:
     """Ground truth of one door gap, in the robot frame (x forward, y left)."""

@@ -13,18 +13,11 @@ from typing import Any
 
 import numpy as np
 
+from vlm_social_nav.types import PedestrianStep
+
+__all__ = ["EpisodeRecord", "Outcome", "PedestrianStep", "StepRecord"]
+
 Outcome = str  # "success" | "collision" | "timeout"
-
-
-@dataclass
-class PedestrianStep:
-    id: int
-    x: float  # world [m]
-    y: float
-    vx: float  # [m/s]
-    vy: float
-    radius: float  # [m]
-    gesturing: bool = False
 
 
 @dataclass

@@ -24,7 +24,6 @@ import mujoco
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
-from vlm_social_nav.eval.record import PedestrianStep
 from vlm_social_nav.sim import humanoid
 from vlm_social_nav.sim.camera import (
     Camera,
@@ -48,6 +47,7 @@ from vlm_social_nav.types import (
     Detection,
     DoorState,
     Observation,
+    PedestrianStep,
     PersonState,
     RobotLimits,
     RobotState,
