@@ -29,11 +29,20 @@ def main() -> None:
         wall = time.perf_counter() - tick
         with open(os.path.join(out, "timing.json")) as f:
             timing = json.load(f)
-    print(json.dumps({
-        "benchmark": "vsn bench (defaults)", "wall_s": round(wall, 1), "goal_s": 120,
-        "met": wall < 120, "episodes": timing["episodes"], "videos": timing["videos"],
-        "jobs": timing["jobs"], "cpu_count": os.cpu_count(),
-    }))
+    print(
+        json.dumps(
+            {
+                "benchmark": "vsn bench (defaults)",
+                "wall_s": round(wall, 1),
+                "goal_s": 120,
+                "met": wall < 120,
+                "episodes": timing["episodes"],
+                "videos": timing["videos"],
+                "jobs": timing["jobs"],
+                "cpu_count": os.cpu_count(),
+            }
+        )
+    )
 
 
 if __name__ == "__main__":
