@@ -106,3 +106,12 @@ def test_cli_rejects_bad_input(tmp_path):
     assert bad.exit_code == 2 and "[0, 1]" in bad.output
     bad = runner.invoke(app, ["bc", "train", str(tmp_path), "--out", str(tmp_path / "m.txt")])
     assert bad.exit_code == 2 and ".pt or .npz" in bad.output
+
+
+def test_a_scenario_file_is_reported_under_its_name(tmp_path):
+    from vlm_social_nav.eval.bench import scenario_name
+    from vlm_social_nav.sim.scenario import SCENARIO_DIR
+
+    copy = tmp_path / "my_copy.yaml"
+    copy.write_text((SCENARIO_DIR / "frontal_approach.yaml").read_text())
+    assert scenario_name(str(copy)) == "frontal_approach"

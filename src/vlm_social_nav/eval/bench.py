@@ -58,6 +58,13 @@ class BenchConfig(BaseModel):
     metrics: m.MetricsConfig = Field(default_factory=m.MetricsConfig)
 
 
+def scenario_name(scenario: str) -> str:
+    """The name the records carry: the scenario file's `name`, not its file name."""
+    from vlm_social_nav.sim.scenario import load_scenario
+
+    return load_scenario(scenario).name
+
+
 def policy_options(policy: str, vlm: str, bc_weights: str | None) -> dict[str, Any]:
     """The make_policy options a bench policy gets."""
     if policy == "vlm_social_nav":
@@ -176,7 +183,7 @@ def aggregate(rows: Sequence[dict[str, Any]], config: BenchConfig) -> dict[str, 
     """results.json: {"scenarios": {SCENARIO: {POLICY: summary}}, "config": ...}."""
     scenarios: dict[str, dict[str, Any]] = {}
     for sc in config.scenarios:
-        name = Path(sc).stem if sc.endswith((".yaml", ".yml")) else sc
+        name = scenario_name(sc)
         scenarios[name] = {}
         for pol in config.policies:
             cell = [r for r in rows if r["scenario"] == name and r["policy"] == pol]
@@ -241,7 +248,7 @@ def make_tasks(config: BenchConfig, out: Path) -> list[dict[str, Any]]:
                 )
     if config.video and "vlm_social_nav" in config.policies:
         for sc in config.scenarios:
-            name = Path(sc).stem
+            name = scenario_name(sc)
             tasks.append(
                 {
                     "scenario": sc,
