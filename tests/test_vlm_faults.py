@@ -91,3 +91,13 @@ def test_spec_string_and_its_errors():
         make_backend("faulty:oracle?speed=3")
     with pytest.raises(ValueError, match="error_rate"):
         FaultyVLM(Fixed(), error_rate=1.5)
+
+
+def test_wrong_answers_parse_to_a_different_behavior_at_the_rate():
+    vlm = FaultyVLM(Fixed(), wrong_rate=0.3, seed=2)
+    right = parse_answer("Move right with slow down")
+    behaviors = [parse_answer(text) for text, _ in outcomes(vlm, 2000)]
+    assert all(b is not None for b in behaviors)  # wrong, but always well formed
+    wrong = [b for b in behaviors if b != right]
+    assert 0.26 < len(wrong) / 2000 < 0.34
+    assert len(set(wrong)) == 11  # every other answer occurs

@@ -2,7 +2,8 @@
 
 `FaultyVLM(inner, latency_s=3.0, error_rate=0.1, seed=1)` adds latency (fixed, plus a uniform
 draw up to `latency_jitter_s`), stalls (the call takes `stall_s`, far past any sane timeout),
-HTTP errors and nonsense answers at the given rates. Every query draws the same five numbers
+HTTP errors, nonsense answers and wrong answers (a well-formed "Move DIRECTION with SPEED" other
+than the inner backend's) at the given rates. Every query draws the same seven numbers
 from one `numpy.random.Generator(seed)`, so the faults of a run are a pure function of the
 seed and of the order of the queries.
 
@@ -23,6 +24,7 @@ from typing import Any
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
+from vlm_social_nav.types import DIRECTIONS, SPEEDS
 from vlm_social_nav.vlm.base import (
     VLMBackend,
     VLMHTTPError,
@@ -42,6 +44,9 @@ NONSENSE_ANSWERS: tuple[str, ...] = (
     "%%%% ### 42",
     "options for DIRECTION: left, straight, right",
 )
+
+# Every well-formed answer, the pool wrong answers are drawn from.
+VALID_ANSWERS: tuple[str, ...] = tuple(f"Move {d} with {s}" for d in DIRECTIONS for s in SPEEDS)
 
 
 class FaultConfig(BaseModel):
@@ -63,6 +68,13 @@ class FaultConfig(BaseModel):
     nonsense_rate: float = Field(
         0.0, ge=0, le=1, description="probability that the answer is replaced by nonsense"
     )
+    wrong_rate: float = Field(
+        0.0,
+        ge=0,
+        le=1,
+        description="probability that the answer is replaced by a well-formed but different "
+        "'Move DIRECTION with SPEED' (drawn uniformly from the other 11)",
+    )
     seed: int = Field(0, description="seed of the fault draws")
 
 
@@ -76,16 +88,25 @@ class FaultyVLM:
         self._rng = np.random.default_rng(self.config.seed)
         self._lock = threading.Lock()
 
-    def _draw(self) -> tuple[float, bool, bool, bool, int]:
+    def _draw(self) -> tuple[float, bool, bool, bool, int, bool, int]:
         with self._lock:
-            u = self._rng.random(4)
+            u = self._rng.random(5)
             pick = int(self._rng.integers(len(NONSENSE_ANSWERS)))
+            wrong_pick = int(self._rng.integers(len(VALID_ANSWERS) - 1))
         c = self.config
         delay = c.latency_s + c.latency_jitter_s * float(u[0])
-        return delay, u[1] < c.timeout_rate, u[2] < c.error_rate, u[3] < c.nonsense_rate, pick
+        return (
+            delay,
+            u[1] < c.timeout_rate,
+            u[2] < c.error_rate,
+            u[3] < c.nonsense_rate,
+            pick,
+            u[4] < c.wrong_rate,
+            wrong_pick,
+        )
 
     def query(self, request: VLMRequest) -> VLMReply:
-        delay, stall, error, nonsense, pick = self._draw()
+        delay, stall, error, nonsense, pick, wrong, wrong_pick = self._draw()
         wait = not request.simulated
         if stall:
             if not wait:
@@ -101,8 +122,23 @@ class FaultyVLM:
         reply = self.inner.query(request)
         if wait:
             time.sleep(delay)
-        text = NONSENSE_ANSWERS[pick] if nonsense else reply.text
+        text = reply.text
+        if nonsense:
+            text = NONSENSE_ANSWERS[pick]
+        elif wrong:
+            text = wrong_answer(reply.text, wrong_pick)
         return VLMReply(text=text, latency_s=reply.latency_s + delay)
+
+
+def wrong_answer(right: str, pick: int) -> str:
+    """The `pick`-th (0..10) well-formed answer other than `right`.
+
+    `right` is matched by its exact format, case and spaces aside; an answer in another format
+    (prose) excludes nothing, so then any of the 12 may come, index `pick`.
+    """
+    normal = " ".join(right.lower().split()).rstrip(".")
+    others = [a for a in VALID_ANSWERS if a.lower() != normal]
+    return others[pick % len(others)]
 
 
 def _parse_value(text: str) -> Any:
