@@ -13,7 +13,7 @@ export YOLO_OFFLINE := 1
 export YOLO_AUTOINSTALL := 0
 export HF_HUB_OFFLINE := 1
 export TRANSFORMERS_OFFLINE := 1
-RUN_OUT ?= out/run
+RUN_OUT ?= out/bench
 
 .PHONY: run test lint bench clean system-deps
 
@@ -36,9 +36,11 @@ $(VENV)/.all: pyproject.toml | $(BIN)/python
 system-deps:
 	@bash .ci/system-deps
 
+# The main job: the paper's Table I benchmark on the embedded defaults (4 scenarios x DWA, BC,
+# VLM-Social-Nav x 21 seeds, the oracle advisor); prints table.md, writes everything to RUN_OUT.
 run: $(VENV)/.core
 	@mkdir -p $(MESA_SHADER_CACHE_DIR)
-	$(BIN)/vsn plan-demo --out $(RUN_OUT)
+	$(BIN)/vsn bench --out $(RUN_OUT)
 
 test: system-deps $(VENV)/.all
 	@mkdir -p $(MESA_SHADER_CACHE_DIR)
@@ -49,8 +51,13 @@ lint: $(VENV)/.all
 	$(BIN)/ruff check src tests benchmarks
 	$(BIN)/ruff format --check src tests benchmarks
 
+# The speed benchmarks (each prints one JSON object).
 bench: $(VENV)/.core
+	@mkdir -p $(MESA_SHADER_CACHE_DIR)
 	$(BIN)/python benchmarks/planner.py
+	$(BIN)/python benchmarks/advisor.py
+	$(BIN)/python benchmarks/sim.py
+	$(BIN)/python benchmarks/eval_bench.py
 
 clean:
 	rm -rf $(VENV) out .cache .pytest_cache
