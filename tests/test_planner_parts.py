@@ -149,7 +149,7 @@ def test_critic_weights_come_from_the_config() -> None:
     config = DWAConfig(alpha=2.0, beta=3.0, gamma=4.0, heading_weight=0.5, speed_weight=0.6)
     plan = DWAPlanner(config).plan(RobotState(0, 0, 0), (1.0, 0.0))
     assert plan.weights == {
-        "goal": 2.0,
+        "path": 2.0,  # the goal term of eq. 1 (free-space path distance)
         "heading": 0.5,
         "speed": 0.6,
         "obstacle": 3.0,

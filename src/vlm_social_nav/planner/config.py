@@ -13,7 +13,7 @@ from pydantic import BaseModel, ConfigDict, Field, field_validator, model_valida
 
 from vlm_social_nav.types import RobotLimits
 
-DEFAULT_CRITICS: tuple[str, ...] = ("goal", "heading", "speed", "obstacle", "social")
+DEFAULT_CRITICS: tuple[str, ...] = ("path", "heading", "speed", "obstacle", "social")
 
 
 class DWAConfig(BaseModel):
@@ -33,7 +33,12 @@ class DWAConfig(BaseModel):
     critics: tuple[str, ...] = Field(
         DEFAULT_CRITICS, description="critic names, scored in this order (see planner.critics)"
     )
-    alpha: float = Field(1.0, ge=0, description="weight of the goal critic (paper eq. 1) [-]")
+    alpha: float = Field(
+        1.0,
+        ge=0,
+        description="weight of the goal term (paper eq. 1): the path critic (free-space path "
+        "distance, the default) and the straight-line goal critic [-]",
+    )
     beta: float = Field(1.0, ge=0, description="weight of the obstacle critic (paper eq. 1) [-]")
     gamma: float = Field(1.0, ge=0, description="weight of the social critic (paper eq. 1) [-]")
     heading_weight: float = Field(0.3, ge=0, description="weight of the heading critic [-]")
@@ -73,6 +78,37 @@ class DWAConfig(BaseModel):
     )
     heading_fade: float = Field(
         0.3, ge=0, description="within this distance of the goal the heading cost fades out [m]"
+    )
+    path_cell: float = Field(
+        0.1, gt=0, le=1.0, description="cell size of the path critic's navigation grid [m]"
+    )
+    path_refresh: int = Field(
+        10,
+        ge=1,
+        description="the path critic rebuilds its navigation grid every this many plans (and "
+        "when the goal moves or the robot leaves the grid) [plans]",
+    )
+    path_samples: int = Field(
+        5,
+        ge=1,
+        le=1000,
+        description="rollout poses (evenly spaced, the last at the horizon) the path critic "
+        "looks up in its grid [-]",
+    )
+    path_max_cells: int = Field(
+        40000,
+        ge=4,
+        description="most cells of the navigation grid; a larger box shrinks to a square around "
+        "the robot [-]",
+    )
+    path_min_extent: float = Field(
+        1.0,
+        ge=0,
+        description="obstacle clusters smaller than this both ways (people, pillars) are left "
+        "out of the navigation grid, to the local critics [m]",
+    )
+    path_margin: float = Field(
+        3.0, gt=0, description="the navigation grid covers robot and goal plus this margin [m]"
     )
 
     @field_validator("limits", mode="before")

@@ -4,7 +4,8 @@ One planning cycle, top to bottom:
 1. dynamic window: the velocities reachable within one control period;
 2. candidates: a v_samples x w_samples grid over the window;
 3. rollout: every candidate integrated over the horizon (one numpy computation);
-4. critics: each scores all candidates; inf marks an inadmissible one;
+4. critics: each prepares (once per plan), then each scores all candidates; inf marks an
+   inadmissible one;
 5. choice: the admissible candidate of least weighted total cost, or else the safe stop.
 
 Safe stop (no admissible candidate): the command is the window's speed nearest 0 (the hardest
@@ -70,6 +71,11 @@ class DWAPlanner:
             make_critic(name, self.config) for name in self.config.critics
         ]
 
+    def reset(self) -> None:
+        """Start afresh (a new episode): critics drop what they cached from earlier plans."""
+        for critic in self.critics:
+            critic.reset()
+
     def plan(
         self,
         state: RobotState,
@@ -96,8 +102,9 @@ class DWAPlanner:
 
         costs: dict[str, np.ndarray] = {}
         total = np.zeros(len(candidates))
-        for critic in self.critics:
+        for critic in self.critics:  # all prepare first: one may share with the others
             critic.prepare(context)
+        for critic in self.critics:
             cost = np.asarray(critic.score(trajectories), dtype=float)
             cost = np.where(np.isnan(cost), np.inf, cost)  # a broken critic vetoes, never NaN
             costs[critic.name] = cost

@@ -45,6 +45,7 @@ class DWAPolicy:
 
     def reset(self, seed: int | None = None) -> None:
         self.last_plan = None
+        self.planner.reset()
 
     def act(self, obs: Observation) -> Command:
         self.last_plan = self.planner.plan(obs.state, obs.goal, obs.obstacles, advice=None)

@@ -102,6 +102,7 @@ class VLMSocialNavPolicy:
     def reset(self, seed: int | None = None) -> None:
         self.advisor.reset()
         self.last_plan = None
+        self.planner.reset()
         self._info = {"detections": [], "advice": None, "queries": []}
 
     def act(self, obs: Observation) -> Command:

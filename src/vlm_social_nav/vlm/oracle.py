@@ -31,7 +31,11 @@ only people the camera would see count, see `OracleConfig.view_half_angle_deg`):
 5. `through_door`: nothing of the above, and a (free) door gap ahead within `door_range` lies
    more than `door_align_deg` off the heading -> "Move left/right with ..." toward the gap,
    with "speed up" below `cruise_speed` and "constant" above: after waiting at the door, go
-   through it (with w_h = 0, "straight" would hold a heading that misses the gap).
+   through it (with w_h = 0, "straight" would hold a heading that misses the gap). No
+   flip-flop: the backend remembers the turn it gave for the door ahead, and once the robot
+   has turned past the gap (it holds w_h = delta_d for a whole query period, so it
+   overshoots) the rule answers "straight" instead of the opposite turn; the memory is
+   cleared when no door is ahead.
 6. `resume`: nothing of the above, and the prompt's ego state says the robot moves slower than
    `cruise_speed` -> "Move straight with speed up". The paper's preferred speed is
    v_h = v_t + delta_s, so at a standstill "constant" would mean "stay stopped" for as long as
@@ -207,11 +211,16 @@ def ego_speed(prompt: str) -> float | None:
 
 
 def oracle_behavior(
-    scene: SceneDescription, config: OracleConfig | None = None, speed: float | None = None
+    scene: SceneDescription,
+    config: OracleConfig | None = None,
+    speed: float | None = None,
+    door_turn: str | None = None,
 ) -> tuple[Behavior, str]:
     """The expected behaviour for the scene and the name of the rule that decided it.
 
-    `speed` is the robot's linear velocity from the prompt [m/s] (None: unknown).
+    `speed` is the robot's linear velocity from the prompt [m/s] (None: unknown). `door_turn`
+    is the direction ("left"/"right") this door's `through_door` rule already gave: the rule
+    never reverses it (see the module docstring), it says "straight" instead.
     """
     config = config or OracleConfig()
     for name, rule in RULES:
@@ -223,7 +232,10 @@ def oracle_behavior(
     if door is not None:
         bearing = math.degrees(math.atan2(door.y, door.x))
         if abs(bearing) > config.door_align_deg:
-            return Behavior("left" if bearing > 0 else "right", pace), "through_door"
+            side = "left" if bearing > 0 else "right"
+            if door_turn is not None and side != door_turn:
+                side = "straight"  # overshot: no reversal, the planner lines up from here
+            return Behavior(side, pace), "through_door"
     if pace == "speed up":
         return Behavior("straight", "speed up"), "resume"
     return Behavior("straight", "constant"), "default"
@@ -243,6 +255,7 @@ class OracleBackend:
     def __init__(self, config: OracleConfig | None = None) -> None:
         self.config = config or OracleConfig()
         self.last_rule: str | None = None
+        self._door_turn: str | None = None  # the turn `through_door` gave for the door ahead
 
     def query(self, request: VLMRequest) -> VLMReply:
         if request.scene is None:
@@ -251,7 +264,13 @@ class OracleBackend:
                 "on a robot use a real VLM ('openai:MODEL', 'hf:PATH')"
             )
         speed = ego_speed(request.prompt)
-        behavior, self.last_rule = oracle_behavior(request.scene, self.config, speed)
+        if _door_ahead(request.scene, self.config) is None:
+            self._door_turn = None  # a new door, or none: forget the last one's turn
+        behavior, self.last_rule = oracle_behavior(
+            request.scene, self.config, speed, self._door_turn
+        )
+        if self.last_rule == "through_door" and behavior.direction != "straight":
+            self._door_turn = behavior.direction
         return VLMReply(text=behavior.as_text(), latency_s=self.config.latency_s)
 
 

@@ -20,6 +20,7 @@ import numpy as np
 
 from vlm_social_nav.planner.config import DWAConfig
 from vlm_social_nav.planner.distance import ObstacleField
+from vlm_social_nav.planner.navigation import NavigationFunction
 from vlm_social_nav.planner.rollout import Trajectories
 from vlm_social_nav.planner.window import DynamicWindow
 from vlm_social_nav.types import Advice, RobotState
@@ -37,6 +38,24 @@ class PlanContext:
     window: DynamicWindow
     trajectories: Trajectories
     _field: ObstacleField | None = field(default=None, repr=False)
+    # set by the path critic in `prepare`: the free-space cost-to-go to the goal (None: none)
+    navigation: NavigationFunction | None = field(default=None, repr=False)
+
+    _end_bearing: np.ndarray | None = field(default=None, repr=False)
+
+    def end_goal_bearing(self) -> np.ndarray:
+        """(K,) `goal_bearing` at the trajectories' end poses, computed once per plan."""
+        if self._end_bearing is None:
+            x, y = self.trajectories.x[:, -1], self.trajectories.y[:, -1]
+            self._end_bearing = self.goal_bearing(x, y)
+        return self._end_bearing
+
+    def goal_bearing(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+        """Heading [rad] from (x, y) toward the goal: along the free-space path when the path
+        critic has a navigation function with a path to the goal, else the straight line."""
+        if self.navigation is not None and self.navigation.reachable:
+            return self.navigation.descent_bearing(x, y)
+        return np.arctan2(self.goal[1] - y, self.goal[0] - x)
 
     def obstacle_field(self, x: np.ndarray, y: np.ndarray) -> ObstacleField:
         """The distance field, built on first use to cover the queries (x, y), then shared.
@@ -68,6 +87,9 @@ class Critic:
     def prepare(self, context: PlanContext) -> None:
         """Once per plan, before `score`."""
         self.context = context
+
+    def reset(self) -> None:
+        """Forget what earlier plans left behind (a new episode); stateless critics: nothing."""
 
     def score(self, trajectories: Trajectories) -> np.ndarray:
         """(K,) costs, about [0, 1], inf where inadmissible."""

@@ -10,8 +10,23 @@ from __future__ import annotations
 
 import numpy as np
 
-from vlm_social_nav.planner.critics.base import Critic, register_critic
+from vlm_social_nav.planner.critics.base import Critic, PlanContext, register_critic
 from vlm_social_nav.planner.rollout import Trajectories
+
+
+def straight_progress(trajectories: Trajectories, context: PlanContext) -> np.ndarray:
+    """(K,) C_goal with the straight-line distance (see the module docstring)."""
+    gx, gy = context.goal
+    # in place: fewer large temporaries (their allocation costs as much as the arithmetic)
+    dx = trajectories.x - gx
+    dx *= dx
+    dy = trajectories.y - gy
+    dy *= dy
+    dx += dy
+    closest = np.sqrt(dx.min(axis=1))  # (K,)
+    d0 = np.hypot(context.state.x - gx, context.state.y - gy)
+    reach = context.config.limits.max_speed * context.config.steps * context.config.dt
+    return (closest - d0) / reach
 
 
 @register_critic("goal")
@@ -19,15 +34,4 @@ class GoalCritic(Critic):
     weight_field = "alpha"
 
     def score(self, trajectories: Trajectories) -> np.ndarray:
-        ctx = self.context
-        gx, gy = ctx.goal
-        # in place: fewer large temporaries (their allocation costs as much as the arithmetic)
-        dx = trajectories.x - gx
-        dx *= dx
-        dy = trajectories.y - gy
-        dy *= dy
-        dx += dy
-        closest = np.sqrt(dx.min(axis=1))  # (K,)
-        d0 = np.hypot(ctx.state.x - gx, ctx.state.y - gy)
-        reach = ctx.config.limits.max_speed * ctx.config.steps * ctx.config.dt
-        return (closest - d0) / reach
+        return straight_progress(trajectories, self.context)

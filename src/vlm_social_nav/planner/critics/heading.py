@@ -1,7 +1,10 @@
 """Heading critic: face the goal at the end of the trajectory (the textbook's to-goal cost).
 
-C_heading = |angle(g - p_T) - theta_T| / pi in [0, 1], faded linearly to 0 when p_T is within
-`heading_fade` of the goal (where the bearing to the goal stops meaning anything).
+C_heading = |bearing(p_T) - theta_T| / pi in [0, 1], bearing(p_T) the heading from p_T toward
+the goal along the free-space path when the path critic is listed (the descent of its
+navigation function; `PlanContext.goal_bearing`), else the straight line to the goal; faded
+linearly to 0 when p_T is within `heading_fade` of the goal (where the bearing to the goal
+stops meaning anything).
 """
 
 from __future__ import annotations
@@ -20,7 +23,8 @@ class HeadingCritic(Critic):
         ctx = self.context
         dx = ctx.goal[0] - trajectories.x[:, -1]
         dy = ctx.goal[1] - trajectories.y[:, -1]
-        error = np.arctan2(dy, dx) - trajectories.theta[:, -1]
+        bearing = ctx.end_goal_bearing()
+        error = bearing - trajectories.theta[:, -1]
         cost = np.abs(np.arctan2(np.sin(error), np.cos(error))) / np.pi
         fade = ctx.config.heading_fade
         if fade > 0:

@@ -65,7 +65,7 @@ class ObstacleCritic(Critic):
         s = step_c[:, None] * np.arange(1, extra + 1)
         x_end, y_end = trajectories.x[:, -1:], trajectories.y[:, -1:]
         heading = trajectories.theta[:, -1:]
-        bearing = np.arctan2(ctx.goal[1] - y_end, ctx.goal[0] - x_end)
+        bearing = ctx.end_goal_bearing()[:, None]  # along the free-space path when known
         x_h, y_h = x_end + s * np.cos(heading), y_end + s * np.sin(heading)
         x_g, y_g = x_end + s * np.cos(bearing), y_end + s * np.sin(bearing)
         field = ctx.obstacle_field(
@@ -84,9 +84,17 @@ class ObstacleCritic(Critic):
         clearance_h = field.distance_xy(x_h, y_h, in_box=True) - base
         clearance_g = field.distance_xy(x_g, y_g, in_box=True) - base
         along = (horizon_length, step_c, cfg.obstacle_influence, cfg.lookahead_length)
-        ahead = np.minimum(
-            _continuation_cost(clearance_h, *along), _continuation_cost(clearance_g, *along)
-        )
+        ahead_g = _continuation_cost(clearance_g, *along)
+        ahead = np.minimum(_continuation_cost(clearance_h, *along), ahead_g)
+        if ctx.navigation is not None:
+            # The way to the goal is known (path critic): a narrow passage between walls on
+            # it (a door) is priced for every candidate alike; otherwise, with the cheaper of
+            # the two continuations counting, facing away from a door looks cheaper than
+            # going through it and the robot turns away. Walls only (the grid's structure,
+            # people left out: a person is the other critics' and the advice's business).
+            walls = ctx.navigation.structure_clearance(x_g, y_g) - base
+            passage = _ramp(walls.min(axis=1), cfg.obstacle_influence)
+            ahead = np.maximum(ahead, passage)
         rollout_clearance = clearance.min(axis=1)
         cost = np.maximum(_ramp(rollout_clearance, cfg.obstacle_influence), ahead)
         self.clearance = np.minimum(rollout_clearance, clearance_h.min(axis=1))
