@@ -88,13 +88,6 @@ class DWAConfig(BaseModel):
         description="the path critic rebuilds its navigation grid every this many plans (and "
         "when the goal moves or the robot leaves the grid) [plans]",
     )
-    path_samples: int = Field(
-        5,
-        ge=1,
-        le=1000,
-        description="rollout poses (evenly spaced, the last at the horizon) the path critic "
-        "looks up in its grid [-]",
-    )
     path_max_cells: int = Field(
         40000,
         ge=4,

@@ -1,7 +1,7 @@
 """Path critic: progress along the free-space path to the goal (a navigation function).
 
-C_path = (min_t N(p_t) - N(p_0)) / (max_speed * horizon), about [-1, 1], the minimum over
-`path_samples` rollout poses evenly spaced up to the horizon's end, where N is the
+C_path = (N(p_T) - N(p_0)) / (max_speed * horizon), about [-1, 1], at the rollout's end pose
+p_T (an arc that swings toward a door and away again is no progress), where N is the
 cost-to-go of `planner.navigation.NavigationFunction`: the length of the shortest path to the
 goal around the obstacle points (inflated by the robot's radius) on a grid of `path_cell`. It is
 the goal critic with the straight-line distance replaced by the path distance: equal in open
@@ -14,13 +14,11 @@ last build stand for the static surroundings (the obstacle critic, which sees ev
 the robot safe). With no free path to the goal (e.g. the door closed at the rebuild), or with
 no obstacle points at all, the cost is the straight-line goal critic's, and the heading and
 obstacle critics aim straight at the goal. Where nothing is in the way the navigation
-function is the straight distance exactly, so the path critic then equals the goal critic (up
-to its coarser sampling of the rollout).
+function is the straight distance exactly, so the path critic then differs from the goal critic
+only in scoring the end pose instead of the closest approach.
 """
 
 from __future__ import annotations
-
-import functools
 
 import numpy as np
 
@@ -85,15 +83,9 @@ class PathCritic(Critic):
         if nav is None or not nav.reachable:
             return straight_progress(trajectories, ctx)
         cfg = ctx.config
-        idx = _sample_steps(trajectories.x.shape[1], cfg.path_samples)
-        closest = nav.value(trajectories.x[:, idx], trajectories.y[:, idx]).min(axis=1)
+        # the end pose, not the closest approach along the rollout: an arc that swings toward
+        # a door and away again (at full speed, in circles) must not count as progress
+        end = nav.value(trajectories.x[:, -1], trajectories.y[:, -1])
         here = nav.value(np.array([ctx.state.x]), np.array([ctx.state.y]))[0]
         reach = cfg.limits.max_speed * cfg.steps * cfg.dt
-        return (closest - here) / reach
-
-
-@functools.cache
-def _sample_steps(steps: int, samples: int) -> np.ndarray:
-    """Indices of `samples` rollout steps evenly spaced up to the last one."""
-    n = min(samples, steps)
-    return np.unique(np.round(np.linspace(steps / n, steps, n)).astype(int) - 1)
+        return (end - here) / reach

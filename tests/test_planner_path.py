@@ -1,0 +1,149 @@
+"""The path critic and its navigation function: DWA out of the local minima of walls and dead ends.
+
+The straight-line goal critic alone (the planner before the path critic) stops or circles in
+front of a wall whose door is off to the side; the path critic prices progress along the
+free-space path instead.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from vlm_social_nav.planner import DWAConfig, DWAPlanner
+from vlm_social_nav.planner.critics.goal import straight_progress
+from vlm_social_nav.planner.demo import simulate
+from vlm_social_nav.planner.navigation import NavigationFunction
+from vlm_social_nav.types import RobotState
+
+SPACING = 0.05
+STRAIGHT_LINE = ("goal", "heading", "speed", "obstacle", "social")  # the planner before
+
+
+def segment(x1: float, y1: float, x2: float, y2: float) -> np.ndarray:
+    n = max(2, int(math.hypot(x2 - x1, y2 - y1) / SPACING) + 1)
+    return np.column_stack([np.linspace(x1, x2, n), np.linspace(y1, y2, n)])
+
+
+def doorway_points(gap: float = 0.95) -> np.ndarray:
+    """Two rooms 5 m deep joined by a door of width `gap` at (5, 0) in the wall x = 5."""
+    half = gap / 2
+    return np.vstack(
+        [
+            segment(-1.0, 2.5, 10.0, 2.5),
+            segment(-1.0, -2.5, 10.0, -2.5),
+            segment(-1.0, -2.5, -1.0, 2.5),
+            segment(10.0, -2.5, 10.0, 2.5),
+            segment(5.0, half, 5.0, 2.5),
+            segment(5.0, -2.5, 5.0, -half),
+        ]
+    )
+
+
+def drive(critics: tuple[str, ...], start: RobotState, goal, points, max_steps: int):
+    planner = DWAPlanner(DWAConfig(critics=critics))
+    return simulate(planner, start, goal, points, max_steps=max_steps, goal_tolerance=0.2)
+
+
+# Off-axis starts in front of the dividing wall (the door is at (5, 0)) from which the planner
+# with the straight-line goal critic stops or circles in front of the wall for 40 s.
+OFF_AXIS = [
+    RobotState(x=3.5, y=-1.2, theta=0.0),  # facing the wall, 1.2 m beside the door's axis
+    RobotState(x=3.5, y=2.0, theta=0.0),  # facing the wall, 2 m beside it, on the other side
+    RobotState(x=3.5, y=1.2, theta=1.5),  # heading along the wall, away from the door
+    RobotState(x=2.5, y=-1.2, theta=-1.5),  # heading away from the door, toward the side wall
+]
+
+
+@pytest.mark.parametrize("start", OFF_AXIS)
+def test_reaches_the_goal_through_a_door_from_off_axis(start: RobotState) -> None:
+    result = drive(DWAConfig().critics, start, (8.0, 0.0), doorway_points(), max_steps=400)
+    assert result.reached and not result.collided
+    crossing = [s for s in result.states if 4.9 < s.x < 5.1]
+    assert crossing and all(abs(s.y) < 0.3 for s in crossing)  # through the gap
+
+
+@pytest.mark.parametrize("start", OFF_AXIS)
+def test_the_straight_line_goal_critic_gets_stuck_there(start: RobotState) -> None:
+    result = drive(STRAIGHT_LINE, start, (8.0, 0.0), doorway_points(), max_steps=400)
+    assert not result.reached  # the local minimum the path critic removes
+
+
+def test_navigation_function_is_the_straight_distance_in_open_space() -> None:
+    points = segment(-3.0, -3.0, 9.0, -3.0)  # one far wall
+    goal = np.array([6.0, 1.0])
+    nav = NavigationFunction(points, goal, np.zeros(2), 0.1, 0.18, 3.0, 40000)
+    x = np.array([0.0, 2.0, 4.5, 6.0, 1.0])
+    y = np.array([0.0, -1.0, 0.5, 1.5, 1.0])
+    straight = np.hypot(goal[0] - x, goal[1] - y)
+    # exactly: the grid's own metric (octile) is taken out, only detours count
+    np.testing.assert_allclose(nav.value(x, y), straight, atol=1e-9)
+    bearing = nav.descent_bearing(x, y)
+    np.testing.assert_allclose(bearing, np.arctan2(goal[1] - y, goal[0] - x), atol=1e-9)
+
+
+def test_navigation_function_goes_through_the_door() -> None:
+    goal = np.array([8.0, 0.0])
+    nav = NavigationFunction(doorway_points(), goal, np.array([3.6, -1.6]), 0.1, 0.18, 3.0, 40000)
+    x, y = np.array([3.6, 4.5, 6.0]), np.array([-1.6, 1.5, 1.5])
+    straight = np.hypot(goal[0] - x, goal[1] - y)
+    # behind the wall it costs more than the straight line, in the other room it does not
+    assert np.all(nav.value(x, y)[:2] > straight[:2] + 0.01)
+    assert nav.value(x, y)[2] == pytest.approx(straight[2], abs=1e-9)
+    # from beside the door its descent bends toward the door (left of the straight bearing
+    # below the axis, right of it above)
+    bearing = nav.descent_bearing(x[:2], y[:2])
+    assert bearing[0] > np.arctan2(goal[1] - y[0], goal[0] - x[0]) + 0.05
+    assert bearing[1] < np.arctan2(goal[1] - y[1], goal[0] - x[1]) - 0.05
+
+
+def test_a_closed_door_falls_back_to_the_straight_line() -> None:
+    points = doorway_points(gap=0.2)  # narrower than the robot: no path
+    state = RobotState(x=3.0, y=0.0, theta=0.0, v=0.3)
+    planner = DWAPlanner(DWAConfig())
+    plan = planner.plan(state, (8.0, 0.0), points)
+    critic = next(c for c in planner.critics if c.name == "path")
+    assert critic.navigation is not None and not critic.navigation.reachable
+    expected = straight_progress(plan.rollout, critic.context)
+    np.testing.assert_allclose(plan.costs["path"], expected)
+
+
+def test_grid_is_rebuilt_every_refresh_period_on_goal_change_and_after_reset() -> None:
+    points = doorway_points()
+    planner = DWAPlanner(DWAConfig(path_refresh=4))
+    critic = next(c for c in planner.critics if c.name == "path")
+    state = RobotState(x=2.0, y=0.0, theta=0.0)
+    grids = []
+    for _ in range(9):
+        planner.plan(state, (8.0, 0.0), points)
+        grids.append(id(critic.navigation))
+    assert len(set(grids)) == 3  # plans 1-4, 5-8, 9
+    assert grids[0] == grids[3] != grids[4] == grids[7] != grids[8]
+    planner.plan(state, (8.0, 1.0), points)
+    assert id(critic.navigation) != grids[-1]  # a new goal: a new grid at once
+    planner.reset()
+    assert critic.navigation is None
+
+
+def test_reset_makes_a_reused_planner_plan_like_a_fresh_one() -> None:
+    points = doorway_points()
+    used = DWAPlanner(DWAConfig())
+    for _ in range(5):  # leave a grid built from elsewhere behind
+        used.plan(RobotState(x=7.0, y=1.0, theta=3.0), (8.0, 0.0), points)
+    used.reset()
+    state = RobotState(x=3.6, y=-1.6, theta=0.0, v=0.2)
+    a = used.plan(state, (8.0, 0.0), points)
+    b = DWAPlanner(DWAConfig()).plan(state, (8.0, 0.0), points)
+    assert a.command == b.command
+
+
+def test_huge_coordinates_keep_the_grid_small() -> None:
+    points = segment(1e6 - 1.0, 1e6 - 1.0, 1e6 + 1.0, 1e6 - 1.0)
+    state = RobotState(x=1e6, y=1e6, theta=0.0, v=0.2)
+    planner = DWAPlanner(DWAConfig(path_max_cells=2500))
+    plan = planner.plan(state, (-1e6, -1e6), points)
+    critic = next(c for c in planner.critics if c.name == "path")
+    assert np.prod(critic.navigation.shape) <= 2601
+    assert np.isfinite(plan.command.v) and np.isfinite(plan.command.w)
