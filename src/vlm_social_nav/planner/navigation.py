@@ -150,11 +150,14 @@ class NavigationFunction:
         """Distance [m] from (x, y) to the nearest obstacle the grid kept (walls, not people),
         a cell coarse (the cell's value); inf outside the box."""
         nx, ny = self.shape
-        i = np.floor((x - self.lo[0]) / self.cell).astype(np.intp)
-        j = np.floor((y - self.lo[1]) / self.cell).astype(np.intp)
-        inside = (i >= 0) & (i < nx) & (j >= 0) & (j < ny)
-        out = np.full(np.shape(x), np.inf)
-        out[inside] = self.clearance[i[inside], j[inside]]
+        fx = (x - self.lo[0]) / self.cell
+        fy = (y - self.lo[1]) / self.cell
+        i = np.clip(fx, 0, nx - 1).astype(np.intp)
+        j = np.clip(fy, 0, ny - 1).astype(np.intp)
+        out = self.clearance.ravel()[i * ny + j]
+        if fx.min() < 0 or fy.min() < 0 or fx.max() >= nx or fy.max() >= ny:
+            outside = (fx < 0) | (fy < 0) | (fx >= nx) | (fy >= ny)
+            out = np.where(outside, np.inf, out)
         return out
 
     def contains(self, xy: np.ndarray) -> bool:
