@@ -47,7 +47,7 @@ vlm_social_nav:
       beta: 1.0
       braking_check: true
       critics:
-      - goal
+      - path
       - heading
       - speed
       - obstacle
@@ -70,6 +70,11 @@ vlm_social_nav:
         radius: 0.177
       lookahead_samples: 12
       obstacle_influence: 0.5
+      path_cell: 0.1
+      path_margin: 3.0
+      path_max_cells: 40000
+      path_min_extent: 1.0
+      path_refresh: 10
       safety_margin: 0.03
       speed_weight: 0.3
       v_samples: 21
