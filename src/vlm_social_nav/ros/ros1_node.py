@@ -26,6 +26,7 @@ from typing import Any
 from vlm_social_nav.policies.base import Policy, make_policy
 from vlm_social_nav.ros import convert
 from vlm_social_nav.ros.adapter import STOP, PolicyAdapter, TickResult
+from vlm_social_nav.ros.callbacks import SensorCallbacks
 from vlm_social_nav.ros.params import RosNodeConfig, config_from_lookup, unknown_parameters
 
 NODE_NAME = "vlm_social_nav"
@@ -68,7 +69,7 @@ def load_config() -> RosNodeConfig:
     )
 
 
-class Ros1PolicyNode:
+class Ros1PolicyNode(SensorCallbacks):
     """Subscribes, ticks, publishes. Build after `rospy.init_node`; `shutdown()` to stop."""
 
     def __init__(self, config: RosNodeConfig, policy: Policy | None = None) -> None:
@@ -116,45 +117,11 @@ class Ros1PolicyNode:
     def _now(self) -> float:
         return self.rospy.get_time()
 
-    def _on_scan(self, msg: Any) -> None:
-        self.adapter.on_scan(convert.scan_from_msg(msg), self._now())
-
-    def _on_cloud(self, msg: Any) -> None:
-        c = self.config.cloud
-        points = convert.cloud_points(msg)
-        scan = convert.cloud_to_scan(points, c.z_min, c.z_max, c.beams, c.range_max)
-        self.adapter.on_scan(scan, self._now())
-
-    def _on_odom(self, msg: Any) -> None:
-        self.adapter.on_odom(convert.state_from_odom(msg), self._now())
-
-    def _on_image(self, msg: Any) -> None:
-        if msg.encoding not in convert.IMAGE_ENCODINGS:  # decoding would fail inside a tick
-            self.rospy.logwarn_throttle(
-                10.0,
-                f"camera frames with encoding {msg.encoding!r} dropped: allowed are "
-                f"{sorted(convert.IMAGE_ENCODINGS)}",
-            )
-            return
-        self.adapter.on_image(lambda: convert.image_from_msg(msg), self._now())
-
-    def _on_truth(self, msg: Any) -> None:
-        scene, detections = convert.truth_from_json(msg.data)
-        self.adapter.on_truth(scene, detections, self._now())
-
-    def _on_goal(self, msg: Any) -> None:
-        frame = msg.header.frame_id.lstrip("/")
-        if frame and frame != self.config.frames.world:
-            self.rospy.logwarn(
-                "goal in frame %r ignored: goals must be in the world frame %r (no tf lookup)",
-                frame,
-                self.config.frames.world,
-            )
-            return
-        try:
-            self.adapter.on_goal(convert.goal_from_pose(msg))
-        except ValueError as exc:
-            self.rospy.logwarn("goal ignored: %s", exc)
+    def _warn(self, text: str, throttle_s: float | None = None) -> None:
+        if throttle_s is None:
+            self.rospy.logwarn(text)
+        else:
+            self.rospy.logwarn_throttle(throttle_s, text)
 
     # -- the control tick ------------------------------------------------------------------
     def _on_timer(self, _event: Any = None) -> None:

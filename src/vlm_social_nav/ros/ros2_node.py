@@ -24,6 +24,7 @@ from typing import Any
 from vlm_social_nav.policies.base import Policy, make_policy
 from vlm_social_nav.ros import convert
 from vlm_social_nav.ros.adapter import STOP, PolicyAdapter, TickResult
+from vlm_social_nav.ros.callbacks import SensorCallbacks
 from vlm_social_nav.ros.params import (
     ROS2_NODE_NAME,
     RosNodeConfig,
@@ -58,7 +59,7 @@ def make_node_class() -> type:
     from std_msgs.msg import String
     from visualization_msgs.msg import Marker, MarkerArray
 
-    class Ros2PolicyNode(Node):
+    class Ros2PolicyNode(SensorCallbacks, Node):
         """Subscribes, ticks, publishes; see the module docstring."""
 
         def __init__(self, config: RosNodeConfig | None = None, policy: Policy | None = None):
@@ -111,44 +112,11 @@ def make_node_class() -> type:
         def _now(self) -> float:
             return self.get_clock().now().nanoseconds * 1e-9
 
-        def _on_scan(self, msg: Any) -> None:
-            self.adapter.on_scan(convert.scan_from_msg(msg), self._now())
-
-        def _on_cloud(self, msg: Any) -> None:
-            c = self.config.cloud
-            points = convert.cloud_points(msg)
-            scan = convert.cloud_to_scan(points, c.z_min, c.z_max, c.beams, c.range_max)
-            self.adapter.on_scan(scan, self._now())
-
-        def _on_odom(self, msg: Any) -> None:
-            self.adapter.on_odom(convert.state_from_odom(msg), self._now())
-
-        def _on_image(self, msg: Any) -> None:
-            if msg.encoding not in convert.IMAGE_ENCODINGS:  # decoding would fail in a tick
-                self.get_logger().warning(
-                    f"camera frames with encoding {msg.encoding!r} dropped: allowed are "
-                    f"{sorted(convert.IMAGE_ENCODINGS)}",
-                    throttle_duration_sec=10.0,
-                )
-                return
-            self.adapter.on_image(lambda: convert.image_from_msg(msg), self._now())
-
-        def _on_truth(self, msg: Any) -> None:
-            scene, detections = convert.truth_from_json(msg.data)
-            self.adapter.on_truth(scene, detections, self._now())
-
-        def _on_goal(self, msg: Any) -> None:
-            frame = msg.header.frame_id.lstrip("/")
-            if frame and frame != self.config.frames.world:
-                self.get_logger().warning(
-                    f"goal in frame {frame!r} ignored: goals must be in the world frame "
-                    f"{self.config.frames.world!r} (no tf lookup)"
-                )
-                return
-            try:
-                self.adapter.on_goal(convert.goal_from_pose(msg))
-            except ValueError as exc:
-                self.get_logger().warning(f"goal ignored: {exc}")
+        def _warn(self, text: str, throttle_s: float | None = None) -> None:
+            if throttle_s is None:
+                self.get_logger().warning(text)
+            else:
+                self.get_logger().warning(text, throttle_duration_sec=throttle_s)
 
         def _on_timer(self) -> None:
             if self._closed:
