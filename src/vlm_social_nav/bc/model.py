@@ -12,26 +12,12 @@ from pathlib import Path
 from typing import Any
 
 import torch
-from pydantic import BaseModel, ConfigDict, Field
 from torch import nn
 
-from vlm_social_nav.bc.features import FeatureConfig
+from vlm_social_nav.bc.config import BCModelConfig
 from vlm_social_nav.bc.weights import FORMAT, save_npz
-from vlm_social_nav.types import RobotLimits
 
-_LIMITS = RobotLimits()
-
-
-class BCModelConfig(BaseModel):
-    """Network shape, its input features and the output limits."""
-
-    model_config = ConfigDict(extra="forbid", frozen=True)
-
-    features: FeatureConfig = Field(default_factory=FeatureConfig)
-    hidden: tuple[int, ...] = Field((128, 128), description="hidden layer widths")
-    min_speed: float = Field(_LIMITS.min_speed, description="lowest output v [m/s]")
-    max_speed: float = Field(_LIMITS.max_speed, description="highest output v [m/s]")
-    max_yaw_rate: float = Field(_LIMITS.max_yaw_rate, description="highest output |w| [rad/s]")
+__all__ = ["BCModelConfig", "BCNet", "load_model", "save_model"]
 
 
 class BCNet(nn.Module):

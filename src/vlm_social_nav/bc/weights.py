@@ -26,7 +26,7 @@ class MLPInference:
     """features (B, F) -> (B, 2) [v m/s, w rad/s], with numpy only."""
 
     def __init__(self, config: dict[str, Any], layers: list[tuple[np.ndarray, np.ndarray]]):
-        from vlm_social_nav.bc.model import BCModelConfig
+        from vlm_social_nav.bc.config import BCModelConfig
 
         self.config = BCModelConfig(**config)
         self.layers = [(np.asarray(w, np.float32), np.asarray(b, np.float32)) for w, b in layers]
