@@ -44,6 +44,10 @@ def test_round_trip(tmp_path, version, storage, name):
         w.write_string(0.07, "Move right with slow down")
     assert path.exists()
     assert not list(tmp_path.glob(".*partial"))
+    if version == "ros2":  # files named like `ros2 bag record` names them, none hidden
+        assert not list(path.glob(".*"))
+        assert {f.name for f in path.iterdir()} >= {"metadata.yaml"}
+        assert any(f.name.startswith(name) for f in path.iterdir())
     s = read_streams(path)
     t_scan, scans = s.get("scan")
     assert np.allclose(t_scan, [0.0, 0.1, 0.2, 0.3, 0.4])

@@ -187,6 +187,14 @@ class _Builder:
         return self.store.serialize_cdr(msg, msgtype)
 
 
+def _remove(path: Path) -> None:
+    """Remove a file or a directory tree, if it exists."""
+    if path.is_dir():
+        shutil.rmtree(path, ignore_errors=True)
+    elif path.exists():
+        path.unlink()
+
+
 class BagWriter:
     """Write a robot log as a bag. Use as a context manager, or call `close()`.
 
@@ -216,14 +224,17 @@ class BagWriter:
         self.frame_id = frame_id
         self.base_frame_id = base_frame_id
         self._build = _Builder(version)
-        self._tmp = self.path.with_name(f".{self.path.name}.partial")
-        if self._tmp.is_dir():
-            shutil.rmtree(self._tmp)
-        elif self._tmp.exists():
-            self._tmp.unlink()
+        # A ROS 1 bag is one file, written as `.NAME.partial`. A rosbag2 is a directory whose
+        # database file is named after it, so it is written as `.NAME.partial/NAME` (the final
+        # name inside: `NAME/NAME.db3`, as `ros2 bag record` names it).
+        self._staging = self.path.with_name(f".{self.path.name}.partial")
+        _remove(self._staging)
         if version == "ros1":
+            self._tmp = self._staging
             self._writer = rosbag1.Writer(self._tmp)
         else:
+            self._staging.mkdir(parents=True)
+            self._tmp = self._staging / self.path.name
             plugin = {"sqlite3": rosbag2.StoragePlugin.SQLITE3, "mcap": rosbag2.StoragePlugin.MCAP}[
                 storage
             ]
@@ -272,6 +283,7 @@ class BagWriter:
         self._closed = True
         self._writer.close()
         self._tmp.replace(self.path)
+        _remove(self._staging)
 
     def abort(self) -> None:
         """Drop the partial bag (nothing is left under the final path)."""
@@ -281,10 +293,7 @@ class BagWriter:
         try:
             self._writer.close()
         finally:
-            if self._tmp.is_dir():
-                shutil.rmtree(self._tmp, ignore_errors=True)
-            elif self._tmp.exists():
-                self._tmp.unlink()
+            _remove(self._staging)
 
     def __enter__(self) -> BagWriter:
         return self
