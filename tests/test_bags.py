@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from vlm_social_nav.data.bags import BagWriter, TopicMap, list_topics, read_bag, read_streams
+from vlm_social_nav.data.clouds import CloudConfig
 from vlm_social_nav.types import Command, LaserScan, RobotState
 
 
@@ -112,3 +113,23 @@ def test_interrupted_recording_leaves_nothing(tmp_path):
         raise RuntimeError("robot unplugged")
     assert not path.exists()
     assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize("version", ["ros1", "ros2"])
+def test_point_cloud_scan_topic_is_flattened(tmp_path, version):
+    # SCAND-style: a 3D lidar on its own topic, read as the planar scan
+    topics = TopicMap(scan="/velodyne_points")
+    path = tmp_path / ("cloud.bag" if version == "ros1" else "cloud")
+    wall = [[2.0, y, z] for y in (-0.5, 0.0, 0.5) for z in (0.0, 0.3, 2.5)]
+    ceiling_only = [[0.0, 1.0, 2.5]]  # above z_max: not an obstacle
+    with BagWriter(path, topics=topics, version=version) as w:
+        w.write_cloud(0.0, np.array(wall + ceiling_only))
+        w.write_cmd(0.0, Command(0.1, 0.0))
+    cloud = CloudConfig(z_min=0.05, z_max=1.5, beams=360, range_max=10.0)
+    (t,), (scan,) = read_streams(path, topics, kinds=["scan"], cloud=cloud).get("scan")
+    assert t == 0.0 and len(scan.ranges) == 360
+    hits = scan.points()
+    assert len(hits) == 3  # the three wall columns at z = 0.3; z = 0 and 2.5 dropped
+    # each beam is its 1-degree bin: lateral positions within one bin width (0.036 m at 2 m)
+    assert np.allclose(sorted(hits[:, 1]), [-0.5, 0.0, 0.5], atol=0.04)
+    assert np.allclose(np.hypot(*hits.T), np.hypot(2.0, [0.5, 0.0, 0.5]), atol=1e-3)

@@ -27,6 +27,7 @@ from ros_messages import (
     ros2,
     ros2_wire,
 )
+from vlm_social_nav.data import clouds
 from vlm_social_nav.ros import convert
 from vlm_social_nav.types import (
     Advice,
@@ -146,9 +147,9 @@ def test_cloud_flattens_to_nearest_point_per_beam(make: str) -> None:
         msg = ros2_wire(_ros2_cloud(CLOUD))
     else:
         msg = ros1_wire(_ros1_cloud(CLOUD, big_endian=make.endswith("endian")))
-    points = convert.cloud_points(msg)
+    points = clouds.cloud_points(msg)
     assert points.shape == (5, 3)
-    scan = convert.cloud_to_scan(points, z_min=0.05, z_max=1.5, beams=360, range_max=10.0)
+    scan = clouds.cloud_to_scan(points, z_min=0.05, z_max=1.5, beams=360, range_max=10.0)
     hits = scan.points()
     assert len(hits) == 2
     got = sorted(map(tuple, np.round(hits, 1)))
@@ -159,7 +160,7 @@ def test_cloud_without_xyz_is_rejected() -> None:
     msg = _ros1_cloud(CLOUD[:1])
     msg.fields = msg.fields[1:]
     with pytest.raises(ValueError, match="no field"):
-        convert.cloud_points(msg)
+        clouds.cloud_points(msg)
 
 
 # -- odometry, goals, twists -------------------------------------------------------------------

@@ -5,6 +5,7 @@ Writing: rosbag2 (sqlite3 or mcap storage, ROS 2 Humble message definitions), or
 AnyReader`, converted to the package's own types:
 
     /scan     sensor_msgs/LaserScan      -> types.LaserScan
+              (or sensor_msgs/PointCloud2, flattened to a planar scan: data.clouds)
     /cmd_vel  geometry_msgs/Twist        -> types.Command
     /odom     nav_msgs/Odometry          -> types.RobotState (pose + body-frame twist)
     /goal     geometry_msgs/PoseStamped  -> (x, y) goal in the world (odom) frame
@@ -34,6 +35,7 @@ from pydantic import BaseModel, ConfigDict, Field
 from rosbags.highlevel import AnyReader
 from rosbags.typesys import Stores, get_typestore
 
+from vlm_social_nav.data.clouds import CloudConfig, cloud_msg_to_scan
 from vlm_social_nav.types import Command, LaserScan, RobotState
 
 BagVersion = Literal["ros2", "ros1"]
@@ -46,6 +48,7 @@ MSGTYPES = {
     "goal": "geometry_msgs/msg/PoseStamped",
     "image": "sensor_msgs/msg/Image",
     "text": "std_msgs/msg/String",
+    "cloud": "sensor_msgs/msg/PointCloud2",
 }
 
 
@@ -178,6 +181,27 @@ class _Builder:
             data=img.reshape(-1),
         )
 
+    def cloud(self, t: float, points: np.ndarray, frame_id: str) -> Any:
+        xyz = np.ascontiguousarray(points, dtype="<f4")
+        if xyz.ndim != 2 or xyz.shape[1] != 3:
+            raise ValueError(f"cloud points must be (N, 3), got shape {xyz.shape}")
+        field = self.T["sensor_msgs/msg/PointField"]
+        float32 = 7  # sensor_msgs/PointField FLOAT32
+        fields = [
+            field(name=n, offset=4 * i, datatype=float32, count=1) for i, n in enumerate("xyz")
+        ]
+        return self.T["sensor_msgs/msg/PointCloud2"](
+            header=self.header(t, frame_id),
+            height=1,
+            width=len(xyz),
+            fields=fields,
+            is_bigendian=False,
+            point_step=12,
+            row_step=12 * len(xyz),
+            data=xyz.reshape(-1).view(np.uint8),
+            is_dense=True,
+        )
+
     def string(self, text: str) -> Any:
         return self.T["std_msgs/msg/String"](data=str(text))
 
@@ -272,6 +296,13 @@ class BagWriter:
         self._write(
             topic or self.topics.image, MSGTYPES["image"], t, self._build.image(t, image, frame_id)
         )
+
+    def write_cloud(
+        self, t: float, points: np.ndarray, topic: str | None = None, frame_id: str = "base_link"
+    ) -> None:
+        """A 3D lidar's points (N, 3) [m] as sensor_msgs/PointCloud2 (float32 x, y, z)."""
+        msg = self._build.cloud(t, points, frame_id)
+        self._write(topic or self.topics.scan, MSGTYPES["cloud"], t, msg)
 
     def write_string(self, t: float, text: str, topic: str | None = None) -> None:
         self._write(topic or self.topics.text, MSGTYPES["text"], t, self._build.string(text))
@@ -388,11 +419,14 @@ def read_bag(
     paths: str | Path | Sequence[str | Path],
     topics: TopicMap | None = None,
     kinds: Sequence[str] | None = None,
+    cloud: CloudConfig | None = None,
 ) -> Iterator[BagMessage]:
     """Yield the mapped topics' messages in time order, converted to the package's types.
 
-    `kinds` restricts to some TopicMap fields (e.g. ("scan", "cmd_vel")). A bag that does not
-    exist or is not a bag raises ValueError naming it.
+    `kinds` restricts to some TopicMap fields (e.g. ("scan", "cmd_vel")). A scan topic that
+    holds sensor_msgs/PointCloud2 (a 3D lidar, e.g. SCAND's Velodyne) is flattened to a planar
+    LaserScan with `cloud` (points taken to be in the base frame). A bag that does not exist or
+    is not a bag raises ValueError naming it.
     """
     topics = topics or TopicMap()
     wanted = set(kinds or _CONVERT)
@@ -420,7 +454,11 @@ def read_bag(
         for conn, stamp, raw in reader.messages(connections=selected):
             kind = topics.kind_of(conn.topic)
             msg = reader.deserialize(raw, conn.msgtype)
-            yield BagMessage(t=stamp * 1e-9, topic=conn.topic, kind=kind, data=_CONVERT[kind](msg))
+            if kind == "scan" and conn.msgtype.endswith("PointCloud2"):
+                data = cloud_msg_to_scan(msg, cloud)
+            else:
+                data = _CONVERT[kind](msg)
+            yield BagMessage(t=stamp * 1e-9, topic=conn.topic, kind=kind, data=data)
     finally:
         reader.close()
 
@@ -440,11 +478,12 @@ def read_streams(
     paths: str | Path | Sequence[str | Path],
     topics: TopicMap | None = None,
     kinds: Sequence[str] | None = None,
+    cloud: CloudConfig | None = None,
 ) -> BagStreams:
     """All mapped messages of `read_bag`, grouped by kind."""
     times: dict[str, list[float]] = {}
     values: dict[str, list[Any]] = {}
-    for m in read_bag(paths, topics, kinds):
+    for m in read_bag(paths, topics, kinds, cloud):
         times.setdefault(m.kind, []).append(m.t)
         values.setdefault(m.kind, []).append(m.data)
     return BagStreams(times, values)

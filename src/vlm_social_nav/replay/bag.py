@@ -1,10 +1,11 @@
 """`vsn replay-bag`: the whole vlm_social_nav policy, tick by tick, on a recorded ROS bag.
 
-A teleoperated bag (SCAND-style: camera image, laser scan, odometry and the operator's
-velocity command) is played through the policy as if the robot were driving: at every tick of
-`dt` seconds of bag time the policy sees the latest image, scan and odometry, the detector
-looks at the image, the advisor may ask the VLM, and the planner proposes a command. That
-command is written beside the command the human gave at that moment, and the run is
+A teleoperated bag (SCAND-style: camera image, laser scan or a 3D lidar's point cloud
+flattened to a planar scan, odometry and the operator's velocity command) is played through
+the policy as if the robot were driving: at every tick of `dt` seconds of bag time the policy
+sees the latest image, scan and odometry, the detector looks at the image, the advisor may
+ask the VLM, and the planner proposes a command. That command is written beside the command
+the human gave at that moment, and the run is
 summarised by how often the two agree.
 
 Choices where the data say nothing:
@@ -40,6 +41,7 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
 from vlm_social_nav.data.bags import BagMessage, TopicMap, list_topics, read_bag, read_streams
+from vlm_social_nav.data.clouds import CloudConfig
 from vlm_social_nav.policies.base import Policy
 from vlm_social_nav.types import SPEEDS, Command, LaserScan, Observation, RobotState, robot_to_world
 
@@ -74,6 +76,10 @@ class BagReplayConfig(BaseModel):
         0.1, ge=0, description="two speeds within this agree; also the 'constant' band [m/s]"
     )
     stop_threshold: float = Field(0.05, ge=0, description="a speed below this is 'stop' [m/s]")
+    cloud: CloudConfig = Field(
+        default_factory=CloudConfig,
+        description="flattening of a PointCloud2 scan topic (a 3D lidar) to a planar scan",
+    )
 
 
 @dataclass
@@ -258,7 +264,7 @@ def replay_bag(
         raise ValueError(f"bag {p}: odometry topic {topics.odom!r} has no messages")
 
     kinds = ["odom", "cmd_vel"] + [k for k in ("scan",) if k in types]
-    streams = [read_bag(p, topics, kinds=kinds)]
+    streams = [read_bag(p, topics, kinds=kinds, cloud=c.cloud)]
     if types.get("image") == RAW_IMAGE:
         streams.append(read_bag(p, topics, kinds=["image"]))
     elif types.get("image") == COMPRESSED_IMAGE:

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from typing import Any
 
+from vlm_social_nav.data.clouds import cloud_msg_to_scan
 from vlm_social_nav.ros import convert
 from vlm_social_nav.ros.adapter import PolicyAdapter
 from vlm_social_nav.ros.params import RosNodeConfig
@@ -32,10 +33,7 @@ class SensorCallbacks:
         self.adapter.on_scan(convert.scan_from_msg(msg), self._now())
 
     def _on_cloud(self, msg: Any) -> None:
-        c = self.config.cloud
-        points = convert.cloud_points(msg)
-        scan = convert.cloud_to_scan(points, c.z_min, c.z_max, c.beams, c.range_max)
-        self.adapter.on_scan(scan, self._now())
+        self.adapter.on_scan(cloud_msg_to_scan(msg, self.config.cloud), self._now())
 
     def _on_odom(self, msg: Any) -> None:
         self.adapter.on_odom(convert.state_from_odom(msg), self._now())

@@ -21,6 +21,7 @@ from typing import Any
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
+from vlm_social_nav.data.clouds import CloudConfig
 from vlm_social_nav.planner import DWAConfig
 from vlm_social_nav.social.advisor import AdvisorConfig
 
@@ -54,17 +55,6 @@ class FramesConfig(BaseModel):
 
     world: str = Field("odom", description="frame of odometry poses and goals")
     base: str = Field("base_footprint", description="robot base frame of scans and clouds")
-
-
-class CloudConfig(BaseModel):
-    """Flattening a 3D point cloud to a planar scan (points in the base frame)."""
-
-    model_config = ConfigDict(extra="forbid")
-
-    z_min: float = Field(0.05, description="lowest point kept [m] above the base frame")
-    z_max: float = Field(1.5, description="highest point kept [m]")
-    beams: int = Field(360, ge=1, description="beams of the flattened scan over 360 degrees")
-    range_max: float = Field(10.0, gt=0, description="farthest point kept [m]")
 
 
 class RosNodeConfig(BaseModel):
