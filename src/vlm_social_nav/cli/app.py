@@ -18,7 +18,14 @@ app = typer.Typer(
 err_console = Console(stderr=True, emoji=False)  # "openai:m: ..." must not become an emoji
 
 
-def fail(message: str, code: int = 2) -> NoReturn:
+def one_line(message: str | BaseException) -> str:
+    """A message folded onto one line; pydantic's "For further information" links dropped."""
+    lines = [line.strip() for line in str(message).splitlines()]
+    return "; ".join(x for x in lines if x and not x.startswith("For further information"))
+
+
+def fail(message: str | BaseException, code: int = 2) -> NoReturn:
     """Print a one-line error (no traceback) and exit non-zero."""
-    err_console.print(f"[bold red]error:[/] {escape(message)}", highlight=False, soft_wrap=True)
+    text = escape(one_line(message))
+    err_console.print(f"[bold red]error:[/] {text}", highlight=False, soft_wrap=True)
     raise typer.Exit(code)

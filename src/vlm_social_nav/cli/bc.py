@@ -47,7 +47,7 @@ def collect_command(
             task = bar.add_task("collect", total=episodes)
             summary = collect(out, config, progress=lambda i, r: bar.update(task, completed=i + 1))
     except (ValueError, FileNotFoundError) as exc:
-        fail(str(exc).splitlines()[0])
+        fail(exc)
     typer.echo(
         json.dumps(
             {k: v for k, v in summary.items() if k != "kept"}
@@ -110,7 +110,7 @@ def train_command(
             dataset=DatasetConfig(goal_lookahead=goal_lookahead),
         )
     except ValueError as exc:
-        fail(str(exc).splitlines()[0])
+        fail(exc)
     typer.echo(
         json.dumps(
             {
@@ -137,6 +137,6 @@ def topics_command(
     try:
         found = list_topics(bags)
     except Exception as exc:
-        fail(f"cannot read {[str(b) for b in bags]}: {exc}".splitlines()[0])
+        fail(f"cannot read {[str(b) for b in bags]}: {exc}")
     for topic, (msgtype, count) in sorted(found.items()):
         typer.echo(f"{topic}\t{msgtype}\t{count}")

@@ -32,7 +32,7 @@ def _check_names(scenarios: tuple[str, ...], policies: tuple[str, ...] | None) -
         try:
             load_scenario(sc)
         except (ValueError, FileNotFoundError) as exc:
-            fail(f"--scenarios: {sc!r}: {exc}".splitlines()[0])
+            fail(f"--scenarios: {sc!r}: {exc}")
     if policies is not None:
         allowed = policy_names()
         for p in policies:
@@ -123,7 +123,7 @@ def bench_command(
         with _Progress("bench") as progress:
             run_bench(config, out, progress)
     except ValueError as exc:
-        fail(str(exc).splitlines()[0])
+        fail(exc)
     if show:
         typer.echo((out / "table.md").read_text())
     typer.echo(
@@ -166,6 +166,6 @@ def sweep_command(
         with _Progress("sweep") as progress:
             run_sweep(config, out, progress)
     except ValueError as exc:
-        fail(str(exc).splitlines()[0])
+        fail(exc)
     typer.echo((out / "sweep.md").read_text())
     typer.echo(f"wrote {out}/sweep.json, sweep.csv, sweep.md, sweep.png")

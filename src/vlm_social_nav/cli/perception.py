@@ -11,10 +11,6 @@ import typer
 from vlm_social_nav.cli.app import app, fail
 
 
-def one_line(exc: BaseException) -> str:
-    return "; ".join(line.strip() for line in str(exc).splitlines() if line.strip())
-
-
 def build_yolo(
     weights: Path | None,
     pose_weights: Path | None,
@@ -37,7 +33,7 @@ def build_yolo(
         )  # fmt: skip
         return YoloDetector(config)
     except (MissingWeightsError, ValueError, ModuleNotFoundError) as exc:
-        fail(one_line(exc))
+        fail(exc)
 
 
 @app.command("detect")
@@ -84,7 +80,7 @@ def detect_command(
     try:
         result = detect_file(source, detector, out=out, every_s=every)
     except ValueError as exc:
-        fail(one_line(exc))
+        fail(exc)
     if as_json:
         typer.echo(json.dumps(result, indent=1))
         return
@@ -140,7 +136,7 @@ def ask_video(
         )  # fmt: skip
         rows, stats = run_footage(video, detector, backend, config, out_video=out / "annotated.mp4")
     except ValueError as exc:
-        fail(one_line(exc))
+        fail(exc)
     save_timeline(rows, out / "timeline.jsonl")
     if as_json:
         from dataclasses import asdict

@@ -7,11 +7,7 @@ from typing import Annotated
 
 import typer
 
-from vlm_social_nav.cli.app import app, fail
-
-
-def one_line(exc: BaseException) -> str:
-    return "; ".join(line.strip() for line in str(exc).splitlines() if line.strip())
+from vlm_social_nav.cli.app import app, fail, one_line
 
 
 def _pct(value: float | None) -> str:
@@ -90,7 +86,7 @@ def replay_bag_command(
             dt=dt, goal_lookahead_s=lookahead, start_s=start, duration_s=duration
         )
     except ValueError as exc:
-        fail(one_line(exc))
+        fail(exc)
 
     from vlm_social_nav.perception.offline import MissingWeightsError
     from vlm_social_nav.policies.base import make_policy
@@ -107,11 +103,11 @@ def replay_bag_command(
             mode="simulated", planner={"dt": dt},
         )  # fmt: skip
     except (MissingWeightsError, ValueError, ModuleNotFoundError) as exc:
-        fail(one_line(exc))
+        fail(exc)
     try:
         ticks, summary = replay_bag(bag, policy, topic_map, config, max_ticks=max_ticks)
     except ValueError as exc:
-        fail(one_line(exc))
+        fail(exc)
     finally:
         policy.close()
 

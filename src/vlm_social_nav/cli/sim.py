@@ -8,15 +8,9 @@ from typing import Annotated
 
 import typer
 
-from vlm_social_nav.cli.app import app, fail
+from vlm_social_nav.cli.app import app, fail, one_line
 
 POLICIES_WITH_VLM = ("vlm_social_nav",)
-
-
-def one_line(exc: BaseException) -> str:
-    """An exception's message on one line (pydantic's errors span several)."""
-    lines = [line.strip() for line in str(exc).splitlines()]
-    return "; ".join(x for x in lines if x and not x.startswith("For further information"))
 
 
 def yaml_mapping(path: Path, option: str) -> dict:
@@ -101,7 +95,7 @@ def run_command(
     try:
         scenario_obj = load_scenario(scenario)
     except (ValueError, FileNotFoundError, OSError) as exc:
-        fail(one_line(exc))
+        fail(exc)
     if policy not in policy_names():
         fail(f"--policy {policy!r} is unknown: allowed are {policy_names()}")
     allowed = " or ".join(POLICIES_WITH_VLM)
@@ -136,7 +130,7 @@ def run_command(
         )
     except ValueError as exc:
         policy_obj.close()
-        fail(one_line(exc))
+        fail(exc)
     if bag is not None:
         from vlm_social_nav.ros.record import BagRecorder
 
