@@ -20,6 +20,7 @@ import time
 
 import numpy as np
 
+from vlm_social_nav.machine import cpu_model
 from vlm_social_nav.social.advisor import AdvisorConfig, SocialAdvisor
 from vlm_social_nav.types import Detection, Observation, RobotState
 from vlm_social_nav.vlm.base import VLMReply, VLMRequest
@@ -34,13 +35,7 @@ class Instant:
 
 
 def machine() -> str:
-    model = platform.processor() or platform.machine()
-    try:
-        with open("/proc/cpuinfo", encoding="utf-8") as f:
-            model = next(line.split(":", 1)[1].strip() for line in f if "model name" in line)
-    except (OSError, StopIteration):
-        pass
-    return f"{model}, {os.cpu_count()} cores, Python {platform.python_version()}"
+    return f"{cpu_model()}, {os.cpu_count()} cores, Python {platform.python_version()}"
 
 
 def main() -> None:

@@ -14,7 +14,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import platform
 import struct
 import time
 from collections.abc import Callable
@@ -22,6 +21,8 @@ from types import SimpleNamespace
 
 import numpy as np
 
+from vlm_social_nav.data.clouds import cloud_msg_to_scan
+from vlm_social_nav.machine import cpu_model
 from vlm_social_nav.perception.base import register_detector
 from vlm_social_nav.policies.base import make_policy
 from vlm_social_nav.ros import convert
@@ -29,14 +30,6 @@ from vlm_social_nav.ros.adapter import PolicyAdapter
 from vlm_social_nav.ros.params import RosNodeConfig
 from vlm_social_nav.types import Detection, Observation, RobotState
 from vlm_social_nav.vlm.base import VLMReply, VLMRequest, register_backend
-
-
-def machine() -> str:
-    try:
-        with open("/proc/cpuinfo", encoding="utf-8") as f:
-            return next(line.split(":", 1)[1].strip() for line in f if "model name" in line)
-    except (OSError, StopIteration):
-        return platform.processor() or platform.machine()
 
 
 def timed(fn: Callable[[], object], repeat: int) -> dict[str, float]:
@@ -101,7 +94,7 @@ def main() -> None:
     results = {
         "scan_from_msg_360": timed(lambda: convert.scan_from_msg(scan_msg), args.repeat),
         "cloud_to_scan_28800": timed(
-            lambda: convert.cloud_to_scan(convert.cloud_points(cloud_msg), 0.05, 1.5, 360, 10.0),
+            lambda: cloud_msg_to_scan(cloud_msg),
             max(10, args.repeat // 10),
         ),
         "image_from_msg_640x480_bgr8": timed(
@@ -114,7 +107,7 @@ def main() -> None:
         json.dumps(
             {
                 "benchmark": "ros",
-                "machine": machine(),
+                "machine": cpu_model(),
                 "repeat": args.repeat,
                 "planner": {
                     "v_samples": config.planner.v_samples,

@@ -11,7 +11,6 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import platform
 import tempfile
 import time
 
@@ -22,6 +21,7 @@ for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
 
 import numpy as np  # noqa: E402
 
+from vlm_social_nav.machine import cpu_model  # noqa: E402
 from vlm_social_nav.perception.base import make_detector  # noqa: E402
 from vlm_social_nav.policies.base import make_policy  # noqa: E402
 from vlm_social_nav.sim.scenario import load_scenario  # noqa: E402
@@ -30,17 +30,6 @@ from vlm_social_nav.types import Command  # noqa: E402
 
 SCENARIOS = ("frontal_approach", "frontal_gesture", "intersection", "narrow_doorway",
              "open_crowd")
-
-
-def cpu_model() -> str:
-    try:
-        with open("/proc/cpuinfo") as info:
-            for line in info:
-                if line.startswith("model name"):
-                    return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or platform.machine()
 
 
 def pin_to_one_core() -> tuple[int | None, set[int] | None]:

@@ -17,6 +17,7 @@ from typing import Any
 
 import numpy as np
 
+from vlm_social_nav.machine import cpu_model
 from vlm_social_nav.planner import textbook
 from vlm_social_nav.planner.config import DWAConfig
 from vlm_social_nav.planner.demo import DemoConfig, lidar_points, unicycle_step
@@ -63,16 +64,8 @@ def _cpu_stats(since: int) -> dict[str, float]:
 
 def machine_info() -> dict[str, Any]:
     """Where the numbers came from."""
-    cpu = platform.processor() or platform.machine()
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                cpu = line.split(":", 1)[1].strip()
-                break
-    except OSError:
-        pass
     return {
-        "cpu": cpu,
+        "cpu": cpu_model(),
         "cores": os.cpu_count(),
         "load_average_1min": round(os.getloadavg()[0], 2) if hasattr(os, "getloadavg") else None,
         "python": platform.python_version(),
