@@ -15,7 +15,7 @@ import torch
 from torch import nn
 
 from vlm_social_nav.bc.config import BCModelConfig
-from vlm_social_nav.bc.weights import FORMAT, save_npz
+from vlm_social_nav.bc.weights import FORMAT, read_torch_payload, save_npz
 
 __all__ = ["BCModelConfig", "BCNet", "load_model", "save_model"]
 
@@ -63,15 +63,7 @@ def save_model(net: BCNet, path: str | Path, meta: dict[str, Any] | None = None)
 
 def load_model(path: str | Path) -> tuple[BCNet, dict[str, Any]]:
     """Load a weights file written by `save_model`; ValueError names a bad or missing file."""
-    path = Path(path)
-    if not path.is_file():
-        raise ValueError(f"BC weights {path} do not exist (train some with `vsn bc train`)")
-    try:
-        payload = torch.load(path, map_location="cpu", weights_only=True)
-    except Exception as exc:
-        raise ValueError(f"BC weights {path} cannot be read: {exc}") from exc
-    if not isinstance(payload, dict) or payload.get("format") != FORMAT:
-        raise ValueError(f"BC weights {path}: not a {FORMAT} file (missing 'format' field)")
+    payload = read_torch_payload(path)
     net = BCNet(BCModelConfig(**payload["config"]))
     net.load_state_dict(payload["state_dict"])
     net.eval()

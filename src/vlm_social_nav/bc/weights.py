@@ -67,11 +67,30 @@ def save_npz(
     tmp.replace(path)
 
 
+def _require_file(path: Path) -> None:
+    if not path.is_file():
+        raise ValueError(f"BC weights {path} do not exist (train some with `vsn bc train`)")
+
+
+def read_torch_payload(path: str | Path) -> dict[str, Any]:
+    """The dict a `.pt` weights file holds (format, config, state_dict, meta), checked."""
+    path = Path(path)
+    _require_file(path)
+    try:
+        import torch
+
+        payload = torch.load(path, map_location="cpu", weights_only=True)
+    except Exception as exc:
+        raise ValueError(f"BC weights {path} cannot be read: {exc}") from exc
+    if not isinstance(payload, dict) or payload.get("format") != FORMAT:
+        raise ValueError(f"BC weights {path}: not a {FORMAT} file (missing 'format' field)")
+    return payload
+
+
 def load_weights(path: str | Path) -> tuple[MLPInference, dict[str, Any]]:
     """Read a .npz (numpy) or .pt (torch) weights file; ValueError names a bad or missing one."""
     path = Path(path)
-    if not path.is_file():
-        raise ValueError(f"BC weights {path} do not exist (train some with `vsn bc train`)")
+    _require_file(path)
     if path.suffix == ".npz":
         try:
             with np.load(path, allow_pickle=False) as data:
@@ -83,14 +102,7 @@ def load_weights(path: str | Path) -> tuple[MLPInference, dict[str, Any]]:
         except Exception as exc:
             raise ValueError(f"BC weights {path} cannot be read: {exc}") from exc
     else:
-        try:
-            import torch
-
-            payload = torch.load(path, map_location="cpu", weights_only=True)
-        except Exception as exc:
-            raise ValueError(f"BC weights {path} cannot be read: {exc}") from exc
-        if not isinstance(payload, dict) or payload.get("format") != FORMAT:
-            raise ValueError(f"BC weights {path}: not a {FORMAT} file (missing 'format' field)")
+        payload = read_torch_payload(path)
         config, meta = payload["config"], dict(payload.get("meta", {}))
         state = {k: v.numpy() for k, v in payload["state_dict"].items()}
     return MLPInference(config, _layers_from_state(state)), meta
