@@ -5,7 +5,6 @@ Set before any test module imports mujoco, transformers or ultralytics.
 
 from __future__ import annotations
 
-import contextlib
 import os
 import tempfile
 
@@ -21,11 +20,6 @@ os.environ.setdefault("YOLO_AUTOINSTALL", "0")
 os.environ.setdefault("HYPOTHESIS_STORAGE_DIRECTORY", tempfile.mkdtemp(prefix="vsn-hyp-"))
 os.environ.setdefault("VSN_CACHE_DIR", tempfile.mkdtemp(prefix="vsn-cache-"))  # ultralytics cfg
 
-# triton (imported by torchvision, hence by ultralytics and transformers' vision models) bundles
-# its own LLVM: loading it after Mesa's llvmpipe has rendered a MuJoCo frame segfaults the
-# process. Loaded first (0.6 s), both work, whatever order the test modules run in.
-with contextlib.suppress(ImportError):
-    import triton  # noqa: F401
 
 
 def _build_tiny_yolo_weights(folder):

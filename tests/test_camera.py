@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import subprocess
+import sys
+
 import numpy as np
 import pytest
 
@@ -118,3 +121,22 @@ def test_osmesa_renders_too(tmp_path):
     assert done.returncode == 0, done.stderr[-2000:]
     shape, std = done.stdout.strip().rsplit(" ", 1)
     assert shape == "(240, 320, 3)" and float(std) > 10.0
+
+
+def test_torchvision_after_a_rendered_frame_does_not_crash_the_process():
+    # triton (via torchvision) loaded after Mesa has rendered used to segfault: camera.py
+    # preloads it. A fresh process, so nothing the test session imported can hide it.
+    pytest.importorskip("torchvision")
+    script = (
+        "from vlm_social_nav.sim.scenario import load_scenario\n"
+        "from vlm_social_nav.sim.world import World, WorldConfig\n"
+        "w = World(load_scenario('frontal_gesture'), WorldConfig()); w.reset(0)\n"
+        "w.render_camera()\n"
+        "import torchvision  # noqa: F401\n"
+        "print(w.render_camera().shape)\n"
+    )
+    done = subprocess.run(
+        [sys.executable, "-c", script], capture_output=True, text=True, timeout=240
+    )
+    assert done.returncode == 0, (done.returncode, done.stderr[-2000:])
+    assert "(240, 320, 3)" in done.stdout

@@ -11,12 +11,23 @@ Pixel coordinates: x to the right, y down, (0, 0) the top-left corner of the ima
 
 from __future__ import annotations
 
+import contextlib
 import math
 
 import mujoco
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
+
+def preload_triton() -> None:
+    """Load triton, when installed, before the first frame is rendered.
+
+    triton (torchvision imports it, hence ultralytics and transformers' vision models) bundles
+    its own LLVM; loaded after Mesa's llvmpipe has rendered, it segfaults the process. Loaded
+    first (about 0.6 s, once per process), both work, so YOLO can run on simulated frames.
+    """
+    with contextlib.suppress(ImportError):
+        import triton  # noqa: F401
 
 class CameraConfig(BaseModel):
     """Defaults: a ZED 2i on a TurtleBot 2 mast, downscaled to 320x240."""
@@ -168,6 +179,7 @@ class Camera:
 
     def _get_renderer(self) -> mujoco.Renderer:
         if self._renderer is None:
+            preload_triton()
             self._renderer = mujoco.Renderer(
                 self.model, height=self.config.height, width=self.config.width
             )
