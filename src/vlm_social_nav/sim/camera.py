@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import contextlib
 import math
+import os
 
 import mujoco
 import numpy as np
@@ -20,12 +21,15 @@ from pydantic import BaseModel, ConfigDict, Field
 
 
 def preload_triton() -> None:
-    """Load triton, when installed, before the first frame is rendered.
+    """With EGL, load triton (when installed) before the first frame is rendered.
 
     triton (torchvision imports it, hence ultralytics and transformers' vision models) bundles
-    its own LLVM; loaded after Mesa's llvmpipe has rendered, it segfaults the process. Loaded
-    first (about 0.6 s, once per process), both work, so YOLO can run on simulated frames.
+    its own LLVM; loaded after Mesa's llvmpipe has rendered through EGL, it segfaults the
+    process. Loaded first (about 0.6 s, once per process), both work, so YOLO can run on
+    simulated frames. Not with OSMesa: there triton loaded first breaks the renderer instead.
     """
+    if os.environ.get("MUJOCO_GL", "egl").lower() != "egl":
+        return
     with contextlib.suppress(ImportError):
         import triton  # noqa: F401
 
