@@ -20,9 +20,25 @@ Direction = Literal["left", "straight", "right"]
 Speed = Literal["slow down", "speed up", "constant", "stop"]
 DetectionKind = Literal["person", "gesture", "door"]
 
+PedestrianEventKind = Literal["walk", "resume", "arrived", "wait", "gesture"]
+QueryEventKind = Literal[
+    "query_started", "query_answered", "query_failed", "advice_expired", "advice_dropped"
+]
+
 DIRECTIONS: tuple[Direction, ...] = ("left", "straight", "right")
 SPEEDS: tuple[Speed, ...] = ("slow down", "speed up", "constant", "stop")
 DETECTION_KINDS: tuple[DetectionKind, ...] = ("person", "gesture", "door")
+PEDESTRIAN_EVENT_KINDS: tuple[PedestrianEventKind, ...] = (
+    "walk", "resume", "arrived", "wait", "gesture"
+)
+QUERY_EVENT_KINDS: tuple[QueryEventKind, ...] = (
+    "query_started", "query_answered", "query_failed", "advice_expired", "advice_dropped"
+)
+
+
+def _drop_none(data: dict[str, Any], keep: tuple[str, ...] = ()) -> dict[str, Any]:
+    """`data` without the keys whose value is None (except those in `keep`)."""
+    return {k: v for k, v in data.items() if v is not None or k in keep}
 
 
 @dataclass(frozen=True)
@@ -101,6 +117,28 @@ class Detection:
     def width(self) -> float:
         return self.box[2] - self.box[0]
 
+    def to_dict(self) -> dict[str, Any]:
+        """Plain JSON values: {kind, box: [x1, y1, x2, y2], score, track_id}."""
+        return {
+            "kind": self.kind,
+            "box": [float(c) for c in self.box],
+            "score": float(self.score),
+            "track_id": None if self.track_id is None else int(self.track_id),
+        }
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> Detection:
+        box = tuple(float(c) for c in data["box"])
+        if len(box) != 4:
+            raise ValueError(f"Detection.box must have 4 numbers, got {data['box']!r}")
+        track = data.get("track_id")
+        return cls(
+            kind=data["kind"],
+            box=box,  # type: ignore[arg-type]
+            score=float(data.get("score", 1.0)),
+            track_id=None if track is None else int(track),
+        )
+
 
 @dataclass(frozen=True)
 class Behavior:
@@ -117,6 +155,13 @@ class Behavior:
 
     def as_text(self) -> str:
         return f"Move {self.direction} with {self.speed}"
+
+    def to_dict(self) -> dict[str, str]:
+        return {"direction": self.direction, "speed": self.speed}
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> Behavior:
+        return cls(direction=data["direction"], speed=data["speed"])
 
 
 @dataclass(frozen=True)
@@ -135,6 +180,34 @@ class Advice:
     issued_at: float = 0.0  # clock time the answer arrived [s]
     age: float = 0.0  # seconds since issued_at, at the tick that returned it [s]
     latency_s: float | None = None  # how long the VLM took to answer [s]
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain JSON values, every field present (behavior as {direction, speed} or None)."""
+        return {
+            "v_h": float(self.v_h),
+            "w_h": float(self.w_h),
+            "weight": float(self.weight),
+            "behavior": None if self.behavior is None else self.behavior.to_dict(),
+            "answer": self.answer,
+            "issued_at": float(self.issued_at),
+            "age": float(self.age),
+            "latency_s": None if self.latency_s is None else float(self.latency_s),
+        }
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> Advice:
+        behavior = data.get("behavior")
+        latency = data.get("latency_s")
+        return cls(
+            v_h=float(data["v_h"]),
+            w_h=float(data["w_h"]),
+            weight=float(data.get("weight", 1.0)),
+            behavior=None if behavior is None else Behavior.from_dict(behavior),
+            answer=data.get("answer"),
+            issued_at=float(data.get("issued_at", 0.0)),
+            age=float(data.get("age", 0.0)),
+            latency_s=None if latency is None else float(latency),
+        )
 
 
 @dataclass(frozen=True)
@@ -161,6 +234,177 @@ class PedestrianStep:
     vy: float  # [m/s]
     radius: float  # [m]
     gesturing: bool = False
+
+
+@dataclass(frozen=True)
+class DoorZone:
+    """A door and the zone around it, in the world frame: the one definition every part uses
+    (the simulator writes it into the record, the metrics judge "yielded at the door" with it,
+    the video draws it).
+
+    The zone is a rectangle centred on the gap: `width` along the wall (direction `yaw`) and
+    `zone_depth` on each side of it (the scenario's `zone_depth`, a half-depth).
+    """
+
+    id: int
+    center: tuple[float, float]  # centre of the gap [m]
+    width: float  # clear gap between the posts [m]
+    yaw: float  # direction of the wall through the door [rad]
+    zone_depth: float  # half-depth of the zone on each side of the wall [m]
+
+    @property
+    def normal(self) -> tuple[float, float]:
+        """Unit normal of the wall (the wall direction turned +90 degrees)."""
+        return -math.sin(self.yaw), math.cos(self.yaw)
+
+    def polygon(self) -> list[tuple[float, float]]:
+        """The zone's four corners, counter-clockwise from (+along, +across)."""
+        ux, uy = math.cos(self.yaw), math.sin(self.yaw)
+        nx, ny = self.normal
+        cx, cy = self.center
+        half_w, depth = self.width / 2, self.zone_depth
+        return [
+            (cx + su * half_w * ux + sn * depth * nx, cy + su * half_w * uy + sn * depth * ny)
+            for su, sn in ((1, 1), (-1, 1), (-1, -1), (1, -1))
+        ]
+
+    def contains(self, xy: np.ndarray, margin: float = 0.0) -> np.ndarray:
+        """Which points (..., 2) lie in the zone grown by `margin` [m]; NaN points are outside."""
+        xy = np.asarray(xy, dtype=float)
+        dx, dy = xy[..., 0] - self.center[0], xy[..., 1] - self.center[1]
+        c, s = math.cos(self.yaw), math.sin(self.yaw)
+        along = c * dx + s * dy
+        across = -s * dx + c * dy
+        with np.errstate(invalid="ignore"):
+            return (np.abs(along) <= self.width / 2 + margin) & (
+                np.abs(across) <= self.zone_depth + margin
+            )
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "id": int(self.id),
+            "center": [float(self.center[0]), float(self.center[1])],
+            "width": float(self.width),
+            "yaw": float(self.yaw),
+            "zone_depth": float(self.zone_depth),
+        }
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> DoorZone:
+        cx, cy = (float(c) for c in data["center"])
+        return cls(
+            id=int(data.get("id", 0)),
+            center=(cx, cy),
+            width=float(data["width"]),
+            yaw=float(data.get("yaw", 0.0)),
+            zone_depth=float(data["zone_depth"]),
+        )
+
+
+@dataclass(frozen=True)
+class PedestrianEvent:
+    """A scripted pedestrian event that happened (simulator): a person started walking,
+    stopped to wait or to give the stop gesture, resumed, or arrived."""
+
+    t: float  # [s]
+    ped: int  # pedestrian id
+    event: PedestrianEventKind
+    duration: float | None = None  # wait / gesture: how long [s]; None = until the end
+
+    def __post_init__(self) -> None:
+        if self.event not in PEDESTRIAN_EVENT_KINDS:
+            raise ValueError(f"pedestrian event {self.event!r} not in {PEDESTRIAN_EVENT_KINDS}")
+
+    def to_dict(self) -> dict[str, Any]:
+        data: dict[str, Any] = {"t": float(self.t), "ped": int(self.ped), "event": self.event}
+        if self.event in ("wait", "gesture"):
+            data["duration"] = self.duration
+        return data
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> PedestrianEvent:
+        duration = data.get("duration")
+        return cls(
+            t=float(data["t"]),
+            ped=int(data["ped"]),
+            event=data["event"],
+            duration=None if duration is None else float(duration),
+        )
+
+
+@dataclass(frozen=True)
+class QueryEvent:
+    """What happened to a VLM query (or to the advice it gave) at one tick: the advisor's log.
+
+    Which fields are set depends on `event`: query_started has `cues`, `v`, `w` (the ego state
+    the prompt described); query_answered has `t_start`, `answer`, `behavior`, `v_h`, `w_h`,
+    `latency_s`; query_failed has `t_start`, `kind`, `message` (and `answer`, `latency_s` when
+    a reply came); advice_dropped has `reason`.
+    """
+
+    t: float  # [s]
+    event: QueryEventKind
+    t_start: float | None = None  # when the query started [s]
+    cues: tuple[str, ...] | None = None  # the cue kinds that triggered the query
+    v: float | None = None  # ego linear velocity at the query [m/s]
+    w: float | None = None  # ego angular velocity at the query [rad/s]
+    answer: str | None = None  # the raw answer text
+    behavior: Behavior | None = None  # the parsed answer
+    v_h: float | None = None  # preferred action [m/s]
+    w_h: float | None = None  # [rad/s]
+    latency_s: float | None = None  # how long the VLM took [s]
+    kind: str | None = None  # failure kind (advisor.FAILURE_KINDS)
+    message: str | None = None  # failure message, one line
+    reason: str | None = None  # why the advice was dropped
+
+    def __post_init__(self) -> None:
+        if self.event not in QUERY_EVENT_KINDS:
+            raise ValueError(f"query event {self.event!r} not in {QUERY_EVENT_KINDS}")
+
+    def to_dict(self) -> dict[str, Any]:
+        """Only the fields this kind of event has (None fields are left out)."""
+        data: dict[str, Any] = {
+            "t": self.t,
+            "event": self.event,
+            "t_start": self.t_start,
+            "cues": None if self.cues is None else list(self.cues),
+            "v": self.v,
+            "w": self.w,
+            "answer": self.answer,
+            "behavior": None if self.behavior is None else self.behavior.to_dict(),
+            "v_h": self.v_h,
+            "w_h": self.w_h,
+            "latency_s": self.latency_s,
+            "kind": self.kind,
+            "message": self.message,
+            "reason": self.reason,
+        }
+        return _drop_none(data)
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> QueryEvent:
+        behavior = data.get("behavior")
+        cues = data.get("cues")
+        return cls(
+            t=float(data["t"]),
+            event=data["event"],
+            t_start=_opt_float(data.get("t_start")),
+            cues=None if cues is None else tuple(str(c) for c in cues),
+            v=_opt_float(data.get("v")),
+            w=_opt_float(data.get("w")),
+            answer=data.get("answer"),
+            behavior=None if behavior is None else Behavior.from_dict(behavior),
+            v_h=_opt_float(data.get("v_h")),
+            w_h=_opt_float(data.get("w_h")),
+            latency_s=_opt_float(data.get("latency_s")),
+            kind=data.get("kind"),
+            message=data.get("message"),
+            reason=data.get("reason"),
+        )
+
+
+def _opt_float(value: Any) -> float | None:
+    return None if value is None else float(value)
 
 
 @dataclass(frozen=True)

@@ -1,0 +1,186 @@
+"""Files in and out, the one way: atomic writes, YAML loading, one-line validation errors.
+
+- Atomic writes: everything the project writes goes to a temp path beside the target,
+  `.STEM.partial.SUFFIX` (one naming scheme; the suffix is kept so writers that pick a format
+  from it, imageio for one, still work), and is renamed over the target only when complete.
+  A crash or an exception leaves no file under the final name and no temp file behind.
+- YAML: `load_yaml_mapping(path, what)` reads one mapping; every failure is an `InputError`
+  whose message is one line naming the file.
+- Validation: `format_validation_error(source, error, model)` folds a pydantic error into one
+  line per problem, naming the source, the field and, for an unknown key, the allowed keys.
+
+This module imports nothing else of vlm_social_nav.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
+from pathlib import Path
+from typing import Any
+
+from pydantic import BaseModel, ValidationError
+
+
+class InputError(ValueError):
+    """Bad input from outside (a file, a field, a value): the message is meant for the user."""
+
+
+def partial_path(path: str | Path) -> Path:
+    """The temp path a file (or folder) is written to before it is renamed to `path`."""
+    path = Path(path)
+    return path.with_name(f".{path.stem}.partial{path.suffix}")
+
+
+def _remove(path: Path) -> None:
+    if path.is_dir() and not path.is_symlink():
+        shutil.rmtree(path, ignore_errors=True)
+    else:
+        path.unlink(missing_ok=True)
+
+
+@contextmanager
+def atomic_path(path: str | Path) -> Iterator[Path]:
+    """Yield the temp path to write `path` through; renamed over `path` on success.
+
+    The parent folder is created. On any exception (KeyboardInterrupt included) the temp file
+    or folder is removed and the target is left as it was.
+
+        with atomic_path(out / "episode.mp4") as tmp:
+            write_video(tmp)
+    """
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = partial_path(path)
+    _remove(tmp)
+    try:
+        yield tmp
+        os.replace(tmp, path)
+    except BaseException:
+        _remove(tmp)
+        raise
+
+
+def write_text_atomic(path: str | Path, text: str) -> None:
+    """Write `text` (UTF-8) to `path` atomically."""
+    with atomic_path(path) as tmp:
+        tmp.write_text(text, encoding="utf-8")
+
+
+def write_bytes_atomic(path: str | Path, data: bytes) -> None:
+    """Write `data` to `path` atomically."""
+    with atomic_path(path) as tmp:
+        tmp.write_bytes(data)
+
+
+def write_json_atomic(
+    path: str | Path,
+    data: Any,
+    indent: int | None = 1,
+    default: Callable[[Any], Any] | None = None,
+    newline: bool = True,
+) -> None:
+    """Write `data` as JSON (sorted keys, so equal data gives equal bytes) atomically."""
+    text = json.dumps(data, indent=indent, sort_keys=True, default=default)
+    write_text_atomic(path, text + ("\n" if newline else ""))
+
+
+def write_lines_atomic(path: str | Path, lines: Iterator[str] | list[str]) -> None:
+    """Write one line per item (a newline added to each) atomically: JSONL, CSV bodies."""
+    with atomic_path(path) as tmp, tmp.open("w", encoding="utf-8") as f:
+        for line in lines:
+            f.write(line)
+            f.write("\n")
+
+
+def load_yaml(path: str | Path, what: str = "file") -> Any:
+    """The YAML (or JSON) document in `path`; InputError naming the file otherwise."""
+    import yaml
+
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise InputError(f"{path}: {what} not found") from None
+    except IsADirectoryError:
+        raise InputError(f"{path}: is a folder, expected a {what}") from None
+    except UnicodeDecodeError:
+        raise InputError(f"{path}: {what} is not UTF-8 text") from None
+    except OSError as exc:
+        raise InputError(f"{path}: cannot read the {what} ({exc.strerror or exc})") from None
+    try:
+        return yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        raise InputError(f"{path}: not valid YAML: {one_line(str(exc))}") from None
+
+
+def load_yaml_mapping(path: str | Path, what: str = "file") -> dict[str, Any]:
+    """A YAML file holding one mapping (an empty file is {}); InputError otherwise."""
+    data = load_yaml(path, what)
+    if data is None:
+        return {}
+    if not isinstance(data, dict):
+        raise InputError(
+            f"{path}: expected a mapping of {what} fields at the top level, "
+            f"got {type(data).__name__}"
+        )
+    return data
+
+
+def one_line(text: str) -> str:
+    """Fold a (multi-line) message onto one line."""
+    return " ".join(str(text).split())
+
+
+def _model_at(model: type[BaseModel] | None, loc: tuple[Any, ...]) -> type[BaseModel] | None:
+    """The pydantic model that holds the field at `loc` (for listing allowed keys)."""
+    for part in loc:
+        if model is None:
+            return None
+        if isinstance(part, int) or part not in model.model_fields:
+            continue  # a list index or a dict key: stay on the item's model
+        model = _inner_model(model.model_fields[part].annotation)
+    return model
+
+
+def _inner_model(annotation: Any) -> type[BaseModel] | None:
+    if isinstance(annotation, type) and issubclass(annotation, BaseModel):
+        return annotation
+    for arg in getattr(annotation, "__args__", ()):
+        found = _inner_model(arg)
+        if found is not None:
+            return found
+    return None
+
+
+def format_validation_error(
+    source: str, error: ValidationError, model: type[BaseModel] | None = None
+) -> str:
+    """One line per problem: "SOURCE: field 'PATH': MESSAGE" (an unknown key lists the allowed
+    keys of `model`'s sub-model at that place; a missing one says so)."""
+    lines = []
+    for item in error.errors():
+        loc = tuple(p for p in item["loc"] if p not in ("function-after", "function-before"))
+        path = ".".join(str(p) for p in loc) or "<top level>"
+        message = item["msg"]
+        if item["type"] == "extra_forbidden":
+            parent = _model_at(model, loc[:-1])
+            if parent is not None:
+                message += f"; allowed keys: {', '.join(parent.model_fields)}"
+        elif item["type"] == "missing":
+            message = "required field is missing"
+        lines.append(f"{source}: field '{path}': {one_line(message)}")
+    return "\n".join(lines)
+
+
+def validate_model(model: type[BaseModel], data: Any, source: str) -> Any:
+    """`model.model_validate(data)`; InputError with `format_validation_error`'s lines."""
+    if not isinstance(data, dict):
+        raise InputError(f"{source}: expected a mapping of {model.__name__} fields")
+    try:
+        return model.model_validate(data)
+    except ValidationError as exc:
+        raise InputError(format_validation_error(source, exc, model)) from None
