@@ -403,6 +403,16 @@ class QueryEvent:
         )
 
 
+@dataclass(frozen=True)
+class StepInfo:
+    """What a policy did at its last tick, for the episode record: the detections it saw, the
+    advice it planned with, and the VLM query events of that tick."""
+
+    detections: tuple[Detection, ...] = ()
+    advice: Advice | None = None
+    queries: tuple[QueryEvent, ...] = ()
+
+
 def _opt_float(value: Any) -> float | None:
     return None if value is None else float(value)
 
