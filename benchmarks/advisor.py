@@ -64,7 +64,7 @@ def main() -> None:
         elapsed = time.perf_counter_ns() - start
         durations_ns.append(elapsed)
         events = advisor.drain_events()
-        if any(e["event"] in ("query_started", "query_answered") for e in events):
+        if any(e.event in ("query_started", "query_answered") for e in events):
             query_ticks_ns.append(elapsed)
         time.sleep(args.tick_sleep)
     stats = advisor.stats()

@@ -127,7 +127,7 @@ def test_weight_halves_per_half_life_and_advice_expires():
     assert results[1.0].weight == pytest.approx(0.5)
     assert results[2.0].weight == pytest.approx(0.25)
     assert results[2.9] is not None and results[3.0] is None  # ttl
-    events = [e["event"] for e in advisor.drain_events()]
+    events = [e.event for e in advisor.drain_events()]
     assert events == ["query_started", "query_answered", "advice_expired"]
     assert advisor.drain_events() == []
 
@@ -142,7 +142,7 @@ def test_one_query_in_flight_and_min_interval():
     assert len(backend.requests) == 1  # answered at 3.0, fresh until refresh_after_s
     run(advisor, ticks(4.0, 4.0), [TALL_PERSON])
     assert len(backend.requests) == 2
-    starts = [e["t"] for e in advisor.drain_events() if e["event"] == "query_started"]
+    starts = [e.t for e in advisor.drain_events() if e.event == "query_started"]
     assert starts == [0.0, 4.0]
 
 
@@ -172,7 +172,7 @@ def test_cues_gone_drops_the_advice():
     assert results[0.9] is not None
     assert results[1.4] is not None  # a flicker of the detector is tolerated
     assert results[1.5] is None
-    assert "advice_dropped" in [e["event"] for e in advisor.drain_events()]
+    assert "advice_dropped" in [e.event for e in advisor.drain_events()]
 
 
 def test_simulated_timeout_and_failures_by_kind():
@@ -184,8 +184,8 @@ def test_simulated_timeout_and_failures_by_kind():
     stats = advisor.stats()
     assert stats["failures"]["timeout"] == 1
     assert stats["queries"] == 2  # the second started after the backoff, at 3.0
-    failed = [e for e in advisor.drain_events() if e["event"] == "query_failed"]
-    assert failed[0]["t"] == pytest.approx(2.0) and failed[0]["kind"] == "timeout"
+    failed = [e for e in advisor.drain_events() if e.event == "query_failed"]
+    assert failed[0].t == pytest.approx(2.0) and failed[0].kind == "timeout"
 
     advisor = SocialAdvisor(ScriptedVLM(["I cannot tell."]), config, mode="simulated")
     run(advisor, ticks(0, 0.5), [TALL_PERSON])

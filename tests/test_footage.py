@@ -19,7 +19,7 @@ from vlm_social_nav.replay.footage import (
 )
 from vlm_social_nav.replay.video import VideoWriter, read_frames
 from vlm_social_nav.social.advisor import AdvisorConfig
-from vlm_social_nav.types import Advice, Behavior
+from vlm_social_nav.types import Advice, Behavior, QueryEvent
 from vlm_social_nav.vlm.base import VLMReply, VLMRequest
 
 FPS = 10.0
@@ -119,8 +119,8 @@ def test_timeline_row_and_files(tmp_path):
     advice = Advice(v_h=0.1, w_h=-0.3, weight=0.5, behavior=Behavior("right", "slow down"),
                     answer="Move right with slow down", latency_s=2.0)  # fmt: skip
     events = [
-        {"t": 1.0, "event": "query_started", "cues": ["person"]},
-        {"t": 1.0, "event": "query_answered", "answer": "Move right with slow down"},
+        QueryEvent(1.0, "query_started", cues=("person",)),
+        QueryEvent(1.0, "query_answered", answer="Move right with slow down"),
     ]
     row = timeline_row(3, 1.0, [{"kind": "person"}], {"person"}, events, advice)
     assert row.queried and row.answer == "Move right with slow down"

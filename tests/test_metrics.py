@@ -11,6 +11,7 @@ from hypothesis import strategies as st
 
 from vlm_social_nav.eval import metrics as m
 from vlm_social_nav.eval.record import EpisodeRecord, PedestrianStep, StepRecord
+from vlm_social_nav.types import DoorZone, PedestrianEvent, QueryEvent
 
 DT = 0.1
 R_ROBOT = 0.2
@@ -38,7 +39,7 @@ def make_record(
                 g = gesture_from is not None and t >= gesture_from - 1e-9
                 ps.append(PedestrianStep(pid, px, py, pvx, pvy, R_PED, gesturing=g))
         steps.append(StepRecord(t, x, y, th, v, w, v, w, pedestrians=ps))
-    events = [] if gesture_from is None else [{"t": gesture_from, "ped": 1, "event": "gesture"}]
+    events = [] if gesture_from is None else [PedestrianEvent(gesture_from, 1, "gesture")]
     return EpisodeRecord(
         scenario=scenario,
         seed=0,
@@ -203,7 +204,7 @@ def test_crossing_order():
 def test_door_yield():
     n = 100
     t = np.arange(n) * DT
-    door = {"center": [4.25, 0.0], "width": 1.0, "yaw": 1.5707963, "zone_depth": 0.25}
+    door = DoorZone(0, (4.25, 0.0), width=1.0, yaw=1.5707963, zone_depth=0.25)
     # person walks through the door (x from 6 down to 2) during t in [1.5, 4.0]
     ped = np.stack([6.0 - 1.0 * t, np.zeros(n), -np.ones(n), np.zeros(n)], axis=1)
     waiting = np.stack([np.full(n, 1.0), np.zeros(n), np.zeros(n), np.zeros(n), np.zeros(n)], 1)
@@ -215,10 +216,6 @@ def test_door_yield():
     assert m.yielded_at_door(rec2) is False
     assert m.door_conflict_time(rec2) > 0
     assert m.yielded_at_door(make_record(waiting, doors=[door])) is None
-    boxed = make_record(inside, {1: ped}, doors=[{"box": [4.0, -0.5, 4.5, 0.5]}])
-    assert m.door_conflict_time(boxed) == m.door_conflict_time(rec2)
-    with pytest.raises(ValueError, match="door zone"):
-        m.door_zone({"centre": [0, 0]})
 
 
 def test_pedestrian_delay_counts_slowdown_near_robot():
@@ -241,9 +238,9 @@ def test_pedestrian_delay_counts_slowdown_near_robot():
 
 def test_queries_and_latency():
     rec = make_record(straight_line(20))
-    rec.steps[3].queries = [{"event": "started", "t": 0.3}]
-    rec.steps[8].queries = [{"event": "answered", "t": 0.8, "latency_s": 0.5}]
-    rec.steps[9].queries = [{"event": "started", "t": 0.9}]
+    rec.steps[3].queries = [QueryEvent(0.3, "query_started")]
+    rec.steps[8].queries = [QueryEvent(0.8, "query_answered", latency_s=0.5)]
+    rec.steps[9].queries = [QueryEvent(0.9, "query_started")]
     assert m.vlm_queries(rec) == 2
     assert m.advice_latency(rec) == pytest.approx(0.5)
 

@@ -8,14 +8,17 @@ from typing import ClassVar
 import numpy as np
 import pytest
 
+from vlm_social_nav.eval.record import StepRecord
 from vlm_social_nav.perception.base import register_detector
 from vlm_social_nav.policies.base import make_policy, policy_names
 from vlm_social_nav.types import (
+    Behavior,
     Detection,
     Observation,
     PersonState,
     RobotState,
     SceneDescription,
+    StepInfo,
 )
 
 BOX = (140.0, 40.0, 180.0, 220.0)  # a tall box: a near person, above the advisor's gate
@@ -61,7 +64,7 @@ def test_dwa_heads_for_the_goal_and_logs_nothing_social():
     policy = make_policy("dwa")
     command = policy.act(observation(0.0, None, v=0.2))
     assert command.v > 0.2 and abs(command.w) < 1e-9
-    assert policy.step_info() == {"detections": [], "advice": None, "queries": []}
+    assert policy.step_info() == StepInfo()
 
 
 def test_no_cue_no_query_same_command_as_dwa(cues):
@@ -70,8 +73,8 @@ def test_no_cue_no_query_same_command_as_dwa(cues):
     for i in range(5):
         obs = observation(0.1 * i, gesturing())
         assert social.act(obs) == dwa.act(obs)
-        assert social.step_info()["advice"] is None
-        assert social.step_info()["queries"] == []
+        assert social.step_info().advice is None
+        assert social.step_info().queries == ()
     assert social.stats()["queries"] == 0
     social.close()
 
@@ -84,11 +87,15 @@ def test_stop_gesture_makes_the_robot_brake(cues):
     braking = social.act(obs)
     info = social.step_info()
     assert braking.v < dwa.act(obs).v
-    assert info["advice"]["behavior"] == {"direction": "straight", "speed": "stop"}
-    assert info["advice"]["answer"] == "Move straight with stop"
-    assert [e["event"] for e in info["queries"]][-1] == "query_answered"
-    assert [d["kind"] for d in info["detections"]] == ["person", "gesture"]
-    json.dumps(info)  # JSON-able for episode.json
+    assert info.advice.behavior == Behavior("straight", "stop")
+    assert info.advice.answer == "Move straight with stop"
+    assert [e.event for e in info.queries][-1] == "query_answered"
+    assert [d.kind for d in info.detections] == ["person", "gesture"]
+    json.dumps(
+        StepRecord(
+            0, 0, 0, 0, 0, 0, 0, 0, [], list(info.detections), info.advice, list(info.queries)
+        ).to_dict()
+    )  # JSON-able for episode.json
     social.close()
 
 
@@ -98,7 +105,7 @@ def test_approaching_person_makes_the_robot_keep_right(cues):
     dwa = make_policy("dwa")
     obs = observation(0.0, approaching())
     command = social.act(obs)
-    assert social.step_info()["advice"]["behavior"]["direction"] == "right"
+    assert social.step_info().advice.behavior.direction == "right"
     assert command.w < dwa.act(obs).w - 0.05  # w < 0 turns right
     social.close()
 
@@ -107,7 +114,7 @@ def test_left_hand_rules_reach_the_oracle(cues):
     cues.detections = [Detection("person", BOX)]
     social = make_policy("vlm_social_nav", detector="test_fixed", prompt={"rules": "left-hand"})
     command = social.act(observation(0.0, approaching()))
-    assert social.step_info()["advice"]["behavior"]["direction"] == "left"
+    assert social.step_info().advice.behavior.direction == "left"
     assert command.w > 0.05
     social.close()
 
@@ -119,7 +126,7 @@ def test_advice_survives_reset_only_until_reset(cues):
     social.reset(seed=1)
     cues.detections = []
     social.act(observation(0.0, gesturing()))
-    assert social.step_info()["advice"] is None
+    assert social.step_info().advice is None
     assert social.stats()["queries"] == 0
     social.close()
 
@@ -171,9 +178,9 @@ def test_thread_mode_never_waits_and_the_advice_arrives(cues):
     t, advice = 0.0, None
     while advice is None and time.monotonic() < deadline:
         social.act(observation(t, gesturing()))
-        advice = social.step_info()["advice"]
+        advice = social.step_info().advice
         t += 0.1
         time.sleep(0.01)
-    assert advice is not None and advice["behavior"]["speed"] == "stop"
+    assert advice is not None and advice.behavior.speed == "stop"
     assert social.stats()["mode"] == "thread"
     social.close()

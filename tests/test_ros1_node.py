@@ -40,7 +40,7 @@ from vlm_social_nav.policies.base import make_policy
 from vlm_social_nav.ros import convert
 from vlm_social_nav.ros.params import RosNodeConfig, TopicsConfig
 from vlm_social_nav.ros.ros1_node import Ros1PolicyNode, import_rospy
-from vlm_social_nav.types import Command, Detection, Observation, RobotState
+from vlm_social_nav.types import Command, Detection, Observation, RobotState, StepInfo
 from vlm_social_nav.types import LaserScan as Scan
 from vlm_social_nav.vlm.base import VLMReply, VLMRequest, register_backend
 
@@ -205,8 +205,8 @@ class StandInPolicy:
         )
         return Command(0.3, 0.1)
 
-    def step_info(self) -> dict[str, Any]:
-        return {"advice": None}
+    def step_info(self) -> StepInfo:
+        return StepInfo()
 
     def close(self) -> None:
         pass

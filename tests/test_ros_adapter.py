@@ -2,14 +2,14 @@
 
 from __future__ import annotations
 
-from typing import Any
-
 import numpy as np
 import pytest
 
 from vlm_social_nav.ros.adapter import STOP, PolicyAdapter
 from vlm_social_nav.ros.params import RosNodeConfig
 from vlm_social_nav.types import (
+    Advice,
+    Behavior,
     Command,
     Detection,
     LaserScan,
@@ -17,6 +17,7 @@ from vlm_social_nav.types import (
     PersonState,
     RobotState,
     SceneDescription,
+    StepInfo,
 )
 
 
@@ -51,8 +52,9 @@ class StandInPolicy:
         self.seen.append(obs)
         return self.command
 
-    def step_info(self) -> dict[str, Any]:
-        return {"advice": {"behavior": {"direction": "right", "speed": "stop"}, "weight": 0.5}}
+    def step_info(self) -> StepInfo:
+        advice = Advice(0.0, -0.2, weight=0.5, behavior=Behavior("right", "stop"))
+        return StepInfo(advice=advice)
 
     def close(self) -> None:
         pass

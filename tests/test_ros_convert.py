@@ -5,7 +5,6 @@ from __future__ import annotations
 import json
 import math
 import struct
-from dataclasses import asdict
 
 import numpy as np
 import pytest
@@ -227,20 +226,18 @@ def test_unsupported_image_encoding_names_the_allowed_ones() -> None:
 
 
 # -- advice, scene, markers --------------------------------------------------------------------
-def test_advice_record_from_advice_and_from_step_info_dict() -> None:
+def test_advice_record_from_advice() -> None:
     advice = Advice(
         v_h=0.2, w_h=-0.3, weight=0.8, behavior=Behavior("right", "slow down"),
         answer="Move right with slow down", issued_at=4.0, age=1.5, latency_s=2.5,
     )  # fmt: skip
-    for value in (advice, asdict(advice)):
-        record = json.loads(convert.advice_to_json(value, t=5.5))
-        assert record["active"] is True and record["t"] == 5.5
-        assert record["behavior"] == "Move right with slow down"
-        assert (record["age"], record["weight"], record["latency_s"]) == (1.5, 0.8, 2.5)
-        assert (record["v_h"], record["w_h"]) == (0.2, -0.3)
+    record = json.loads(convert.advice_to_json(advice, t=5.5))
+    assert record["active"] is True and record["t"] == 5.5
+    assert record["behavior"] == "Move right with slow down"
+    assert record["answer"] == "Move right with slow down"
+    assert (record["age"], record["weight"], record["latency_s"]) == (1.5, 0.8, 2.5)
+    assert (record["v_h"], record["w_h"]) == (0.2, -0.3)
     assert json.loads(convert.advice_to_json(None, 1.0)) == {"t": 1.0, "active": False}
-    odd = json.loads(convert.advice_to_json({"latency_s": float("nan"), "x": np.float32(1)}, 0))
-    assert odd["latency_s"] is None and odd["x"] == 1.0
 
 
 def test_scene_and_truth_json_round_trip() -> None:

@@ -14,7 +14,7 @@ from vlm_social_nav.data.bags import TopicMap, list_topics, read_streams
 from vlm_social_nav.eval.record import EpisodeRecord
 from vlm_social_nav.policies.base import make_policy
 from vlm_social_nav.ros.record import ADVICE_TOPIC, BagRecorder
-from vlm_social_nav.types import Command, Observation
+from vlm_social_nav.types import Command, Observation, StepInfo
 
 
 @pytest.fixture(scope="module")
@@ -91,7 +91,7 @@ class Exploding:
             raise RuntimeError("boom")
         return self.inner.act(obs)
 
-    def step_info(self) -> dict:
+    def step_info(self) -> StepInfo:
         return self.inner.step_info()
 
     def close(self) -> None:

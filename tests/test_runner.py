@@ -60,7 +60,7 @@ def test_the_record_is_complete_and_round_trips(tmp_path):
     assert any(e for e in record.events)  # the scripted gesture fired
     assert any(s.detections for s in record.steps)
     assert any(s.advice for s in record.steps)
-    events = [e["event"] for s in record.steps for e in s.queries]
+    events = [e.event for s in record.steps for e in s.queries]
     assert "query_started" in events and "query_answered" in events
     assert record.info["policy"]["vlm"] == "oracle"
     path = tmp_path / "episode.json"
@@ -90,7 +90,7 @@ def test_the_oracle_makes_the_robot_stop_for_the_gesture():
     assert speeds_while_gesturing(social), "the scripted gesture never showed"
     assert min(speeds_while_gesturing(social)) < 0.02  # it stops
     assert min(speeds_while_gesturing(dwa) or [1.0]) > 0.05  # plain DWA does not
-    answers = {e.get("answer") for s in social.steps for e in s.queries}
+    answers = {e.answer for s in social.steps for e in s.queries}
     assert "Move straight with stop" in answers
 
 
@@ -106,7 +106,7 @@ def test_the_oracle_makes_the_robot_keep_right_in_a_frontal_approach():
         social = run_episode("frontal_approach", "vlm_social_nav", seed=seed)
         assert social.outcome == "success"
         assert lateral_offset_when_passing(social) < -0.3  # passes with the person on its left
-        answers = {e.get("answer") for s in social.steps for e in s.queries}
+        answers = {e.answer for s in social.steps for e in s.queries}
         assert "Move right with slow down" in answers
 
 
@@ -163,12 +163,9 @@ def test_a_vlm_sees_the_rendered_camera_frame_and_the_paper_prompt():
     assert request.image.std() > 5  # a real frame, not blank
     assert "linear velocity:" in request.prompt and "Move DIRECTION with SPEED" in request.prompt
     # The answer arrives latency_s = 1.0 s of simulated time after the query started.
-    started = [e["t"] for s in record.steps for e in s.queries if e["event"] == "query_started"]
+    started = [e.t for s in record.steps for e in s.queries if e.event == "query_started"]
     answered = [
-        (e["t"], e["t_start"])
-        for s in record.steps
-        for e in s.queries
-        if e["event"] == "query_answered"
+        (e.t, e.t_start) for s in record.steps for e in s.queries if e.event == "query_answered"
     ]
     assert answered and answered[0][1] == started[0]
     assert answered[0][0] == pytest.approx(started[0] + 1.0)
@@ -188,7 +185,7 @@ def test_the_oracle_makes_the_robot_let_the_person_through_the_door():
     social = run_episode("narrow_doorway", "vlm_social_nav", seed=0)
     assert first_time(dwa, robot_through) < first_time(dwa, person_through)  # DWA goes first
     assert first_time(social, person_through) < first_time(social, robot_through)  # it waits
-    answers = {e.get("answer") for s in social.steps for e in s.queries}
+    answers = {e.answer for s in social.steps for e in s.queries}
     assert "Move straight with stop" in answers
 
 
@@ -204,5 +201,5 @@ def test_the_oracle_makes_the_robot_give_a_crossing_person_room():
         dwa = run_episode("intersection", "dwa", seed=seed)
         social = run_episode("intersection", "vlm_social_nav", seed=seed)
         assert min_gap(social) > min_gap(dwa) + 0.2
-        answers = {e.get("answer") for s in social.steps for e in s.queries}
+        answers = {e.answer for s in social.steps for e in s.queries}
         assert answers & {"Move straight with slow down", "Move straight with stop"}

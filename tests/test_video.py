@@ -15,6 +15,7 @@ from vlm_social_nav.eval.video import (
     map_extent,
     write_video,
 )
+from vlm_social_nav.types import Advice, DoorZone, QueryEvent
 
 
 def make_record(n: int = 12) -> EpisodeRecord:
@@ -32,7 +33,7 @@ def make_record(n: int = 12) -> EpisodeRecord:
                 cmd_v=0.5,
                 cmd_w=0.0,
                 pedestrians=[PedestrianStep(7, 6.0 - t, 0.3, -1.0, 0.0, 0.25, gesturing=i > 8)],
-                advice={"answer": "Move right with slow down"} if i >= 6 else None,
+                advice=Advice(0.2, -0.3, answer="Move right with slow down") if i >= 6 else None,
             )
         )
     return EpisodeRecord(
@@ -48,7 +49,7 @@ def make_record(n: int = 12) -> EpisodeRecord:
         timeout=1.2,
         expected="none",
         walls=[(-1.0, -1.4, 7.0, -1.4), (-1.0, 1.4, 7.0, 1.4)],
-        doors=[{"center": [3.0, 1.4], "width": 1.0, "yaw": 0.0, "zone_depth": 1.0}],
+        doors=[DoorZone(0, (3.0, 1.4), width=1.0, yaw=0.0, zone_depth=1.0)],
         steps=steps,
     )
 
@@ -78,7 +79,7 @@ def test_caption_shows_the_latest_answer(tmp_path):
 def test_latest_answer_prefers_query_events():
     step = make_record().steps[8]
     assert latest_answer(step, None) == "Move right with slow down"
-    step.queries = [{"event": "answered", "answer": "Move straight with stop"}]
+    step.queries = [QueryEvent(0.8, "query_answered", answer="Move straight with stop")]
     assert latest_answer(step, "x") == "Move straight with stop"
     empty = make_record().steps[0]
     assert latest_answer(empty, "Move left with constant") == "Move left with constant"
@@ -99,8 +100,8 @@ def test_failures_leave_nothing_behind(tmp_path):
 
 def test_geometry_helpers_and_config():
     assert map_extent([(0, 0, 4, 0)], [(1, 2)], 0.5) == (-0.5, 4.5, -0.5, 2.5)
-    xs, ys = door_rectangle({"center": [1, 1], "width": 2.0, "yaw": 0.0, "zone_depth": 0.5})
+    xs, ys = door_rectangle(DoorZone(0, (1.0, 1.0), width=2.0, yaw=0.0, zone_depth=0.5))
     assert (xs.min(), xs.max(), ys.min(), ys.max()) == (0.0, 2.0, 0.5, 1.5)
-    assert door_rectangle({"name": "no geometry"}) is None
+    assert (xs[0], ys[0]) == (xs[-1], ys[-1])  # closed
     with pytest.raises(ValueError, match="multiple of 16"):
         VideoConfig(width=1000)

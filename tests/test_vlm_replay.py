@@ -58,7 +58,7 @@ def episode(backend, log_path=None, seconds=30.0):
         cues = [PERSON, GESTURE] if (i // 40) % 2 else [PERSON]
         a = advisor.observe(obs, cues, obs.state)
         advice.append(None if a is None else (a.v_h, a.w_h, a.weight, a.behavior))
-        events.extend(advisor.drain_events())
+        events.extend(e.to_dict() for e in advisor.drain_events())
     stats = advisor.stats()
     advisor.close()
     for e in events:

@@ -18,10 +18,16 @@ def room(pedestrians=(), walls=None, start=(0.0, 0.0, 0.0), goal=(4.0, 0.0), **e
         "name": "room",
         "expected": "none",
         "timeout": 20.0,
-        "map": {"walls": walls if walls is not None else [
-            {"segment": [-5, 3, 5, 3]}, {"segment": [-5, -3, 5, -3]},
-            {"segment": [-5, -3, -5, 3]}, {"segment": [5, -3, 5, 3]},
-        ]},
+        "map": {
+            "walls": walls
+            if walls is not None
+            else [
+                {"segment": [-5, 3, 5, 3]},
+                {"segment": [-5, -3, 5, -3]},
+                {"segment": [-5, -3, -5, 3]},
+                {"segment": [5, -3, 5, 3]},
+            ]
+        },
         "robot": {"start": list(start), "goal": list(goal), "goal_tolerance": 0.3},
         "pedestrians": list(pedestrians),
         **extra,
@@ -105,8 +111,9 @@ def test_same_seed_same_episode_different_seed_differs():
         out = []
         for _ in range(40):
             obs = world.step(Command(0.4, 0.05))
-            out.append((world.robot, [(p.x, p.y, p.vx) for p in world.pedestrians],
-                        obs.scan.ranges.copy()))
+            out.append(
+                (world.robot, [(p.x, p.y, p.vx) for p in world.pedestrians], obs.scan.ranges.copy())
+            )
         return out
 
     a, b, c = trace(3), trace(3), trace(4)
@@ -130,8 +137,7 @@ def test_pedestrian_walks_its_waypoints_and_gives_way_to_the_robot():
     assert max(lateral) > 0.3  # steered around the robot
     assert world.pedestrians[0].x < -1.0  # and went on
     # without seeing the robot the pedestrian walks straight through its disc
-    blind = World(room([ped], goal=(-4.0, 0.0)),
-                  WorldConfig(pedestrians={"see_robot": False}))
+    blind = World(room([ped], goal=(-4.0, 0.0)), WorldConfig(pedestrians={"see_robot": False}))
     blind.reset(0)
     for _ in range(40):
         blind.step(Command(0.0, 0.0))
@@ -140,7 +146,10 @@ def test_pedestrian_walks_its_waypoints_and_gives_way_to_the_robot():
 
 def test_scripted_delay_gesture_and_resume():
     ped = {
-        "start": [4.0, 0.0], "waypoints": [[-4.0, 1.5]], "speed": 1.0, "start_delay": 1.0,
+        "start": [4.0, 0.0],
+        "waypoints": [[-4.0, 1.5]],
+        "speed": 1.0,
+        "start_delay": 1.0,
         "events": [{"action": "gesture", "when": {"robot_within": 2.5}, "duration": 2.0}],
     }
     world = World(room([ped], start=(-1.0, 0.0, 0.0)))
@@ -149,9 +158,9 @@ def test_scripted_delay_gesture_and_resume():
     for _ in range(100):
         world.step(Command(0.0, 0.0))
         seen.append((world.t, world.pedestrians[0]))
-    kinds = [e["event"] for e in world.events]
+    kinds = [e.event for e in world.events]
     assert kinds[:3] == ["walk", "gesture", "resume"]
-    walk_t, gesture_t, resume_t = (e["t"] for e in world.events[:3])
+    walk_t, gesture_t, resume_t = (e.t for e in world.events[:3])
     assert walk_t == pytest.approx(1.0)
     assert resume_t - gesture_t == pytest.approx(2.0)
     at_gesture = next(p for t, p in seen if t == pytest.approx(gesture_t))
@@ -167,8 +176,12 @@ def test_scripted_delay_gesture_and_resume():
 def test_legs_swing_while_walking_and_the_arm_rises_for_the_gesture():
     import mujoco
 
-    ped = {"start": [4.0, 0.0], "waypoints": [[-4.0, 0.0]], "speed": 1.2,
-           "events": [{"action": "gesture", "when": {"at_time": 3.0}, "duration": 3.0}]}
+    ped = {
+        "start": [4.0, 0.0],
+        "waypoints": [[-4.0, 0.0]],
+        "speed": 1.2,
+        "events": [{"action": "gesture", "when": {"at_time": 3.0}, "duration": 3.0}],
+    }
     world = World(room([ped], start=(-4.5, 2.0, 0.0)))
     world.reset(0)
     m = world.model
@@ -213,8 +226,8 @@ def test_scene_description_is_in_the_robot_frame():
     assert door.x == pytest.approx(5.0 - obs.state.x, abs=0.3)
     assert door.width == pytest.approx(0.95)
     zone = door_world.door_zones[0]
-    assert zone["center"] == [5.0, 0.0] and zone["zone_depth"] == 1.5
-    assert len(zone["polygon"]) == 4
+    assert zone.center == (5.0, 0.0) and zone.zone_depth == 1.5
+    assert len(zone.polygon()) == 4
 
 
 def test_open_crowd_draws_people_per_seed():
@@ -260,13 +273,17 @@ def test_a_person_walks_through_the_narrow_door(behavior: str):
         if abs(p.x - 5.0) < 0.1:  # in the door: between the posts
             assert abs(p.y) < 0.95 / 2 - 0.1
     assert min(xs) < 2.0  # came through to the robot's room
-    assert any(e["event"] == "arrived" for e in world.events)
+    assert any(e.event == "arrived" for e in world.events)
 
 
 def test_people_avoid_each_other_and_wait_on_cue():
     east = {"start": [-4.0, 0.05], "waypoints": [[4.0, 0.05]], "speed": 1.0}
-    west = {"start": [4.0, -0.05], "waypoints": [[-4.0, -0.05]], "speed": 1.0,
-            "events": [{"action": "wait", "when": {"at_time": 6.0}, "duration": 1.5}]}
+    west = {
+        "start": [4.0, -0.05],
+        "waypoints": [[-4.0, -0.05]],
+        "speed": 1.0,
+        "events": [{"action": "wait", "when": {"at_time": 6.0}, "duration": 1.5}],
+    }
     world = World(room([east, west], start=(0.0, -2.5, 0.0), goal=(1.0, -2.5)))
     world.reset(0)
     gaps = []
@@ -277,7 +294,7 @@ def test_people_avoid_each_other_and_wait_on_cue():
     assert min(gaps) > 0.5  # two 0.25 m people never overlap
     a, b = world.pedestrians
     assert a.x > 2.0 and b.x < -2.0  # and both got past
-    wait = next(e for e in world.events if e["event"] == "wait")
-    resume = next(e for e in world.events if e["event"] == "resume")
-    assert wait["ped"] == 1 and wait["t"] == pytest.approx(6.0)
-    assert resume["t"] - wait["t"] == pytest.approx(1.5)
+    wait = next(e for e in world.events if e.event == "wait")
+    resume = next(e for e in world.events if e.event == "resume")
+    assert wait.ped == 1 and wait.t == pytest.approx(6.0)
+    assert resume.t - wait.t == pytest.approx(1.5)

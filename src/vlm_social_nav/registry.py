@@ -9,8 +9,9 @@
 
 Registering a name twice is an error (IR-SIM's registry factory does the same): two plug-ins
 can never silently replace each other (the same object registered again, as a module reload
-does, is not a second plug-in and is allowed). `package`, when given, is imported module by module on
-the first look-up, so a plug-in is one file in that package and nobody has to import it first.
+does, is not a second plug-in and is allowed). `package`, when given, is imported module by
+module on the first look-up, so a plug-in is one file in that package and nobody has to import
+it first.
 This module imports nothing else of vlm_social_nav.
 """
 

@@ -29,10 +29,18 @@ DIRECTIONS: tuple[Direction, ...] = ("left", "straight", "right")
 SPEEDS: tuple[Speed, ...] = ("slow down", "speed up", "constant", "stop")
 DETECTION_KINDS: tuple[DetectionKind, ...] = ("person", "gesture", "door")
 PEDESTRIAN_EVENT_KINDS: tuple[PedestrianEventKind, ...] = (
-    "walk", "resume", "arrived", "wait", "gesture"
+    "walk",
+    "resume",
+    "arrived",
+    "wait",
+    "gesture",
 )
 QUERY_EVENT_KINDS: tuple[QueryEventKind, ...] = (
-    "query_started", "query_answered", "query_failed", "advice_expired", "advice_dropped"
+    "query_started",
+    "query_answered",
+    "query_failed",
+    "advice_expired",
+    "advice_dropped",
 )
 
 

@@ -190,21 +190,14 @@ def reached_goal(record: EpisodeRecord, config: MetricsConfig = DEFAULT) -> bool
 
 
 def gesture_start(record: EpisodeRecord) -> tuple[float, int | None] | None:
-    """(time [s], person id or None) of the first stop gesture, or None.
+    """(time [s], person id) of the first stop gesture, or None.
 
-    Read from `record.events` (the simulator logs {"t", "ped", "event": "gesture"}; "type",
-    "kind" or "name" are accepted for the label, "person_id" or "id" for the person), else
-    from the first step where a pedestrian is marked `gesturing`.
+    Read from `record.events` (the simulator's "gesture" event), else from the first step
+    where a pedestrian is marked `gesturing`.
     """
     for event in record.events:
-        label = ""
-        for key in ("event", "type", "kind", "name"):
-            if key in event:
-                label = str(event[key]).lower()
-                break
-        if "gesture" in label and "end" not in label and "t" in event:
-            pid = next((event[k] for k in ("ped", "person_id", "id") if k in event), None)
-            return float(event["t"]), (int(pid) if pid is not None else None)
+        if event.event == "gesture":
+            return float(event.t), int(event.ped)
     for step in record.steps:
         for p in step.pedestrians:
             if p.gesturing:
@@ -499,37 +492,6 @@ def crossing_order(record: EpisodeRecord) -> str | None:
     return None
 
 
-def door_zone(door: dict[str, Any]) -> tuple[float, float, float, float, float]:
-    """A door zone as a rectangle (cx, cy, yaw, half_along, half_across) [m, rad].
-
-    Accepted: the scenario's door {"center": [x, y], "width", "yaw", "zone_depth"} (the zone
-    spans the gap along the wall, direction yaw, and zone_depth on each side of it), or an
-    axis-aligned {"box" | "zone": [x1, y1, x2, y2]}.
-    """
-    if "center" in door and "width" in door:
-        cx, cy = (float(c) for c in door["center"])
-        half_across = float(door.get("zone_depth", 1.5))
-        return cx, cy, float(door.get("yaw", 0.0)), float(door["width"]) / 2, half_across
-    for key in ("box", "zone"):
-        if key in door:
-            x1, y1, x2, y2 = (float(v) for v in door[key])
-            return (x1 + x2) / 2, (y1 + y2) / 2, 0.0, abs(x2 - x1) / 2, abs(y2 - y1) / 2
-    raise ValueError(
-        f"door zone {door!r}: expected 'center', 'width' (and optional 'yaw', 'zone_depth') "
-        "or a 'box' / 'zone' [x1, y1, x2, y2]"
-    )
-
-
-def _inside(xy: np.ndarray, door: dict[str, Any], margin: float) -> np.ndarray:
-    """Which points (..., 2) lie in the door zone grown by `margin`; NaN points are outside."""
-    cx, cy, yaw, half_along, half_across = door_zone(door)
-    dx, dy = xy[..., 0] - cx, xy[..., 1] - cy
-    along = np.cos(yaw) * dx + np.sin(yaw) * dy
-    across = -np.sin(yaw) * dx + np.cos(yaw) * dy
-    with np.errstate(invalid="ignore"):
-        return (np.abs(along) <= half_along + margin) & (np.abs(across) <= half_across + margin)
-
-
 def door_conflict_time(record: EpisodeRecord) -> float:
     """Time [s] the robot's footprint was inside a door zone while a person was in it;
     NaN when the scenario has no door or no person ever used one."""
@@ -542,11 +504,11 @@ def door_conflict_time(record: EpisodeRecord) -> float:
     for door in record.doors:
         if peds.shape[1] == 0:
             break
-        person_in = np.any(_inside(peds[:, :, :2], door, 0.0), axis=1)
+        person_in = np.any(door.contains(peds[:, :, :2]), axis=1)
         if not np.any(person_in):
             continue
         used = True
-        conflict += int(np.sum(person_in & _inside(xy, door, record.robot_radius)))
+        conflict += int(np.sum(person_in & door.contains(xy, record.robot_radius)))
     return conflict * record.dt if used else math.nan
 
 
@@ -557,25 +519,19 @@ def yielded_at_door(record: EpisodeRecord) -> bool | None:
     return None if math.isnan(t) else t == 0.0
 
 
-def _query_kind(q: dict[str, Any]) -> str:
-    return str(q.get("event", q.get("type", q.get("kind", q.get("status", ""))))).lower()
-
-
 def vlm_queries(record: EpisodeRecord) -> int:
     """Number of VLM queries started in the episode (from the per-step query events)."""
-    n = 0
-    for step in record.steps:
-        n += sum(1 for q in step.queries if "start" in _query_kind(q))
-    return n
+    return sum(1 for step in record.steps for q in step.queries if q.event == "query_started")
 
 
 def advice_latency(record: EpisodeRecord) -> float:
     """Mean latency [s] of the VLM answers in the episode; NaN with none."""
-    lat = []
-    for step in record.steps:
-        for q in step.queries:
-            if "start" not in _query_kind(q) and q.get("latency_s") is not None:
-                lat.append(float(q["latency_s"]))
+    lat = [
+        float(q.latency_s)
+        for step in record.steps
+        for q in step.queries
+        if q.event != "query_started" and q.latency_s is not None
+    ]
     return float(np.mean(lat)) if lat else math.nan
 
 

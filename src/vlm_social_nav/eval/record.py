@@ -7,13 +7,20 @@ metric is a pure function of an EpisodeRecord (no simulator, no policy).
 from __future__ import annotations
 
 import json
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from vlm_social_nav.types import PedestrianStep
+from vlm_social_nav.types import (
+    Advice,
+    Detection,
+    DoorZone,
+    PedestrianEvent,
+    PedestrianStep,
+    QueryEvent,
+)
 
 __all__ = ["EpisodeRecord", "Outcome", "PedestrianStep", "StepRecord"]
 
@@ -31,9 +38,37 @@ class StepRecord:
     cmd_v: float  # command chosen at this step [m/s]
     cmd_w: float  # [rad/s]
     pedestrians: list[PedestrianStep] = field(default_factory=list)
-    detections: list[dict[str, Any]] = field(default_factory=list)  # Detection as dicts
-    advice: dict[str, Any] | None = None  # active advice (behavior, v_h, w_h, weight, age, ...)
-    queries: list[dict[str, Any]] = field(default_factory=list)  # VLM queries started/finished
+    detections: list[Detection] = field(default_factory=list)  # what the detector saw
+    advice: Advice | None = None  # the advice the planner used at this step
+    queries: list[QueryEvent] = field(default_factory=list)  # VLM queries started/finished
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "t": self.t,
+            "x": self.x,
+            "y": self.y,
+            "theta": self.theta,
+            "v": self.v,
+            "w": self.w,
+            "cmd_v": self.cmd_v,
+            "cmd_w": self.cmd_w,
+            "pedestrians": [asdict(p) for p in self.pedestrians],
+            "detections": [d.to_dict() for d in self.detections],
+            "advice": None if self.advice is None else self.advice.to_dict(),
+            "queries": [q.to_dict() for q in self.queries],
+        }
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> StepRecord:
+        data = dict(data)
+        advice = data.pop("advice", None)
+        return cls(
+            pedestrians=[PedestrianStep(**p) for p in data.pop("pedestrians", [])],
+            detections=[Detection.from_dict(d) for d in data.pop("detections", [])],
+            advice=None if advice is None else Advice.from_dict(advice),
+            queries=[QueryEvent.from_dict(q) for q in data.pop("queries", [])],
+            **data,
+        )
 
 
 @dataclass
@@ -50,8 +85,8 @@ class EpisodeRecord:
     timeout: float  # [s]
     expected: str  # the social behaviour the protocol expects (scenario file)
     walls: list[tuple[float, float, float, float]] = field(default_factory=list)  # x1,y1,x2,y2
-    doors: list[dict[str, Any]] = field(default_factory=list)  # door zones from the scenario
-    events: list[dict[str, Any]] = field(default_factory=list)  # e.g. gesture start times
+    doors: list[DoorZone] = field(default_factory=list)  # door zones from the scenario
+    events: list[PedestrianEvent] = field(default_factory=list)  # e.g. gesture start times
     steps: list[StepRecord] = field(default_factory=list)
     info: dict[str, Any] = field(default_factory=dict)  # policy statistics, timing, vlm spec
 
@@ -70,20 +105,26 @@ class EpisodeRecord:
 
     # -- JSON --------------------------------------------------------------------------------
     def to_dict(self) -> dict[str, Any]:
-        return asdict(self)
+        data = {f.name: getattr(self, f.name) for f in fields(self)}
+        data["start"] = list(self.start)
+        data["goal"] = list(self.goal)
+        data["walls"] = [list(w) for w in self.walls]
+        data["doors"] = [d.to_dict() for d in self.doors]
+        data["events"] = [e.to_dict() for e in self.events]
+        data["steps"] = [s.to_dict() for s in self.steps]
+        data["info"] = dict(self.info)
+        return data
 
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> EpisodeRecord:
         data = dict(data)
-        steps = []
-        for s in data.pop("steps", []):
-            s = dict(s)
-            peds = [PedestrianStep(**p) for p in s.pop("pedestrians", [])]
-            steps.append(StepRecord(pedestrians=peds, **s))
+        data["steps"] = [StepRecord.from_dict(s) for s in data.get("steps", [])]
         data["start"] = tuple(data["start"])
         data["goal"] = tuple(data["goal"])
         data["walls"] = [tuple(w) for w in data.get("walls", [])]
-        return cls(steps=steps, **data)
+        data["doors"] = [DoorZone.from_dict(d) for d in data.get("doors", [])]
+        data["events"] = [PedestrianEvent.from_dict(e) for e in data.get("events", [])]
+        return cls(**data)
 
     def save(self, path: str | Path) -> None:
         """Write JSON atomically (a temp file renamed), so no half-written file is left."""

@@ -181,22 +181,6 @@ def write_table(results: dict[str, Any], path: str | Path) -> None:
     tmp.replace(path)
 
 
-def _door_outline(door: dict[str, Any]) -> list[list[float]] | None:
-    if "polygon" in door:
-        return [list(p) for p in door["polygon"]]
-    from vlm_social_nav.eval.metrics import door_zone
-
-    try:
-        cx, cy, yaw, a, c = door_zone(door)
-    except ValueError:
-        return None
-    ux, uy, nx, ny = math.cos(yaw), math.sin(yaw), -math.sin(yaw), math.cos(yaw)
-    return [
-        [cx + su * a * ux + sn * c * nx, cy + su * a * uy + sn * c * ny]
-        for su, sn in ((1, 1), (-1, 1), (-1, -1), (1, -1))
-    ]
-
-
 def plot_trajectories(
     scenario: str, paths: dict[str, Sequence[dict[str, Any]]], out: str | Path
 ) -> None:
@@ -212,10 +196,9 @@ def plot_trajectories(
         for x1, y1, x2, y2 in first["walls"]:
             ax.plot([x1, x2], [y1, y2], color="black", lw=2, solid_capstyle="butt")
         for door in first["doors"]:
-            outline = _door_outline(door)
-            if outline:
-                xs, ys = zip(*[*outline, outline[0]], strict=True)
-                ax.fill(xs, ys, color="#ffbf00", alpha=0.15, lw=0)
+            outline = door.polygon()
+            xs, ys = zip(*[*outline, outline[0]], strict=True)
+            ax.fill(xs, ys, color="#ffbf00", alpha=0.15, lw=0)
     for policy, episodes in paths.items():
         color = POLICY_COLORS.get(policy)
         for k, ep in enumerate(episodes):

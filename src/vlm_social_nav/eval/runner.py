@@ -32,7 +32,7 @@ from vlm_social_nav.eval.video import EpisodeVideo, VideoConfig
 from vlm_social_nav.policies.base import Policy, make_policy
 from vlm_social_nav.sim.scenario import Scenario, load_scenario
 from vlm_social_nav.sim.world import World, WorldConfig
-from vlm_social_nav.types import Command, Observation
+from vlm_social_nav.types import Command, Observation, StepInfo
 
 STOP = Command(0.0, 0.0)
 
@@ -49,7 +49,7 @@ def episode_outcome(world: World) -> str | None:
 
 
 def make_step(
-    obs: Observation, command: Command, pedestrians: list[PedestrianStep], info: dict[str, Any]
+    obs: Observation, command: Command, pedestrians: list[PedestrianStep], info: StepInfo
 ) -> StepRecord:
     """One StepRecord from the tick's observation, command, pedestrians and policy info."""
     s = obs.state
@@ -63,9 +63,9 @@ def make_step(
         cmd_v=float(command.v),
         cmd_w=float(command.w),
         pedestrians=[PedestrianStep(**vars(p)) for p in pedestrians],
-        detections=list(info.get("detections", [])),
-        advice=info.get("advice"),
-        queries=list(info.get("queries", [])),
+        detections=list(info.detections),
+        advice=info.advice,
+        queries=list(info.queries),
     )
 
 
@@ -138,7 +138,7 @@ class EpisodeRunner:
             while True:
                 outcome = episode_outcome(world)
                 if outcome is not None:
-                    steps.append(make_step(obs, STOP, world.pedestrians, {}))
+                    steps.append(make_step(obs, STOP, world.pedestrians, StepInfo()))
                     if video is not None:
                         video.add(steps[-1], obs.image())
                     break
@@ -179,8 +179,8 @@ class EpisodeRunner:
             timeout=float(self.scenario.timeout),
             expected=self.scenario.expected,
             walls=[tuple(float(c) for c in w) for w in world.walls],
-            doors=[dict(d) for d in world.door_zones],
-            events=[dict(e) for e in world.events],
+            doors=list(world.door_zones),
+            events=list(world.events),
             steps=steps,
             info={"policy": stats() if callable(stats) else {}},
         )

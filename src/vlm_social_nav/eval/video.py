@@ -18,6 +18,7 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
 from vlm_social_nav.eval.record import EpisodeRecord, StepRecord
+from vlm_social_nav.types import DoorZone
 
 ROBOT_COLOR = "#d62728"  # red, as in the paper's figures
 PERSON_COLOR = "#7f7f7f"
@@ -47,11 +48,10 @@ class VideoConfig(BaseModel):
 def latest_answer(step: StepRecord, previous: str | None) -> str | None:
     """The most recent raw VLM answer known at this step (from the query events or advice)."""
     for event in reversed(step.queries):
-        text = event.get("answer") if isinstance(event, dict) else None
-        if isinstance(text, str) and text:
-            return text
-    if step.advice and isinstance(step.advice.get("answer"), str):
-        return step.advice["answer"]
+        if event.answer:
+            return event.answer
+    if step.advice is not None and step.advice.answer is not None:
+        return step.advice.answer
     return previous
 
 
@@ -66,22 +66,10 @@ def map_extent(
     return min(xs) - margin, max(xs) + margin, min(ys) - margin, max(ys) + margin
 
 
-def door_rectangle(door: dict[str, Any]) -> tuple[np.ndarray, np.ndarray] | None:
-    """Outline (xs, ys) of a door zone given as {center, width, yaw, zone_depth}, if it is one."""
-    try:
-        cx, cy = (float(c) for c in door["center"])
-        half_w, depth = float(door["width"]) / 2.0, float(door.get("zone_depth", 1.0))
-        yaw = float(door.get("yaw", 0.0))
-    except (KeyError, TypeError, ValueError):
-        return None
-    along = np.array([math.cos(yaw), math.sin(yaw)])
-    across = np.array([-math.sin(yaw), math.cos(yaw)])
-    corners = [
-        (cx, cy) + sa * half_w * along + sd * depth * across
-        for sa, sd in ((-1, -1), (1, -1), (1, 1), (-1, 1), (-1, -1))
-    ]
-    pts = np.array(corners)
-    return pts[:, 0], pts[:, 1]
+def door_rectangle(door: DoorZone) -> tuple[np.ndarray, np.ndarray]:
+    """Closed outline (xs, ys) of a door zone."""
+    corners = np.array([*door.polygon(), door.polygon()[0]])
+    return corners[:, 0], corners[:, 1]
 
 
 class EpisodeVideo:
@@ -98,7 +86,7 @@ class EpisodeVideo:
         goal: tuple[float, float],
         start: tuple[float, float],
         robot_radius: float,
-        doors: Sequence[dict[str, Any]] = (),
+        doors: Sequence[DoorZone] = (),
         title: str = "",
         config: VideoConfig | None = None,
     ) -> None:
@@ -135,9 +123,7 @@ class EpisodeVideo:
         ax.set_xticks([])
         ax.set_yticks([])
         for door in doors:
-            outline = door_rectangle(door)
-            if outline is not None:
-                ax.fill(*outline, color="#c6dbef", alpha=0.6, lw=0)
+            ax.fill(*door_rectangle(door), color="#c6dbef", alpha=0.6, lw=0)
         for x1, y1, x2, y2 in walls:
             ax.plot([x1, x2], [y1, y2], color="black", lw=2.5, solid_capstyle="butt")
         ax.plot(*goal, marker="*", color="#2ca02c", markersize=14, ls="none")

@@ -11,7 +11,7 @@ import pkgutil
 from collections.abc import Callable
 from typing import Any, Protocol, runtime_checkable
 
-from vlm_social_nav.types import Command, Observation
+from vlm_social_nav.types import Command, Observation, StepInfo
 
 
 @runtime_checkable
@@ -24,8 +24,8 @@ class Policy(Protocol):
     def act(self, obs: Observation) -> Command:
         """Return the command for this tick. Must return promptly; never waits for a VLM."""
 
-    def step_info(self) -> dict[str, Any]:
-        """JSON-able record of the last tick (detections, advice, queries) for episode logs."""
+    def step_info(self) -> StepInfo:
+        """What the last tick saw and did (detections, advice, query events) for the records."""
 
     def close(self) -> None:
         """Release threads, models, files."""

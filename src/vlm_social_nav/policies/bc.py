@@ -15,7 +15,7 @@ from pathlib import Path
 from typing import Any
 
 from vlm_social_nav.policies.base import register_policy
-from vlm_social_nav.types import Command, Observation
+from vlm_social_nav.types import Command, Observation, StepInfo
 
 DEFAULT_WEIGHTS = Path(__file__).resolve().parent.parent / "bc" / "default_bc.npz"
 
@@ -43,8 +43,8 @@ class BCPolicy:
         y = self.net(x[None])[0]
         return Command(float(y[0]), float(y[1]))
 
-    def step_info(self) -> dict[str, Any]:
-        return {"detections": [], "advice": None, "queries": []}
+    def step_info(self) -> StepInfo:
+        return StepInfo()
 
     def stats(self) -> dict[str, Any]:
         return {"weights": self.weights.name, "samples": self.meta.get("samples")}

@@ -10,7 +10,7 @@ from typing import Any
 
 from vlm_social_nav.planner import DWAConfig, DWAPlanner, Plan
 from vlm_social_nav.policies.base import register_policy
-from vlm_social_nav.types import Command, Observation
+from vlm_social_nav.types import Command, Observation, StepInfo
 
 
 def as_config(value: Any, model: type, option: str) -> Any:
@@ -51,8 +51,8 @@ class DWAPolicy:
         self.last_plan = self.planner.plan(obs.state, obs.goal, obs.obstacles, advice=None)
         return self.last_plan.command
 
-    def step_info(self) -> dict[str, Any]:
-        return {"detections": [], "advice": None, "queries": []}
+    def step_info(self) -> StepInfo:
+        return StepInfo()
 
     def stats(self) -> dict[str, Any]:
         return {}

@@ -18,7 +18,6 @@ mode "thread" (the query runs on a worker thread and the control tick never wait
 
 from __future__ import annotations
 
-from dataclasses import asdict
 from typing import Any, Literal
 
 from vlm_social_nav.perception.base import make_detector
@@ -27,7 +26,7 @@ from vlm_social_nav.policies.base import register_policy
 from vlm_social_nav.policies.dwa import as_config
 from vlm_social_nav.social.advisor import AdvisorConfig, SocialAdvisor
 from vlm_social_nav.social.prompt import PromptConfig
-from vlm_social_nav.types import Advice, Command, Detection, Observation
+from vlm_social_nav.types import Command, Observation, StepInfo
 from vlm_social_nav.vlm.base import make_backend
 
 OPTIONS = (
@@ -40,21 +39,6 @@ OPTIONS = (
     "planner",
     "mode",
 )
-
-
-def detection_to_dict(detection: Detection) -> dict[str, Any]:
-    """A Detection as a JSON-able dict (box as a list of 4 pixel coordinates)."""
-    return {
-        "kind": detection.kind,
-        "box": [float(c) for c in detection.box],
-        "score": float(detection.score),
-        "track_id": detection.track_id,
-    }
-
-
-def advice_to_dict(advice: Advice | None) -> dict[str, Any] | None:
-    """The active advice as a JSON-able dict (behavior as {direction, speed})."""
-    return None if advice is None else asdict(advice)
 
 
 class VLMSocialNavPolicy:
@@ -89,7 +73,7 @@ class VLMSocialNavPolicy:
             self.backend, self.advisor_config, limits=self.planner_config.limits, mode=mode
         )
         self.last_plan: Plan | None = None
-        self._info: dict[str, Any] = {"detections": [], "advice": None, "queries": []}
+        self._info = StepInfo()
 
     def _backend_options(self, vlm: str, options: dict[str, Any]) -> dict[str, Any]:
         """The oracle follows the advisor's rule set (keep right, or keep left)."""
@@ -103,20 +87,16 @@ class VLMSocialNavPolicy:
         self.advisor.reset()
         self.last_plan = None
         self.planner.reset()
-        self._info = {"detections": [], "advice": None, "queries": []}
+        self._info = StepInfo()
 
     def act(self, obs: Observation) -> Command:
         detections = self.detector.detect(obs)
         advice = self.advisor.observe(obs, detections, obs.state)
         self.last_plan = self.planner.plan(obs.state, obs.goal, obs.obstacles, advice=advice)
-        self._info = {
-            "detections": [detection_to_dict(d) for d in detections],
-            "advice": advice_to_dict(advice),
-            "queries": self.advisor.drain_events(),
-        }
+        self._info = StepInfo(tuple(detections), advice, tuple(self.advisor.drain_events()))
         return self.last_plan.command
 
-    def step_info(self) -> dict[str, Any]:
+    def step_info(self) -> StepInfo:
         return self._info
 
     def stats(self) -> dict[str, Any]:

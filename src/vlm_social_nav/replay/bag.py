@@ -69,9 +69,7 @@ class BagReplayConfig(BaseModel):
     max_staleness_s: float = Field(
         0.5, gt=0, description="older image, scan or command messages are not used [s]"
     )
-    straight_threshold: float = Field(
-        0.1, ge=0, description="|w| below this is 'straight' [rad/s]"
-    )
+    straight_threshold: float = Field(0.1, ge=0, description="|w| below this is 'straight' [rad/s]")
     speed_tolerance: float = Field(
         0.1, ge=0, description="two speeds within this agree; also the 'constant' band [m/s]"
     )
@@ -341,8 +339,9 @@ def _tick(
         goal=goal, plan_v=float(command.v), plan_w=float(command.w),
         human_v=None if human is None else human.v, human_w=None if human is None else human.w,
         has_image=render is not None, has_scan=scan is not None,
-        detections=info.get("detections", []), advice=info.get("advice"),
-        queries=info.get("queries", []),
+        detections=[d.to_dict() for d in info.detections],
+        advice=None if info.advice is None else info.advice.to_dict(),
+        queries=[q.to_dict() for q in info.queries],
     )  # fmt: skip
 
 

@@ -31,7 +31,7 @@ from vlm_social_nav.replay.annotate import draw_detections
 from vlm_social_nav.replay.detect import detection_dict
 from vlm_social_nav.replay.video import VideoWriter, read_frames
 from vlm_social_nav.social.advisor import AdvisorConfig, SocialAdvisor, cue_kinds
-from vlm_social_nav.types import Advice, Observation, RobotLimits, RobotState
+from vlm_social_nav.types import Advice, Observation, QueryEvent, RobotLimits, RobotState
 from vlm_social_nav.vlm.base import VLMBackend
 
 
@@ -69,19 +69,19 @@ def timeline_row(
     t: float,
     detections: list[dict[str, Any]],
     cues: Iterable[str],
-    events: list[dict[str, Any]],
+    events: list[QueryEvent],
     advice: Advice | None,
 ) -> TimelineRow:
     """One row from a tick's detections, the advisor's events and the advice it returned."""
     row = TimelineRow(t=round(t, 4), frame=index, detections=detections, cues=sorted(cues))
     for e in events:
-        if e["event"] == "query_started":
+        if e.event == "query_started":
             row.queried = True
-        elif e["event"] == "query_answered":
-            row.answer = e["answer"]
-        elif e["event"] == "query_failed":
-            row.failure = e["kind"]
-            row.answer = e.get("answer")
+        elif e.event == "query_answered":
+            row.answer = e.answer
+        elif e.event == "query_failed":
+            row.failure = e.kind
+            row.answer = e.answer
     if advice is not None:
         row.behavior = advice.behavior.as_text() if advice.behavior else None
         row.v_h, row.w_h = round(advice.v_h, 4), round(advice.w_h, 4)

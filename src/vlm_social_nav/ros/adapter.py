@@ -38,6 +38,7 @@ from vlm_social_nav.types import (
     Observation,
     RobotState,
     SceneDescription,
+    StepInfo,
     robot_to_world,
 )
 
@@ -53,7 +54,7 @@ class TickResult:
     reason: str  # "policy", "no_goal", "stale_scan", "stale_odom", "goal_reached", "policy_error"
     advice: dict[str, Any] = field(default_factory=dict)  # the advice topic's JSON object
     markers: list[MarkerLine] = field(default_factory=list)
-    info: dict[str, Any] = field(default_factory=dict)  # the policy's step_info()
+    info: StepInfo = field(default_factory=StepInfo)  # the policy's step_info()
 
 
 @dataclass
@@ -165,7 +166,7 @@ class PolicyAdapter:
         self.last = TickResult(
             command=command,
             reason="policy",
-            advice=advice_record(info.get("advice"), now),
+            advice=advice_record(info.advice, now),
             markers=markers,
             info=info,
         )

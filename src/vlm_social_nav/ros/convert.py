@@ -183,51 +183,26 @@ def fill_image(msg: Any, rgb: np.ndarray, t: float, frame_id: str) -> Any:
 
 
 # -- advice and scene as JSON (std_msgs/String) ------------------------------------------------
-def advice_record(advice: Advice | dict[str, Any] | None, t: float) -> dict[str, Any]:
-    """The advice topic's JSON object: behaviour, age, weight, latency, preferred action.
-
-    Accepts an Advice or the `advice` dict of a policy's `step_info()`; `active` is false when
-    there is no advice (no social cost this tick).
-    """
+def advice_record(advice: Advice | None, t: float) -> dict[str, Any]:
+    """The advice topic's JSON object: behaviour, age, weight, latency, preferred action;
+    `active` is false when there is no advice (no social cost this tick)."""
     if advice is None:
         return {"t": t, "active": False}
-    if isinstance(advice, Advice):
-        behavior = advice.behavior.as_text() if advice.behavior else None
-        return {
-            "t": t,
-            "active": True,
-            "behavior": behavior,
-            "answer": advice.answer,
-            "age": advice.age,
-            "weight": advice.weight,
-            "latency_s": advice.latency_s,
-            "v_h": advice.v_h,
-            "w_h": advice.w_h,
-        }
-    record = {"t": t, "active": True}
-    record.update({str(k): _jsonable(v) for k, v in advice.items()})
-    behavior = record.get("behavior")
-    if isinstance(behavior, dict) and {"direction", "speed"} <= set(behavior):
-        record["behavior"] = f"Move {behavior['direction']} with {behavior['speed']}"
-    return record
+    return {
+        "t": t,
+        "active": True,
+        "behavior": advice.behavior.as_text() if advice.behavior else None,
+        "answer": advice.answer,
+        "age": advice.age,
+        "weight": advice.weight,
+        "latency_s": advice.latency_s,
+        "v_h": advice.v_h,
+        "w_h": advice.w_h,
+    }
 
 
-def advice_to_json(advice: Advice | dict[str, Any] | None, t: float) -> str:
+def advice_to_json(advice: Advice | None, t: float) -> str:
     return json.dumps(advice_record(advice, t), sort_keys=True)
-
-
-def _jsonable(value: Any) -> Any:
-    if isinstance(value, np.generic):
-        return value.item()
-    if isinstance(value, float) and not math.isfinite(value):
-        return None
-    if isinstance(value, dict):
-        return {str(k): _jsonable(v) for k, v in value.items()}
-    if isinstance(value, list | tuple):
-        return [_jsonable(v) for v in value]
-    if isinstance(value, str | int | float | bool) or value is None:
-        return value
-    return str(value)
 
 
 def scene_to_json(scene: SceneDescription) -> str:
@@ -251,10 +226,7 @@ def truth_to_json(scene: SceneDescription | None, detections: Sequence[Detection
     return json.dumps(
         {
             "scene": None if scene is None else asdict(scene),
-            "detections": [
-                {"kind": d.kind, "box": list(d.box), "score": d.score, "track_id": d.track_id}
-                for d in detections
-            ],
+            "detections": [d.to_dict() for d in detections],
         },
         sort_keys=True,
     )
@@ -263,15 +235,7 @@ def truth_to_json(scene: SceneDescription | None, detections: Sequence[Detection
 def truth_from_json(text: str) -> tuple[SceneDescription | None, list[Detection]]:
     data = json.loads(text)
     scene = None if data.get("scene") is None else _scene_from_dict(data["scene"])
-    detections = [
-        Detection(
-            kind=d["kind"],
-            box=tuple(float(c) for c in d["box"]),
-            score=float(d["score"]),
-            track_id=d.get("track_id"),
-        )
-        for d in data.get("detections", [])
-    ]
+    detections = [Detection.from_dict(d) for d in data.get("detections", [])]
     return scene, detections
 
 

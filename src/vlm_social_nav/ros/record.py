@@ -23,7 +23,7 @@ from typing import Any
 from vlm_social_nav.data.bags import BagWriter, TopicMap
 from vlm_social_nav.policies.base import Policy
 from vlm_social_nav.ros.convert import advice_to_json
-from vlm_social_nav.types import Command, Observation
+from vlm_social_nav.types import Command, Observation, StepInfo
 
 ADVICE_TOPIC = "/vlm_social_nav/advice"
 
@@ -67,12 +67,12 @@ class BagRecorder:
             if image is not None:
                 self.writer.write_image(t, image)
         self.writer.write_cmd(t, command)
-        advice = self.policy.step_info().get("advice")
+        advice = self.policy.step_info().advice
         self.writer.write_string(t, advice_to_json(advice, t), topic=ADVICE_TOPIC)
         self.ticks += 1
         return command
 
-    def step_info(self) -> dict[str, Any]:
+    def step_info(self) -> StepInfo:
         return self.policy.step_info()
 
     def stats(self) -> dict[str, Any]:

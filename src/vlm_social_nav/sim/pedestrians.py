@@ -22,6 +22,7 @@ from navground import core
 from pydantic import BaseModel, ConfigDict, Field
 
 from vlm_social_nav.sim.humanoid import STRIDE
+from vlm_social_nav.types import PedestrianEvent
 
 
 class PedestrianConfig(BaseModel):
@@ -139,9 +140,9 @@ class Crowd:
     def step(
         self, t: float, dt: float, robot_xy: np.ndarray, robot_velocity: np.ndarray,
         robot_radius: float,
-    ) -> list[dict]:
+    ) -> list[PedestrianEvent]:
         """Advance everyone from time t to t + dt; returns the script events that happened."""
-        events: list[dict] = []
+        events: list[PedestrianEvent] = []
         now = t + dt
         for ped in self.pedestrians:
             events.extend(self._update_mode(ped, now, robot_xy))
@@ -152,13 +153,15 @@ class Crowd:
         return events
 
     # -- the script ------------------------------------------------------------------------
-    def _update_mode(self, ped: Pedestrian, now: float, robot_xy: np.ndarray) -> list[dict]:
-        out: list[dict] = []
+    def _update_mode(
+        self, ped: Pedestrian, now: float, robot_xy: np.ndarray
+    ) -> list[PedestrianEvent]:
+        out: list[PedestrianEvent] = []
         if ped.mode == "delay" and now >= ped.start_delay:
             ped.mode = "walk"
-            out.append({"t": round(now, 6), "ped": ped.id, "event": "walk"})
+            out.append(PedestrianEvent(round(now, 6), ped.id, "walk"))
         if ped.mode in ("wait", "gesture") and now >= ped.mode_until:
-            out.append({"t": round(now, 6), "ped": ped.id, "event": "resume"})
+            out.append(PedestrianEvent(round(now, 6), ped.id, "resume"))
             ped.mode = "walk"
         if ped.mode == "walk":
             distance = float(np.hypot(*(robot_xy - ped.position)))
@@ -173,12 +176,11 @@ class Crowd:
                     ped.mode = event.action
                     ped.mode_until = now + event.duration
                     duration = event.duration if math.isfinite(event.duration) else None
-                    out.append({"t": round(now, 6), "ped": ped.id, "event": event.action,
-                                "duration": duration})
+                    out.append(PedestrianEvent(round(now, 6), ped.id, event.action, duration))
                     break
         return out
 
-    def _check_waypoint(self, ped: Pedestrian, now: float) -> list[dict]:
+    def _check_waypoint(self, ped: Pedestrian, now: float) -> list[PedestrianEvent]:
         if ped.mode != "walk":
             return []
         target = np.asarray(ped.waypoints[ped.target_index])
@@ -190,7 +192,7 @@ class Crowd:
             ped.target_index = 0
         else:
             ped.mode = "done"
-            return [{"t": round(now, 6), "ped": ped.id, "event": "arrived"}]
+            return [PedestrianEvent(round(now, 6), ped.id, "arrived")]
         return []
 
     # -- motion ----------------------------------------------------------------------------

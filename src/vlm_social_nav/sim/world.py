@@ -46,7 +46,9 @@ from vlm_social_nav.types import (
     Command,
     Detection,
     DoorState,
+    DoorZone,
     Observation,
+    PedestrianEvent,
     PedestrianStep,
     PersonState,
     RobotLimits,
@@ -141,7 +143,7 @@ class World:
 
         self.t = 0.0
         self.tick = -1  # no episode yet
-        self.events: list[dict] = []
+        self.events: list[PedestrianEvent] = []
         self._pedestrians: list[Pedestrian] = []
         self._crowd: Crowd | None = None
         self._obs: Observation | None = None
@@ -169,18 +171,10 @@ class World:
             self._door_geoms.append(np.array(
                 [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, n) for n in names]))
 
-    def _door_zone(self, i: int) -> dict:
+    def _door_zone(self, i: int) -> DoorZone:
         door = self.scenario.map.doors[i]
-        ux, uy = math.cos(door.yaw), math.sin(door.yaw)
-        nx, ny = -uy, ux
-        half_w, depth = door.width / 2, door.zone_depth
-        cx, cy = door.center
-        polygon = [
-            (cx + su * half_w * ux + sn * depth * nx, cy + su * half_w * uy + sn * depth * ny)
-            for su, sn in ((1, 1), (-1, 1), (-1, -1), (1, -1))
-        ]
-        return {"id": i, "center": [cx, cy], "width": door.width, "yaw": door.yaw,
-                "normal": [nx, ny], "zone_depth": depth, "polygon": [list(p) for p in polygon]}
+        return DoorZone(id=i, center=(float(door.center[0]), float(door.center[1])),
+                        width=door.width, yaw=door.yaw, zone_depth=door.zone_depth)
 
     # -- episode -----------------------------------------------------------------------------
     def reset(self, seed: int) -> Observation:
@@ -397,9 +391,9 @@ class World:
                     radius=p.radius, gesturing=self._crowd.gesturing(p), person_id=p.id))
         doors = []
         for zone in self.door_zones:
-            (x, y), = world_to_robot(np.array([zone["center"]]), r)
-            nx, ny = zone["normal"]
-            doors.append(DoorState(x=float(x), y=float(y), width=zone["width"],
+            (x, y), = world_to_robot(np.array([zone.center]), r)
+            nx, ny = zone.normal
+            doors.append(DoorState(x=float(x), y=float(y), width=zone.width,
                                    normal_x=c * nx + s * ny, normal_y=-s * nx + c * ny))
         return SceneDescription(people=tuple(people), doors=tuple(doors))
 

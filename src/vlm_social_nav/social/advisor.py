@@ -50,6 +50,7 @@ from vlm_social_nav.types import (
     Behavior,
     Detection,
     Observation,
+    QueryEvent,
     RobotLimits,
     RobotState,
 )
@@ -227,7 +228,7 @@ class SocialAdvisor:
         self._last_query_t = -math.inf
         self._last_failure_t = -math.inf
         self._last_cue_t = -math.inf
-        self._events: list[dict[str, Any]] = []
+        self._events: list[QueryEvent] = []
         self._queries = 0
         self._answered = 0
         self._failures = dict.fromkeys(FAILURE_KINDS, 0)
@@ -299,10 +300,10 @@ class SocialAdvisor:
             return
         if t - current.issued_at >= self.config.ttl_s:
             self._current = None
-            self._events.append({"t": t, "event": "advice_expired"})
+            self._events.append(QueryEvent(t=t, event="advice_expired"))
         elif t - self._last_cue_t > self.config.cue_lost_s:
             self._current = None
-            self._events.append({"t": t, "event": "advice_dropped", "reason": "cues_gone"})
+            self._events.append(QueryEvent(t=t, event="advice_dropped", reason="cues_gone"))
 
     # -- asking ------------------------------------------------------------------------------
     def _ask(self, t: float, obs: Observation, state: RobotState, cues: frozenset[str]) -> None:
@@ -318,7 +319,7 @@ class SocialAdvisor:
         self._last_query_t = t
         self._queries += 1
         self._events.append(
-            {"t": t, "event": "query_started", "cues": sorted(cues), "v": state.v, "w": state.w}
+            QueryEvent(t=t, event="query_started", cues=tuple(sorted(cues)), v=state.v, w=state.w)
         )
         if self.mode == "simulated":
             self._run_query(query)
@@ -399,16 +400,16 @@ class SocialAdvisor:
         self._query = None
         self._answered += 1
         self._events.append(
-            {
-                "t": t_done,
-                "event": "query_answered",
-                "t_start": query.t_start,
-                "answer": reply.text,
-                "behavior": {"direction": behavior.direction, "speed": behavior.speed},
-                "v_h": v_h,
-                "w_h": w_h,
-                "latency_s": reply.latency_s,
-            }
+            QueryEvent(
+                t=t_done,
+                event="query_answered",
+                t_start=query.t_start,
+                answer=reply.text,
+                behavior=behavior,
+                v_h=v_h,
+                w_h=w_h,
+                latency_s=reply.latency_s,
+            )
         )
         self._write_log(query, t_done, behavior, None, None)
 
@@ -416,17 +417,18 @@ class SocialAdvisor:
         self._query = None
         self._last_failure_t = t_done
         self._failures[kind] += 1
-        event = {
-            "t": t_done,
-            "event": "query_failed",
-            "t_start": query.t_start,
-            "kind": kind,
-            "message": message,
-        }
-        if query.reply is not None:
-            event["answer"] = query.reply.text
-            event["latency_s"] = query.reply.latency_s
-        self._events.append(event)
+        reply = query.reply
+        self._events.append(
+            QueryEvent(
+                t=t_done,
+                event="query_failed",
+                t_start=query.t_start,
+                kind=kind,
+                message=message,
+                answer=None if reply is None else reply.text,
+                latency_s=None if reply is None else reply.latency_s,
+            )
+        )
         self._write_log(query, t_done, None, kind, message)
 
     def _write_log(
@@ -480,8 +482,8 @@ class SocialAdvisor:
             self._write_log(query, t_end, None, "in_flight", "cut off by reset() or close()")
 
     # -- reporting ---------------------------------------------------------------------------
-    def drain_events(self) -> list[dict[str, Any]]:
-        """The query and advice events since the last call, as JSON-able dicts."""
+    def drain_events(self) -> list[QueryEvent]:
+        """The query and advice events since the last call (`QueryEvent.to_dict` for JSON)."""
         events, self._events = self._events, []
         return events
 
