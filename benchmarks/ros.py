@@ -21,11 +21,11 @@ from types import SimpleNamespace
 
 import numpy as np
 
+from vlm_social_nav.data import messages
 from vlm_social_nav.data.clouds import cloud_msg_to_scan
 from vlm_social_nav.machine import cpu_model
 from vlm_social_nav.perception.base import register_detector
 from vlm_social_nav.policies.base import make_policy
-from vlm_social_nav.ros import convert
 from vlm_social_nav.ros.adapter import PolicyAdapter
 from vlm_social_nav.ros.params import RosNodeConfig
 from vlm_social_nav.types import Detection, Observation, RobotState
@@ -81,7 +81,7 @@ def main() -> None:
     config = RosNodeConfig(vlm="bench_instant", detector="bench_one_person")
     policy = make_policy(config.policy, **config.policy_options())
     adapter = PolicyAdapter(policy, config)
-    scan = convert.scan_from_msg(scan_msg)
+    scan = messages.scan_from_msg(scan_msg)
     adapter.on_goal((6.0, 0.0))
     clock = {"t": 0.0}
 
@@ -92,13 +92,13 @@ def main() -> None:
         adapter.tick(clock["t"])
 
     results = {
-        "scan_from_msg_360": timed(lambda: convert.scan_from_msg(scan_msg), args.repeat),
+        "scan_from_msg_360": timed(lambda: messages.scan_from_msg(scan_msg), args.repeat),
         "cloud_to_scan_28800": timed(
             lambda: cloud_msg_to_scan(cloud_msg),
             max(10, args.repeat // 10),
         ),
         "image_from_msg_640x480_bgr8": timed(
-            lambda: convert.image_from_msg(image_msg), max(10, args.repeat // 4)
+            lambda: messages.image_from_msg(image_msg), max(10, args.repeat // 4)
         ),
         "adapter_tick_vlm_social_nav": timed(tick, args.repeat),
     }

@@ -7,7 +7,14 @@ import math
 import numpy as np
 import pytest
 
-from vlm_social_nav.data.bags import BagWriter, TopicMap, list_topics, read_bag, read_streams
+from vlm_social_nav.data.bags import (
+    COMPRESSED_IMAGE_MSGTYPE,
+    BagWriter,
+    TopicMap,
+    list_topics,
+    read_bag,
+    read_streams,
+)
 from vlm_social_nav.data.clouds import CloudConfig
 from vlm_social_nav.types import Command, LaserScan, RobotState
 
@@ -44,7 +51,7 @@ def test_round_trip(tmp_path, version, storage, name):
         w.write_image(0.05, np.arange(4 * 5 * 3, dtype=np.uint8).reshape(4, 5, 3))
         w.write_string(0.07, "Move right with slow down")
     assert path.exists()
-    assert not list(tmp_path.glob(".*partial"))
+    assert not list(tmp_path.glob(".*partial*"))  # io.partial_path: .NAME.partial[.SUFFIX]
     if version == "ros2":  # files named like `ros2 bag record` names them, none hidden
         assert not list(path.glob(".*"))
         assert {f.name for f in path.iterdir()} >= {"metadata.yaml"}
@@ -66,6 +73,34 @@ def test_round_trip(tmp_path, version, storage, name):
     assert s.get("text")[1] == ["Move right with slow down"]
     topics = list_topics(path)
     assert topics["/scan"] == ("sensor_msgs/msg/LaserScan", 5)
+
+
+@pytest.mark.parametrize("version", ["ros2", "ros1"])
+def test_scan_ranges_outside_the_sensor_limits_are_no_return(tmp_path, version):
+    # as the live node reads them (data.messages): below range_min, above range_max, NaN, 0
+    path = tmp_path / ("limits.bag" if version == "ros1" else "limits")
+    raw = np.array([0.05, 1.0, 6.0, np.nan, 0.0, 5.0])
+    with BagWriter(path, version=version) as w:
+        w.write_scan(0.0, LaserScan(raw, angle_min=0.0, angle_increment=0.1, range_max=5.0),
+                     range_min=0.1)  # fmt: skip
+    (scan,) = read_streams(path).get("scan")[1]
+    np.testing.assert_allclose(scan.ranges, [np.inf, 1.0, np.inf, np.inf, np.inf, 5.0])
+
+
+@pytest.mark.parametrize("lazy", [False, True])
+def test_compressed_image_topic_is_decoded(tmp_path, lazy):
+    import imageio.v3 as iio
+
+    rgb = np.array([[[10, 20, 30], [40, 50, 60]], [[70, 80, 90], [100, 110, 120]]], np.uint8)
+    path = tmp_path / "compressed"
+    png = np.frombuffer(iio.imwrite("<bytes>", rgb, extension=".png"), np.uint8)
+    with BagWriter(path) as w:  # CompressedImage is read, not written: built from the store
+        header = w._build.header(0.5, "camera")
+        msg = w._build.T[COMPRESSED_IMAGE_MSGTYPE](header=header, format="png", data=png)
+        w._write(w.topics.image, COMPRESSED_IMAGE_MSGTYPE, 0.5, msg)
+    (m,) = read_bag(path, kinds=["image"], lazy_images=lazy)
+    assert m.t == 0.5
+    np.testing.assert_array_equal(m.data() if lazy else m.data, rgb)
 
 
 def test_messages_come_in_time_order(tmp_path):

@@ -10,14 +10,13 @@ import pytest
 from typer.testing import CliRunner
 
 from vlm_social_nav.cli import app
-from vlm_social_nav.data.bags import BagWriter, TopicMap
+from vlm_social_nav.data.bags import COMPRESSED_IMAGE_MSGTYPE, BagWriter, TopicMap
+from vlm_social_nav.data.messages import decode_compressed
 from vlm_social_nav.policies.base import make_policy
 from vlm_social_nav.replay.bag import (
-    COMPRESSED_IMAGE,
     BagReplayConfig,
     ReplayTick,
     agreement,
-    decode_compressed,
     direction_class,
     replay_bag,
     speed_class,
@@ -70,9 +69,9 @@ def write_bag(path, version: str, topics: TopicMap, compressed: bool) -> None:
                 continue
             # CompressedImage is not among data.bags' writers: built from its type store
             T = bag._build.T
-            msg = T[COMPRESSED_IMAGE](header=bag._build.header(t, "camera"), format="jpeg",
+            msg = T[COMPRESSED_IMAGE_MSGTYPE](header=bag._build.header(t, "camera"), format="jpeg",
                                       data=jpeg(frame(i)))  # fmt: skip
-            bag._write(topics.image, COMPRESSED_IMAGE, t, msg)
+            bag._write(topics.image, COMPRESSED_IMAGE_MSGTYPE, t, msg)
 
 
 @pytest.fixture(scope="module")
@@ -148,8 +147,20 @@ def test_replay_pairs_the_plan_with_the_human_command(which, bags, tiny_yolo_wei
 
 def test_agreement_statistics_on_hand_made_ticks():
     def tick(plan_v, plan_w, human_v, human_w, advice=None, v=0.5):
-        return ReplayTick(t=0, x=0, y=0, theta=0, v=v, w=0, goal=(1, 0), plan_v=plan_v,
-                          plan_w=plan_w, human_v=human_v, human_w=human_w, advice=advice)
+        return ReplayTick(
+            t=0,
+            x=0,
+            y=0,
+            theta=0,
+            v=v,
+            w=0,
+            goal=(1, 0),
+            plan_v=plan_v,
+            plan_w=plan_w,
+            human_v=human_v,
+            human_w=human_w,
+            advice=advice,
+        )
 
     right_slow = {"behavior": {"direction": "right", "speed": "slow down"}}
     ticks = [

@@ -35,6 +35,7 @@ from ros_messages import (
     String,
     Twist,
 )
+from vlm_social_nav.data import messages
 from vlm_social_nav.perception.base import register_detector
 from vlm_social_nav.policies.base import make_policy
 from vlm_social_nav.ros import convert
@@ -160,16 +161,16 @@ class FakeRobot:
         while not self._stop.wait(0.05):
             t = rospy.get_time()
             self.pubs["odom"].publish(
-                convert.fill_odom(Odometry(), self.state, t, "odom", "base_footprint")
+                messages.fill_odom(Odometry(), self.state, t, "odom", "base_footprint")
             )
-            self.pubs["image"].publish(convert.fill_image(Image(), self.frame, t, "camera"))
+            self.pubs["image"].publish(messages.fill_image(Image(), self.frame, t, "camera"))
             if self.send_scan:
                 self.pubs["scan"].publish(
-                    convert.fill_scan(LaserScan(), self.scan, t, "base_footprint")
+                    messages.fill_scan(LaserScan(), self.scan, t, "base_footprint")
                 )
 
     def goal(self, xy: tuple[float, float], frame: str = "odom") -> None:
-        self.pubs["goal"].publish(convert.fill_pose(PoseStamped(), xy, rospy.get_time(), frame))
+        self.pubs["goal"].publish(messages.fill_pose(PoseStamped(), xy, rospy.get_time(), frame))
 
     def close(self) -> None:
         self._stop.set()
@@ -421,20 +422,20 @@ def test_the_simulator_as_the_robot_reaches_the_goal(
             timeout=NODE_START_S,
         )
         assert node.poll() is None, (tmp_path / "node.log").read_text()[-3000:]
-        pubs["goal"].publish(convert.fill_pose(PoseStamped(), world.goal, 0.0, "odom"))
+        pubs["goal"].publish(messages.fill_pose(PoseStamped(), world.goal, 0.0, "odom"))
         deadline = time.monotonic() + EPISODE_WALL_S
         commands = []
 
         def publish_sensors(obs: Observation) -> float:
             t, sent = rospy.get_time(), time.monotonic()
             pubs["odom"].publish(
-                convert.fill_odom(Odometry(), obs.state, t, "odom", "base_footprint")
+                messages.fill_odom(Odometry(), obs.state, t, "odom", "base_footprint")
             )
-            pubs["scan"].publish(convert.fill_scan(LaserScan(), obs.scan, t, "base_footprint"))
+            pubs["scan"].publish(messages.fill_scan(LaserScan(), obs.scan, t, "base_footprint"))
             pubs["truth"].publish(
                 String(data=convert.truth_to_json(obs.scene, obs.truth.from_projection()))
             )
-            pubs["image"].publish(convert.fill_image(Image(), obs.image(), t, "camera"))
+            pubs["image"].publish(messages.fill_image(Image(), obs.image(), t, "camera"))
             return sent
 
         while not (world.at_goal() or world.collision() or world.timed_out()):

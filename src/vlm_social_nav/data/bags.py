@@ -2,14 +2,16 @@
 
 Writing: rosbag2 (sqlite3 or mcap storage, ROS 2 Humble message definitions), or ROS 1 bags
 (`version="ros1"`, Noetic definitions). Reading: either kind, through `rosbags.highlevel.
-AnyReader`, converted to the package's own types:
+AnyReader`, converted to the package's own types by `data.messages`, the conversion the
+live ROS nodes use too (so a bag replays what the robot saw):
 
-    /scan     sensor_msgs/LaserScan      -> types.LaserScan
+    /scan     sensor_msgs/LaserScan      -> types.LaserScan (range_min/range_max applied)
               (or sensor_msgs/PointCloud2, flattened to a planar scan: data.clouds)
     /cmd_vel  geometry_msgs/Twist        -> types.Command
     /odom     nav_msgs/Odometry          -> types.RobotState (pose + body-frame twist)
     /goal     geometry_msgs/PoseStamped  -> (x, y) goal in the world (odom) frame
-    images    sensor_msgs/Image          -> HxWx3 uint8 RGB (rgb8, bgr8, mono8)
+    images    sensor_msgs/Image          -> HxWx3 uint8 RGB (messages.IMAGE_ENCODINGS)
+              (or sensor_msgs/CompressedImage, JPEG or PNG)
     text      std_msgs/String            -> str
 
 Topic names are a `TopicMap`; other datasets (e.g. SCAND, whose Jackal bags carry odometry on
@@ -17,15 +19,14 @@ Topic names are a `TopicMap`; other datasets (e.g. SCAND, whose Jackal bags carr
 `TopicMap.parse("odom=/jackal_velocity_controller/odom,cmd_vel=/navigation/cmd_vel")`.
 Times are the bag's receive timestamps in seconds.
 
-A bag being written lives in a temporary sibling path and is renamed on `close()`, so an
-interrupted recording never leaves a half-written bag under the final name.
+A bag being written lives in a temporary sibling path (`io.partial_path`) and is renamed on
+`close()`, so an interrupted recording never leaves a half-written bag under the final name.
 """
 
 from __future__ import annotations
 
-import math
 import shutil
-from collections.abc import Iterator, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Literal
@@ -35,7 +36,9 @@ from pydantic import BaseModel, ConfigDict, Field
 from rosbags.highlevel import AnyReader
 from rosbags.typesys import Stores, get_typestore
 
+from vlm_social_nav.data import messages
 from vlm_social_nav.data.clouds import CloudConfig, cloud_msg_to_scan
+from vlm_social_nav.io import partial_path
 from vlm_social_nav.types import Command, LaserScan, RobotState
 
 BagVersion = Literal["ros2", "ros1"]
@@ -50,6 +53,8 @@ MSGTYPES = {
     "text": "std_msgs/msg/String",
     "cloud": "sensor_msgs/msg/PointCloud2",
 }
+CLOUD_MSGTYPE = MSGTYPES["cloud"]
+COMPRESSED_IMAGE_MSGTYPE = "sensor_msgs/msg/CompressedImage"
 
 
 class TopicMap(BaseModel):
@@ -87,24 +92,20 @@ class TopicMap(BaseModel):
         return None
 
 
-# -- conversions between ROS messages and the package's types ---------------------------------
-
-
-def _yaw_to_quaternion(yaw: float) -> tuple[float, float, float, float]:
-    return 0.0, 0.0, math.sin(yaw / 2), math.cos(yaw / 2)
-
-
-def _quaternion_to_yaw(q: Any) -> float:
-    return math.atan2(2.0 * (q.w * q.z + q.x * q.y), 1.0 - 2.0 * (q.y * q.y + q.z * q.z))
+# -- writing: rosbags messages built with data.messages' layout -------------------------------
 
 
 def _stamp(store: Any, t: float) -> Any:
-    sec = math.floor(t)
-    return store.types["builtin_interfaces/msg/Time"](sec=int(sec), nanosec=int((t - sec) * 1e9))
+    sec, nanosec = messages.stamp_parts(t)
+    return store.types["builtin_interfaces/msg/Time"](sec=sec, nanosec=nanosec)
 
 
 class _Builder:
-    """Message constructors for one type store (ROS 2 Humble or ROS 1 Noetic)."""
+    """Message constructors for one type store (ROS 2 Humble or ROS 1 Noetic).
+
+    rosbags messages are built whole (its dataclasses take every field), not filled in place
+    as the nodes' are; the numbers in them come from data.messages, as the nodes' do.
+    """
 
     def __init__(self, version: BagVersion):
         self.version = version
@@ -122,25 +123,23 @@ class _Builder:
         return self.T["geometry_msgs/msg/Vector3"](x=float(x), y=float(y), z=float(z))
 
     def pose(self, x: float, y: float, yaw: float) -> Any:
-        qx, qy, qz, qw = _yaw_to_quaternion(yaw)
+        qx, qy, qz, qw = messages.yaw_to_quaternion(yaw)
         return self.T["geometry_msgs/msg/Pose"](
             position=self.T["geometry_msgs/msg/Point"](x=float(x), y=float(y), z=0.0),
             orientation=self.T["geometry_msgs/msg/Quaternion"](x=qx, y=qy, z=qz, w=qw),
         )
 
-    def scan(self, t: float, scan: LaserScan, frame_id: str) -> Any:
-        ranges = np.asarray(scan.ranges, dtype=np.float32)
-        n = len(ranges)
+    def scan(self, t: float, scan: LaserScan, frame_id: str, range_min: float) -> Any:
         return self.T["sensor_msgs/msg/LaserScan"](
             header=self.header(t, frame_id),
             angle_min=float(scan.angle_min),
-            angle_max=float(scan.angle_min + scan.angle_increment * max(n - 1, 0)),
+            angle_max=messages.scan_angle_max(scan),
             angle_increment=float(scan.angle_increment),
             time_increment=0.0,
             scan_time=0.0,
-            range_min=0.0,
+            range_min=float(range_min),
             range_max=float(scan.range_max),
-            ranges=ranges,
+            ranges=np.asarray(scan.ranges, dtype=np.float32),
             intensities=np.zeros(0, dtype=np.float32),
         )
 
@@ -167,9 +166,7 @@ class _Builder:
         )
 
     def image(self, t: float, image: np.ndarray, frame_id: str) -> Any:
-        img = np.ascontiguousarray(image, dtype=np.uint8)
-        if img.ndim != 3 or img.shape[2] != 3:
-            raise ValueError(f"image must be HxWx3 uint8 RGB, got shape {img.shape}")
+        img = messages.rgb8_pixels(image)
         h, w, _ = img.shape
         return self.T["sensor_msgs/msg/Image"](
             header=self.header(t, frame_id),
@@ -248,10 +245,11 @@ class BagWriter:
         self.frame_id = frame_id
         self.base_frame_id = base_frame_id
         self._build = _Builder(version)
-        # A ROS 1 bag is one file, written as `.NAME.partial`. A rosbag2 is a directory whose
-        # database file is named after it, so it is written as `.NAME.partial/NAME` (the final
-        # name inside: `NAME/NAME.db3`, as `ros2 bag record` names it).
-        self._staging = self.path.with_name(f".{self.path.name}.partial")
+        # A ROS 1 bag is one file, written as its partial path (`.NAME.partial.bag`). A rosbag2
+        # is a directory whose database file is named after it, so it is written as
+        # `.NAME.partial/NAME` (the final name inside: `NAME/NAME.db3`, as `ros2 bag record`
+        # names it), and that inner directory is renamed.
+        self._staging = partial_path(self.path)
         _remove(self._staging)
         if version == "ros1":
             self._tmp = self._staging
@@ -277,8 +275,14 @@ class BagWriter:
         stamp = round(t * 1e9)
         self._writer.write(self._connections[topic], stamp, self._build.serialize(msg, msgtype))
 
-    def write_scan(self, t: float, scan: LaserScan, frame_id: str = "base_scan") -> None:
-        self._write(self.topics.scan, MSGTYPES["scan"], t, self._build.scan(t, scan, frame_id))
+    def write_scan(
+        self, t: float, scan: LaserScan, frame_id: str = "base_scan", range_min: float = 0.0
+    ) -> None:
+        """`range_min` [m] is the sensor's nearest valid range, written as the message's (the
+        package's LaserScan has inf where nothing was hit and needs none; a robot's driver
+        reports one, and readers drop ranges below it)."""
+        msg = self._build.scan(t, scan, frame_id, range_min)
+        self._write(self.topics.scan, MSGTYPES["scan"], t, msg)
 
     def write_cmd(self, t: float, cmd: Command) -> None:
         self._write(self.topics.cmd_vel, MSGTYPES["cmd_vel"], t, self._build.twist(cmd))
@@ -339,59 +343,25 @@ class BagWriter:
 # -- reading ----------------------------------------------------------------------------------
 
 
-def to_laser_scan(msg: Any) -> LaserScan:
-    ranges = np.asarray(msg.ranges, dtype=float)
-    ranges = np.where(np.isfinite(ranges) & (ranges > 0), ranges, np.inf)
-    return LaserScan(
-        ranges=ranges,
-        angle_min=float(msg.angle_min),
-        angle_increment=float(msg.angle_increment),
-        range_max=float(msg.range_max),
-    )
-
-
-def to_command(msg: Any) -> Command:
-    return Command(v=float(msg.linear.x), w=float(msg.angular.z))
-
-
-def to_robot_state(msg: Any) -> RobotState:
-    p, q, tw = msg.pose.pose.position, msg.pose.pose.orientation, msg.twist.twist
-    return RobotState(
-        x=float(p.x),
-        y=float(p.y),
-        theta=_quaternion_to_yaw(q),
-        v=float(tw.linear.x),
-        w=float(tw.angular.z),
-    )
-
-
-def to_goal(msg: Any) -> tuple[float, float]:
-    return float(msg.pose.position.x), float(msg.pose.position.y)
-
-
-def to_rgb(msg: Any) -> np.ndarray:
-    """sensor_msgs/Image (rgb8, bgr8, mono8; 8-bit, rows padded to `step`) as HxWx3 RGB."""
-    channels = {"rgb8": 3, "bgr8": 3, "mono8": 1}
-    if msg.encoding not in channels:
-        raise ValueError(f"image encoding {msg.encoding!r}: supported are {sorted(channels)}")
-    c = channels[msg.encoding]
-    rows = np.asarray(msg.data, dtype=np.uint8).reshape(msg.height, msg.step)
-    img = rows[:, : msg.width * c].reshape(msg.height, msg.width, c)
-    if msg.encoding == "bgr8":
-        img = img[:, :, ::-1]
-    if c == 1:
-        img = np.repeat(img, 3, axis=2)
-    return np.ascontiguousarray(img)
-
-
-_CONVERT = {
-    "scan": to_laser_scan,
-    "cmd_vel": to_command,
-    "odom": to_robot_state,
-    "goal": to_goal,
-    "image": to_rgb,
-    "text": lambda m: str(m.data),
+_CONVERT: dict[str, Callable[[Any], Any]] = {
+    "scan": messages.scan_from_msg,
+    "cmd_vel": messages.command_from_twist,
+    "odom": messages.state_from_odom,
+    "goal": messages.goal_from_pose,
+    "image": messages.image_from_msg,
+    "text": messages.text_from_string,
 }
+
+
+def _convert(kind: str, msgtype: str, msg: Any, cloud: CloudConfig | None, lazy: bool) -> Any:
+    """One deserialised message of stream `kind` as the package's value (see the module doc)."""
+    if kind == "scan" and msgtype == CLOUD_MSGTYPE:
+        return cloud_msg_to_scan(msg, cloud)
+    if kind == "image" and lazy:
+        return messages.image_decoder(msg)
+    if kind == "image" and msgtype == COMPRESSED_IMAGE_MSGTYPE:
+        return messages.image_from_compressed(msg)
+    return _CONVERT[kind](msg)
 
 
 @dataclass(frozen=True)
@@ -401,7 +371,7 @@ class BagMessage:
     t: float  # receive time [s]
     topic: str
     kind: str
-    data: Any  # LaserScan | Command | RobotState | (x, y) | ndarray | str
+    data: Any  # LaserScan | Command | RobotState | (x, y) | ndarray (or its decoder) | str
 
 
 def list_topics(paths: str | Path | Sequence[str | Path]) -> dict[str, tuple[str, int]]:
@@ -420,13 +390,16 @@ def read_bag(
     topics: TopicMap | None = None,
     kinds: Sequence[str] | None = None,
     cloud: CloudConfig | None = None,
+    lazy_images: bool = False,
 ) -> Iterator[BagMessage]:
     """Yield the mapped topics' messages in time order, converted to the package's types.
 
     `kinds` restricts to some TopicMap fields (e.g. ("scan", "cmd_vel")). A scan topic that
     holds sensor_msgs/PointCloud2 (a 3D lidar, e.g. SCAND's Velodyne) is flattened to a planar
-    LaserScan with `cloud` (points taken to be in the base frame). A bag that does not exist or
-    is not a bag raises ValueError naming it.
+    LaserScan with `cloud` (points taken to be in the base frame). With `lazy_images` an
+    image is a function that decodes it when called (`messages.image_decoder`: a replay
+    decodes only the frames its policy looks at). A bag that does not exist or is not a bag
+    raises ValueError naming it.
     """
     topics = topics or TopicMap()
     wanted = set(kinds or _CONVERT)
@@ -454,10 +427,7 @@ def read_bag(
         for conn, stamp, raw in reader.messages(connections=selected):
             kind = topics.kind_of(conn.topic)
             msg = reader.deserialize(raw, conn.msgtype)
-            if kind == "scan" and conn.msgtype.endswith("PointCloud2"):
-                data = cloud_msg_to_scan(msg, cloud)
-            else:
-                data = _CONVERT[kind](msg)
+            data = _convert(kind, conn.msgtype, msg, cloud, lazy_images)
             yield BagMessage(t=stamp * 1e-9, topic=conn.topic, kind=kind, data=data)
     finally:
         reader.close()

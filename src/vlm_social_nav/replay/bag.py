@@ -22,17 +22,19 @@ Choices where the data say nothing:
   odometry's current speed) so the VLM's own answer can be compared with the human too.
 
 Streams are read in one time-ordered pass (the odometry in a first, small pass for the goals),
-so a long bag is not held in memory. Raw `sensor_msgs/Image` is read by `data.bags`;
-`sensor_msgs/CompressedImage` (SCAND's cameras) is decoded here (JPEG / PNG, with imageio).
+so a long bag is not held in memory. Messages are converted by `data.bags` with
+`data.messages`, exactly as the live ROS nodes convert them (scan ranges outside
+[range_min, range_max] dropped, the same image encodings); camera frames, raw
+`sensor_msgs/Image` or `sensor_msgs/CompressedImage` (SCAND's cameras, JPEG / PNG), are
+decoded only when the policy looks at them.
 """
 
 from __future__ import annotations
 
-import heapq
 import json
 import math
 import os
-from collections.abc import Iterator, Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
@@ -40,7 +42,14 @@ from typing import Any
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
-from vlm_social_nav.data.bags import BagMessage, TopicMap, list_topics, read_bag, read_streams
+from vlm_social_nav.data.bags import (
+    COMPRESSED_IMAGE_MSGTYPE,
+    MSGTYPES,
+    TopicMap,
+    list_topics,
+    read_bag,
+    read_streams,
+)
 from vlm_social_nav.data.clouds import CloudConfig
 from vlm_social_nav.policies.base import Policy
 from vlm_social_nav.types import SPEEDS, Command, LaserScan, Observation, RobotState, robot_to_world
@@ -50,8 +59,7 @@ SCAND_JACKAL_TOPICS = (
     "image=/camera/rgb/image_raw/compressed,odom=/jackal_velocity_controller/odom,"
     "cmd_vel=/cmd_vel,scan=/scan"
 )
-COMPRESSED_IMAGE = "sensor_msgs/msg/CompressedImage"
-RAW_IMAGE = "sensor_msgs/msg/Image"
+IMAGE_MSGTYPES = (MSGTYPES["image"], COMPRESSED_IMAGE_MSGTYPE)  # raw and compressed frames
 STAMP_EPS_S = 1e-6  # a message stamped within this of a tick belongs to it [s]
 
 
@@ -69,9 +77,7 @@ class BagReplayConfig(BaseModel):
     max_staleness_s: float = Field(
         0.5, gt=0, description="older image, scan or command messages are not used [s]"
     )
-    straight_threshold: float = Field(
-        0.1, ge=0, description="|w| below this is 'straight' [rad/s]"
-    )
+    straight_threshold: float = Field(0.1, ge=0, description="|w| below this is 'straight' [rad/s]")
     speed_tolerance: float = Field(
         0.1, ge=0, description="two speeds within this agree; also the 'constant' band [m/s]"
     )
@@ -183,28 +189,6 @@ def agreement(ticks: Sequence[ReplayTick], config: BagReplayConfig) -> dict[str,
 # -- reading the bag --------------------------------------------------------------------------
 
 
-def decode_compressed(data: bytes | np.ndarray) -> np.ndarray:
-    """A sensor_msgs/CompressedImage payload (JPEG, PNG) as HxWx3 uint8 RGB."""
-    import imageio.v3 as iio
-
-    from vlm_social_nav.replay.video import as_rgb
-
-    return as_rgb(iio.imread(bytes(np.asarray(data, dtype=np.uint8))))
-
-
-def _compressed_images(path: Path, topic: str) -> Iterator[BagMessage]:
-    """The raw payloads of a CompressedImage topic in time order (decoded lazily by the tick)."""
-    from rosbags.highlevel import AnyReader
-    from rosbags.typesys import Stores, get_typestore
-
-    with AnyReader([path], default_typestore=get_typestore(Stores.ROS2_HUMBLE)) as reader:
-        conns = [c for c in reader.connections if c.topic == topic]
-        for conn, stamp, raw in reader.messages(connections=conns):
-            msg = reader.deserialize(raw, conn.msgtype)
-            yield BagMessage(t=stamp * 1e-9, topic=topic, kind="compressed_image",
-                             data=np.asarray(msg.data, dtype=np.uint8).copy())  # fmt: skip
-
-
 def check_topics(path: Path, topics: TopicMap) -> dict[str, str]:
     """Message type per needed stream; ValueError listing the bag's topics when one is missing.
 
@@ -226,10 +210,10 @@ def check_topics(path: Path, topics: TopicMap) -> dict[str, str]:
             f"bag {path}: no {' or '.join(f'{k} topic {getattr(topics, k)!r}' for k in missing)}"
             f"; map them with --topics KIND=/topic,...; the bag has: {listing}"
         )
-    if "image" in found and found["image"] not in (RAW_IMAGE, COMPRESSED_IMAGE):
+    if "image" in found and found["image"] not in IMAGE_MSGTYPES:
         raise ValueError(
             f"bag {path}: image topic {topics.image!r} is {found['image']}; supported are "
-            f"{RAW_IMAGE} and {COMPRESSED_IMAGE}"
+            f"{' and '.join(IMAGE_MSGTYPES)}"
         )
     return found
 
@@ -263,13 +247,8 @@ def replay_bag(
     if not len(odom_states):
         raise ValueError(f"bag {p}: odometry topic {topics.odom!r} has no messages")
 
-    kinds = ["odom", "cmd_vel"] + [k for k in ("scan",) if k in types]
-    streams = [read_bag(p, topics, kinds=kinds, cloud=c.cloud)]
-    if types.get("image") == RAW_IMAGE:
-        streams.append(read_bag(p, topics, kinds=["image"]))
-    elif types.get("image") == COMPRESSED_IMAGE:
-        streams.append(_compressed_images(p, topics.image))
-    messages = heapq.merge(*streams, key=lambda m: m.t)
+    kinds = ["odom", "cmd_vel"] + [k for k in ("scan", "image") if k in types]
+    messages = read_bag(p, topics, kinds=kinds, cloud=c.cloud, lazy_images=True)
 
     latest: dict[str, tuple[float, Any]] = {}  # kind -> (stamp, value) of the newest message
     ticks: list[ReplayTick] = []
@@ -325,12 +304,7 @@ def _tick(
     goal = pose_at(odom_times, odom_states, t + c.goal_lookahead_s)
     scan: LaserScan | None = _fresh(latest, "scan", t, c.max_staleness_s)
     obstacles = robot_to_world(scan.points(), state) if scan is not None else np.zeros((0, 2))
-    image = _fresh(latest, "image", t, c.max_staleness_s)
-    if image is None and (payload := _fresh(latest, "compressed_image", t, c.max_staleness_s)) \
-            is not None:  # fmt: skip
-        render = lambda payload=payload: decode_compressed(payload)  # noqa: E731
-    else:
-        render = None if image is None else (lambda image=image: image)
+    render: Callable[[], np.ndarray] | None = _fresh(latest, "image", t, c.max_staleness_s)
     obs = Observation(t=t - t_bag0, state=state, goal=goal, scan=scan, obstacles=obstacles,
                       render=render)  # fmt: skip
     command: Command = policy.act(obs)

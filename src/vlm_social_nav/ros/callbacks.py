@@ -1,14 +1,16 @@
 """The subscriber callbacks the ROS 1 and ROS 2 nodes share.
 
-Each callback converts its message (`vlm_social_nav.ros.convert`, which works on ROS 1, ROS 2
-and rosbags messages alike) and stores it in the `PolicyAdapter`; nothing here ticks the
-policy. A node mixes this class in and provides `_now()` (its clock) and `_warn()` (its logger).
+Each callback converts its message with `vlm_social_nav.data.messages` (the conversion the
+bag reader and the bag replay use too, on ROS 1, ROS 2 and rosbags messages alike) and
+stores it in the `PolicyAdapter`; nothing here ticks the policy. A node mixes this class in
+and provides `_now()` (its clock) and `_warn()` (its logger).
 """
 
 from __future__ import annotations
 
 from typing import Any
 
+from vlm_social_nav.data import messages
 from vlm_social_nav.data.clouds import cloud_msg_to_scan
 from vlm_social_nav.ros import convert
 from vlm_social_nav.ros.adapter import PolicyAdapter
@@ -30,23 +32,21 @@ class SensorCallbacks:
         raise NotImplementedError
 
     def _on_scan(self, msg: Any) -> None:
-        self.adapter.on_scan(convert.scan_from_msg(msg), self._now())
+        self.adapter.on_scan(messages.scan_from_msg(msg), self._now())
 
     def _on_cloud(self, msg: Any) -> None:
         self.adapter.on_scan(cloud_msg_to_scan(msg, self.config.cloud), self._now())
 
     def _on_odom(self, msg: Any) -> None:
-        self.adapter.on_odom(convert.state_from_odom(msg), self._now())
+        self.adapter.on_odom(messages.state_from_odom(msg), self._now())
 
     def _on_image(self, msg: Any) -> None:
-        if msg.encoding not in convert.IMAGE_ENCODINGS:  # decoding would fail inside a tick
-            self._warn(
-                f"camera frames with encoding {msg.encoding!r} dropped: allowed are "
-                f"{sorted(convert.IMAGE_ENCODINGS)}",
-                throttle_s=10.0,
-            )
+        try:  # the encoding is checked now: decoding would fail inside a tick
+            decode = messages.image_decoder(msg)
+        except ValueError as exc:
+            self._warn(f"camera frame dropped: {exc}", throttle_s=10.0)
             return
-        self.adapter.on_image(lambda: convert.image_from_msg(msg), self._now())
+        self.adapter.on_image(decode, self._now())
 
     def _on_truth(self, msg: Any) -> None:
         scene, detections = convert.truth_from_json(msg.data)
@@ -61,6 +61,6 @@ class SensorCallbacks:
             )
             return
         try:
-            self.adapter.on_goal(convert.goal_from_pose(msg))
+            self.adapter.on_goal(messages.goal_from_pose(msg))
         except ValueError as exc:
             self._warn(f"goal ignored: {exc}")

@@ -23,6 +23,7 @@ import sys
 from types import ModuleType
 from typing import Any
 
+from vlm_social_nav.data import messages
 from vlm_social_nav.policies.base import Policy, make_policy
 from vlm_social_nav.ros import convert
 from vlm_social_nav.ros.adapter import STOP, PolicyAdapter, TickResult
@@ -133,7 +134,7 @@ class Ros1PolicyNode(SensorCallbacks):
         self.publish(result, now)
 
     def publish(self, result: TickResult, now: float) -> None:
-        self.cmd_pub.publish(convert.fill_twist(self._msg["Twist"](), result.command))
+        self.cmd_pub.publish(messages.fill_twist(self._msg["Twist"](), result.command))
         record = dict(result.advice, reason=result.reason)
         self.advice_pub.publish(self._msg["String"](data=json.dumps(record, sort_keys=True)))
         if result.markers and self.marker_pub.get_num_connections() > 0:
@@ -151,7 +152,7 @@ class Ros1PolicyNode(SensorCallbacks):
         self.timer.shutdown()
         for sub in self.subscribers:
             sub.unregister()
-        self.cmd_pub.publish(convert.fill_twist(self._msg["Twist"](), STOP))
+        self.cmd_pub.publish(messages.fill_twist(self._msg["Twist"](), STOP))
         self.policy.close()
         for pub in (self.cmd_pub, self.advice_pub, self.marker_pub):
             pub.unregister()

@@ -2,7 +2,7 @@
 
 UNTESTED: rclpy cannot be installed on the machines this project is built and tested on
 (it is neither in Debian 12 nor on PyPI). What it shares with the ROS 1 node is tested: the
-message conversions (`convert`, against real ROS 2 CDR messages from `rosbags`), the
+message conversions (`data.messages`, against real ROS 2 CDR messages from `rosbags`), the
 parameters (`params`, including the shipped `ros2_params.yaml`) and the control tick with its
 safety rules (`adapter`). See docs/ros.md.
 
@@ -21,6 +21,7 @@ import json
 import sys
 from typing import Any
 
+from vlm_social_nav.data import messages
 from vlm_social_nav.policies.base import Policy, make_policy
 from vlm_social_nav.ros import convert
 from vlm_social_nav.ros.adapter import STOP, PolicyAdapter, TickResult
@@ -125,7 +126,7 @@ def make_node_class() -> type:
             self.publish(self.adapter.tick(now), now)
 
         def publish(self, result: TickResult, now: float) -> None:
-            self.cmd_pub.publish(convert.fill_twist(self._Twist(), result.command))
+            self.cmd_pub.publish(messages.fill_twist(self._Twist(), result.command))
             record = dict(result.advice, reason=result.reason)
             self.advice_pub.publish(self._String(data=json.dumps(record, sort_keys=True)))
             if result.markers and self.marker_pub.get_subscription_count() > 0:
@@ -143,7 +144,7 @@ def make_node_class() -> type:
             self._closed = True
             self.timer.cancel()
             try:
-                self.cmd_pub.publish(convert.fill_twist(self._Twist(), STOP))
+                self.cmd_pub.publish(messages.fill_twist(self._Twist(), STOP))
             except Exception as exc:  # the context may already be shut down (Ctrl-C)
                 self.get_logger().warning(f"could not publish the final zero command: {exc}")
             finally:
