@@ -1,9 +1,11 @@
 """Files in and out, the one way: atomic writes, YAML loading, one-line validation errors.
 
 - Atomic writes: everything the project writes goes to a temp path beside the target,
-  `.STEM.partial.SUFFIX` (one naming scheme; the suffix is kept so writers that pick a format
-  from it, imageio for one, still work), and is renamed over the target only when complete.
-  A crash or an exception leaves no file under the final name and no temp file behind.
+  `.STEM.partial-XXXXXXXX.SUFFIX` (one naming scheme; the random part lets several processes
+  write the same file at once, the suffix is kept so writers that pick a format from it,
+  imageio for one, still work), and is renamed over the target only when complete. A crash or
+  an exception leaves no file under the final name and no temp file behind. A folder written
+  in place (a rosbag2) is staged at `partial_path(target)`, `.STEM.partial.SUFFIX`.
 - YAML: `load_yaml_mapping(path, what)` reads one mapping; every failure is an `InputError`
   whose message is one line naming the file.
 - Validation: `format_validation_error(source, error, model)` folds a pydantic error into one
@@ -17,6 +19,7 @@ from __future__ import annotations
 import json
 import os
 import shutil
+import tempfile
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from pathlib import Path
@@ -33,6 +36,12 @@ def partial_path(path: str | Path) -> Path:
     """The temp path a file (or folder) is written to before it is renamed to `path`."""
     path = Path(path)
     return path.with_name(f".{path.stem}.partial{path.suffix}")
+
+
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
 
 
 def _remove(path: Path) -> None:
@@ -54,8 +63,12 @@ def atomic_path(path: str | Path) -> Iterator[Path]:
     """
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = partial_path(path)
-    _remove(tmp)
+    fd, name = tempfile.mkstemp(
+        dir=path.parent, prefix=f".{path.stem}.partial-", suffix=path.suffix
+    )
+    os.close(fd)
+    tmp = Path(name)
+    os.chmod(tmp, 0o666 & ~_umask())  # mkstemp makes it 0600; a written file gets the usual mode
     try:
         yield tmp
         os.replace(tmp, path)

@@ -16,6 +16,7 @@ from torch import nn
 
 from vlm_social_nav.bc.config import BCModelConfig
 from vlm_social_nav.bc.weights import FORMAT, read_torch_payload, save_npz
+from vlm_social_nav.io import atomic_path
 
 __all__ = ["BCModelConfig", "BCNet", "load_model", "save_model"]
 
@@ -50,15 +51,14 @@ def save_model(net: BCNet, path: str | Path, meta: dict[str, Any] | None = None)
         state = {k: v.detach().numpy() for k, v in net.state_dict().items()}
         save_npz(path, net.config.model_dump(mode="json"), state, meta or {})
         return
-    tmp = path.with_name(f".{path.name}.partial")
     payload = {
         "format": FORMAT,
         "config": net.config.model_dump(mode="json"),
         "state_dict": net.state_dict(),
         "meta": meta or {},
     }
-    torch.save(payload, tmp)
-    tmp.replace(path)
+    with atomic_path(path) as tmp:
+        torch.save(payload, tmp)
 
 
 def load_model(path: str | Path) -> tuple[BCNet, dict[str, Any]]:

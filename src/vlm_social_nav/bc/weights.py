@@ -19,6 +19,8 @@ from typing import Any
 
 import numpy as np
 
+from vlm_social_nav.io import atomic_path
+
 FORMAT = "vsn-bc-1"
 
 
@@ -55,16 +57,15 @@ def save_npz(
     path: Path, config: dict[str, Any], state: dict[str, np.ndarray], meta: dict[str, Any]
 ) -> None:
     """Write the .npz form atomically."""
-    tmp = path.with_name(f".{path.name}.partial.npz")
     arrays = {k: np.asarray(v) for k, v in state.items() if k.startswith("mlp.")}
-    np.savez(
-        tmp,
-        __format__=np.array(FORMAT),
-        __config__=np.array(json.dumps(config)),
-        __meta__=np.array(json.dumps(meta)),
-        **arrays,
-    )
-    tmp.replace(path)
+    with atomic_path(path) as tmp:
+        np.savez(
+            tmp,
+            __format__=np.array(FORMAT),
+            __config__=np.array(json.dumps(config)),
+            __meta__=np.array(json.dumps(meta)),
+            **arrays,
+        )
 
 
 def _require_file(path: Path) -> None:

@@ -17,9 +17,10 @@ import contextlib
 import os
 import shutil
 import sys
-import tempfile
 from pathlib import Path
 from typing import Any
+
+from vlm_social_nav.io import atomic_path
 
 CACHE_ENV = "VSN_CACHE_DIR"  # overrides the project's cache dir
 FONT_NAMES = ("Arial.ttf", "Arial.Unicode.ttf")  # the fonts ultralytics' plotting asks for
@@ -52,10 +53,8 @@ def _install_fonts(folder: Path) -> None:
         target = folder / name
         if target.exists():
             continue
-        fd, tmp = tempfile.mkstemp(dir=folder, prefix=f".{name}.")
-        os.close(fd)
-        shutil.copyfile(source, tmp)
-        os.replace(tmp, target)
+        with atomic_path(target) as tmp:
+            shutil.copyfile(source, tmp)
 
 
 def setup_ultralytics_offline(cache_dir: str | Path | None = None) -> Path:

@@ -33,7 +33,6 @@ from __future__ import annotations
 
 import json
 import math
-import os
 from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -51,6 +50,7 @@ from vlm_social_nav.data.bags import (
     read_streams,
 )
 from vlm_social_nav.data.clouds import CloudConfig
+from vlm_social_nav.io import write_json_atomic, write_lines_atomic
 from vlm_social_nav.policies.base import Policy
 from vlm_social_nav.types import SPEEDS, Command, LaserScan, Observation, RobotState, robot_to_world
 
@@ -324,15 +324,10 @@ def _tick(
 def save_replay(ticks: Sequence[ReplayTick], summary: dict[str, Any], out_dir: str | Path) -> None:
     """DIR/ticks.jsonl (one tick per line) and DIR/summary.json, each written atomically."""
     out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    tmp = out / ".ticks.jsonl.partial"
-    with open(tmp, "w") as f:
-        for k in ticks:
-            f.write(json.dumps(asdict(k), default=_json_default) + "\n")
-    os.replace(tmp, out / "ticks.jsonl")
-    tmp = out / ".summary.json.partial"
-    tmp.write_text(json.dumps(summary, indent=1, default=_json_default))
-    os.replace(tmp, out / "summary.json")
+    write_lines_atomic(
+        out / "ticks.jsonl", [json.dumps(asdict(k), default=_json_default) for k in ticks]
+    )
+    write_json_atomic(out / "summary.json", summary, default=_json_default, newline=False)
 
 
 def _json_default(value: Any) -> Any:

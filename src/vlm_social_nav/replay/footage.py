@@ -17,7 +17,6 @@ its latency. Saved as JSON lines; an annotated video shows boxes and the advice.
 from __future__ import annotations
 
 import json
-import os
 from collections.abc import Iterable, Iterator
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -26,6 +25,7 @@ from typing import Any
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
+from vlm_social_nav.io import write_lines_atomic
 from vlm_social_nav.perception.base import Detector
 from vlm_social_nav.replay.annotate import draw_detections
 from vlm_social_nav.replay.detect import detection_dict
@@ -159,13 +159,7 @@ def _fps(video: str | Path) -> float:
 
 def save_timeline(rows: list[TimelineRow], path: str | Path) -> None:
     """One JSON object per row (JSON lines), written atomically."""
-    p = Path(path)
-    p.parent.mkdir(parents=True, exist_ok=True)
-    tmp = p.with_name(f".{p.name}.partial")
-    with open(tmp, "w") as f:
-        for row in rows:
-            f.write(json.dumps(asdict(row)) + "\n")
-    os.replace(tmp, p)
+    write_lines_atomic(path, [json.dumps(asdict(row)) for row in rows])
 
 
 def load_timeline(path: str | Path) -> list[TimelineRow]:

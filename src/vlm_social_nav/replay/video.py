@@ -6,12 +6,13 @@ temporary file that is renamed at the end, so no half-written video is left behi
 
 from __future__ import annotations
 
-import os
 from collections.abc import Iterator
 from pathlib import Path
 from types import TracebackType
 
 import numpy as np
+
+from vlm_social_nav.io import atomic_path
 
 IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg", ".bmp", ".webp", ".tif", ".tiff")
 VIDEO_SUFFIXES = (".mp4", ".avi", ".mov", ".mkv", ".webm", ".gif")
@@ -104,8 +105,8 @@ class VideoWriter:
         _check_suffix(self.path, (".mp4", ".gif"), "annotated video")
         if fps <= 0:
             raise ValueError(f"fps must be > 0, got {fps}")
-        self.path.parent.mkdir(parents=True, exist_ok=True)
-        self._tmp = self.path.with_name(f".{self.path.stem}.partial{self.path.suffix}")
+        self._atomic = atomic_path(self.path)
+        self._tmp = self._atomic.__enter__()
         if self.path.suffix.lower() == ".gif":
             self._writer = imageio.get_writer(self._tmp, duration=1000.0 / fps, loop=0)
         else:
@@ -119,7 +120,7 @@ class VideoWriter:
     def close(self, keep: bool = True) -> None:
         self._writer.close()
         if keep and self.frames:
-            os.replace(self._tmp, self.path)
+            self._atomic.__exit__(None, None, None)
         else:
             self._tmp.unlink(missing_ok=True)
 
@@ -138,7 +139,5 @@ def write_image(path: str | Path, image: np.ndarray) -> None:
 
     p = Path(path)
     _check_suffix(p, IMAGE_SUFFIXES, "image")
-    p.parent.mkdir(parents=True, exist_ok=True)
-    tmp = p.with_name(f".{p.stem}.partial{p.suffix}")
-    iio.imwrite(tmp, as_rgb(image))
-    os.replace(tmp, p)
+    with atomic_path(p) as tmp:
+        iio.imwrite(tmp, as_rgb(image))

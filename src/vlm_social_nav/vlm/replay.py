@@ -42,6 +42,7 @@ from typing import Any
 
 import numpy as np
 
+from vlm_social_nav.io import atomic_path
 from vlm_social_nav.vlm.base import (
     VLMConnectionError,
     VLMError,
@@ -87,9 +88,8 @@ def _write_png(path: Path, image: np.ndarray) -> None:
 
     if path.exists():
         return
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    iio.imwrite(tmp, np.asarray(image, dtype=np.uint8), extension=".png")
-    os.replace(tmp, path)
+    with atomic_path(path) as tmp:
+        iio.imwrite(tmp, np.asarray(image, dtype=np.uint8), extension=".png")
 
 
 class QueryLog:
