@@ -115,3 +115,12 @@ def test_a_scenario_file_is_reported_under_its_name(tmp_path):
     copy = tmp_path / "my_copy.yaml"
     copy.write_text((SCENARIO_DIR / "frontal_approach.yaml").read_text())
     assert scenario_name(str(copy)) == "frontal_approach"
+
+
+def test_policy_options_follow_each_policys_options_model():
+    from vlm_social_nav.eval.bench import policy_options
+
+    assert policy_options("vlm_social_nav", "oracle", "w.npz") == {"vlm": "oracle"}
+    assert policy_options("dwa", "oracle", "w.npz") == {}  # no vlm, no bc_weights field
+    assert policy_options("bc", "oracle", "w.npz") == {"bc_weights": "w.npz"}
+    assert policy_options("bc", "oracle", None) == {}  # the packaged default model

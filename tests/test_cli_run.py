@@ -203,3 +203,17 @@ def test_world_and_planner_periods_must_agree(tmp_path):
     )
     assert result.exit_code == 2 and "dt" in result.output
     assert not (tmp_path / "x").exists()
+
+
+@pytest.mark.parametrize(
+    ("policy", "flag", "value"), [("dwa", "--vlm", "oracle"), ("bc", "--rules", "left-hand")]
+)
+def test_a_flag_the_policy_has_no_option_for_is_refused(tmp_path, policy, flag, value):
+    """--vlm sets the `vlm` option, --rules the `prompt`: only vlm_social_nav has them."""
+    args = ["run", "--scenario", "frontal_approach", "--policy", policy, flag, value]
+    result = runner.invoke(app, [*args, "--out", str(tmp_path / "x")])
+    assert result.exit_code == 2
+    assert result.output.strip().splitlines()[-1].endswith(
+        f"{flag} applies to --policy vlm_social_nav only, not {policy!r}"
+    )
+    assert not (tmp_path / "x").exists()

@@ -9,7 +9,17 @@ import numpy as np
 import pytest
 
 from vlm_social_nav.perception.base import register_detector
-from vlm_social_nav.policies.base import make_policy, policy_names
+from vlm_social_nav.planner import DWAConfig
+from vlm_social_nav.policies.base import (
+    Policy,
+    make_policy,
+    policy_names,
+    policy_options_model,
+    register_policy,
+)
+from vlm_social_nav.policies.bc import BCPolicyOptions
+from vlm_social_nav.policies.dwa import DWAPolicy, DWAPolicyOptions
+from vlm_social_nav.policies.vlm_social_nav import VLMSocialNavOptions
 from vlm_social_nav.types import (
     Detection,
     Observation,
@@ -17,6 +27,7 @@ from vlm_social_nav.types import (
     RobotState,
     SceneDescription,
 )
+from vlm_social_nav.vlm.base import VLMReply, VLMRequest, register_backend
 
 BOX = (140.0, 40.0, 180.0, 220.0)  # a tall box: a near person, above the advisor's gate
 
@@ -32,6 +43,21 @@ class FixedDetector:
 
 
 register_detector("test_fixed")(lambda **options: FixedDetector())
+
+
+class OptionsVLM:
+    """A VLM that keeps the options it was built with; it declares no options model."""
+
+    name = "test_options"
+
+    def __init__(self, **options: object) -> None:
+        self.options = options
+
+    def query(self, request: VLMRequest) -> VLMReply:
+        return VLMReply(text="Move straight with constant", latency_s=0.0)
+
+
+register_backend("test_options")(lambda arg="", **options: OptionsVLM(**options))
 
 
 def observation(t: float, scene: SceneDescription | None, v: float = 0.4) -> Observation:
@@ -146,14 +172,15 @@ def test_configs_as_dicts_and_obstacles_are_used(cues):
 @pytest.mark.parametrize(
     ("name", "options", "match"),
     [
-        ("dwa", {"vlm": "oracle"}, "unknown option"),
+        ("dwa", {"vlm": "oracle"}, "field 'vlm': Extra inputs are not permitted"),
         ("dwa", {"planner": 3}, "planner"),
         ("dwa", {"planner": {"v_samples": -1}}, "planner"),
         ("vlm_social_nav", {"mode": "async"}, "mode"),
         ("vlm_social_nav", {"vlm": "nonsense:x", "detector": "test_fixed"}, "scheme"),
         ("vlm_social_nav", {"detector": "nope"}, "detector"),
         ("vlm_social_nav", {"advisor": {"bogus": 1}}, "advisor"),
-        ("vlm_social_nav", {"colour": "red"}, "unknown option"),
+        ("vlm_social_nav", {"colour": "red"}, "field 'colour': Extra inputs"),
+        ("teleport", {}, "unknown policy 'teleport'"),
     ],
 )
 def test_bad_options_are_clear_errors(name, options, match):
@@ -177,3 +204,85 @@ def test_thread_mode_never_waits_and_the_advice_arrives(cues):
     assert advice is not None and advice["behavior"]["speed"] == "stop"
     assert social.stats()["mode"] == "thread"
     social.close()
+
+
+def test_every_option_is_a_described_field_of_the_options_model():
+    assert policy_options_model("dwa") is DWAPolicyOptions
+    assert policy_options_model("bc") is BCPolicyOptions
+    assert policy_options_model("vlm_social_nav") is VLMSocialNavOptions
+    assert list(VLMSocialNavOptions.model_fields) == [
+        "vlm", "vlm_options", "detector", "detector_options", "advisor", "prompt", "planner",
+        "mode",
+    ]  # fmt: skip
+    for name in policy_names():
+        model = policy_options_model(name)
+        assert model.model_config["extra"] == "forbid", name
+        for field, info in model.model_fields.items():
+            assert info.description and "default" in info.description, (name, field)
+    with pytest.raises(ValueError, match=r"unknown policy 'x': allowed are \['bc', 'dwa'"):
+        policy_options_model("x")
+
+
+def test_an_unknown_option_is_one_line_naming_policy_field_and_allowed_fields():
+    with pytest.raises(ValueError) as error:
+        make_policy("dwa", vlm="oracle")
+    assert str(error.value) == (
+        "policy 'dwa': field 'vlm': Extra inputs are not permitted; allowed keys: planner"
+    )
+    with pytest.raises(ValueError) as error:
+        make_policy("dwa", planner={"v_samples": 11, "alpah": 2.0})
+    assert "\n" not in str(error.value)
+    assert str(error.value).startswith(
+        "policy 'dwa': field 'planner.alpah': Extra inputs are not permitted; allowed keys: "
+    )
+
+
+def test_options_are_validated_into_the_configs():
+    planner = DWAConfig(v_samples=5)
+    policy = make_policy("dwa", planner=planner)
+    assert policy.planner_config is planner  # a config object is used as given
+    social = make_policy(
+        "vlm_social_nav", detector="test_fixed", advisor={"min_interval_s": 2.5},
+        prompt={"rules": "left-hand"},
+    )  # fmt: skip
+    assert social.advisor_config.min_interval_s == 2.5
+    assert social.advisor_config.prompt.rules == "left-hand"  # prompt replaces advisor.prompt
+    assert social.mode == "simulated" and social.vlm_spec == "oracle"  # the defaults
+    social.close()
+
+
+def test_a_policy_name_registered_twice_is_an_error():
+    with pytest.raises(ValueError, match="policy 'dwa' is registered twice"):
+        register_policy("dwa", options=DWAPolicyOptions)(FixedDetector)  # type: ignore[arg-type]
+    register_policy("dwa", options=DWAPolicyOptions)(DWAPolicy)  # the same class: a reload
+    assert policy_options_model("dwa") is DWAPolicyOptions
+
+
+def test_every_policy_implements_the_protocol():
+    dwa, social = make_policy("dwa"), make_policy("vlm_social_nav", detector="test_fixed")
+    for policy in (dwa, social):
+        assert isinstance(policy, Policy)
+        assert isinstance(policy.planner_config, DWAConfig)
+    assert dwa.stats() == {}
+    assert social.stats()["vlm"] == "oracle" and social.stats()["queries"] == 0
+    social.close()
+
+
+def test_the_oracle_follows_the_rule_set_because_its_options_have_rules():
+    # the oracle's options model has `rules`: it gets the advisor's rule set ...
+    left = make_policy("vlm_social_nav", detector="test_fixed", prompt={"rules": "left-hand"})
+    assert left.backend.config.rules == "left-hand"
+    left.close()
+    # ... unless the VLM options say otherwise
+    right = make_policy(
+        "vlm_social_nav", detector="test_fixed", prompt={"rules": "left-hand"},
+        vlm_options={"rules": "right-hand"},
+    )  # fmt: skip
+    assert right.backend.config.rules == "right-hand"
+    right.close()
+    # a backend without a `rules` option reads the rules in the prompt and is not given them
+    other = make_policy(
+        "vlm_social_nav", vlm="test_options", detector="test_fixed", prompt={"rules": "left-hand"}
+    )
+    assert other.backend.options == {}
+    other.close()

@@ -132,3 +132,27 @@ def test_policy_options_per_policy() -> None:
     assert dwa.policy_options() == {"planner": dwa.planner}
     bc = params.config_from_flat({"policy": "bc", "extra_policy_options": {"bc_weights": "w"}})
     assert bc.policy_options() == {"bc_weights": "w"}
+
+
+def test_each_policy_gets_the_node_parameters_its_options_model_has() -> None:
+    planner = DWAConfig(v_samples=7)
+    dwa = params.RosNodeConfig(policy="dwa", planner=planner).policy_options()
+    assert dwa == {"planner": planner}  # DWAPolicyOptions has `planner` only
+    bc = params.RosNodeConfig(policy="bc", extra_policy_options={"bc_weights": "/m/bc.npz"})
+    assert bc.policy_options() == {"bc_weights": "/m/bc.npz"}  # no node parameter applies
+    social = params.RosNodeConfig(
+        vlm="oracle", extra_policy_options={"prompt": {"rules": "left-hand"}}
+    ).policy_options()
+    assert sorted(social) == [
+        "advisor", "detector", "detector_options", "mode", "planner", "prompt", "vlm",
+        "vlm_options",
+    ]  # fmt: skip
+    assert social["mode"] == "thread" and social["prompt"] == {"rules": "left-hand"}
+
+
+def test_an_extra_option_that_is_a_node_parameter_is_an_error() -> None:
+    config = params.RosNodeConfig(policy="dwa", extra_policy_options={"planner": {"dt": 0.2}})
+    with pytest.raises(ValueError, match=r"extra_policy_options \['planner'\]: the node sets"):
+        config.policy_options()
+    with pytest.raises(ValueError, match="unknown policy 'teleport'"):
+        params.RosNodeConfig(policy="teleport").policy_options()

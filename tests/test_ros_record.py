@@ -80,6 +80,7 @@ class Exploding:
 
     def __init__(self) -> None:
         self.inner = make_policy("dwa")
+        self.planner_config = self.inner.planner_config
         self.ticks = 0
 
     def reset(self, seed: int | None = None) -> None:
@@ -93,6 +94,9 @@ class Exploding:
 
     def step_info(self) -> dict:
         return self.inner.step_info()
+
+    def stats(self) -> dict:
+        return {"ticks": self.ticks}
 
     def close(self) -> None:
         self.inner.close()

@@ -10,8 +10,6 @@ import typer
 
 from vlm_social_nav.cli.app import app, fail, one_line
 
-POLICIES_WITH_VLM = ("vlm_social_nav",)
-
 
 def yaml_mapping(path: Path, option: str) -> dict:
     """A YAML file holding one mapping; a clear one-line error (and exit 2) otherwise."""
@@ -89,7 +87,7 @@ def run_command(
     (scenario, policy, vlm, seed).
     """
     from vlm_social_nav.eval.runner import EpisodeRunner
-    from vlm_social_nav.policies.base import make_policy, policy_names
+    from vlm_social_nav.policies.base import make_policy, policy_names, policy_options_model
     from vlm_social_nav.sim.scenario import load_scenario
 
     try:
@@ -98,10 +96,11 @@ def run_command(
         fail(exc)
     if policy not in policy_names():
         fail(f"--policy {policy!r} is unknown: allowed are {policy_names()}")
-    allowed = " or ".join(POLICIES_WITH_VLM)
-    for name, value in (("--vlm", vlm), ("--rules", rules)):
-        if value is not None and policy not in POLICIES_WITH_VLM:
-            fail(f"{name} applies to --policy {allowed} only, not {policy!r}")
+    for flag, field, value in (("--vlm", "vlm", vlm), ("--rules", "prompt", rules)):
+        # a flag sets a policy option: accepted where the policy's options model has it
+        if value is not None and field not in policy_options_model(policy).model_fields:
+            having = [n for n in policy_names() if field in policy_options_model(n).model_fields]
+            fail(f"{flag} applies to --policy {' or '.join(having)} only, not {policy!r}")
     world = None
     if world_config is not None:
         from vlm_social_nav.sim.world import WorldConfig

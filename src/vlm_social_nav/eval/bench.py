@@ -66,12 +66,17 @@ def scenario_name(scenario: str) -> str:
 
 
 def policy_options(policy: str, vlm: str, bc_weights: str | None) -> dict[str, Any]:
-    """The make_policy options a bench policy gets."""
-    if policy == "vlm_social_nav":
-        return {"vlm": vlm}
-    if policy == "bc" and bc_weights is not None:
-        return {"bc_weights": bc_weights}
-    return {}
+    """The make_policy options a bench policy gets: `vlm` and `bc_weights` where its options
+    model has that field (`bc_weights` only when given, else the policy's default)."""
+    from vlm_social_nav.policies.base import policy_options_model
+
+    fields = policy_options_model(policy).model_fields
+    options: dict[str, Any] = {}
+    if "vlm" in fields:
+        options["vlm"] = vlm
+    if "bc_weights" in fields and bc_weights is not None:
+        options["bc_weights"] = bc_weights
+    return options
 
 
 # -- the worker side --------------------------------------------------------------------------

@@ -92,7 +92,7 @@ class EpisodeRunner:
         self.owns_policy = isinstance(policy, str)
         self.policy: Policy = make_policy(policy) if isinstance(policy, str) else policy
         self.world_config = world_config or WorldConfig()
-        planner = getattr(self.policy, "planner_config", None)
+        planner = self.policy.planner_config
         if planner is not None and abs(planner.dt - self.world_config.dt) > 1e-9:
             raise ValueError(
                 f"the policy's planner dt={planner.dt} s differs from the world's "
@@ -165,7 +165,7 @@ class EpisodeRunner:
             "act_ms_p95": float(np.percentile(acts, 95)),
             "act_ms_max": float(acts.max()),
         }
-        stats = getattr(self.policy, "stats", None)
+        stats = self.policy.stats()
         return EpisodeRecord(
             scenario=self.scenario.name,
             seed=seed,
@@ -182,7 +182,7 @@ class EpisodeRunner:
             doors=[dict(d) for d in world.door_zones],
             events=[dict(e) for e in world.events],
             steps=steps,
-            info={"policy": stats() if callable(stats) else {}},
+            info={"policy": stats},
         )
 
 

@@ -15,6 +15,8 @@ from __future__ import annotations
 
 from typing import Literal, Protocol, runtime_checkable
 
+import numpy as np
+
 from vlm_social_nav.perception.base import register_detector
 from vlm_social_nav.types import DETECTION_KINDS, Detection, Observation
 
@@ -66,6 +68,13 @@ class GroundTruthDetector:
         )
         found = truth.from_segmentation() if use_segmentation else truth.from_projection()
         return [d for d in found if d.kind in self.kinds]
+
+    def detect_image(self, image: np.ndarray) -> list[Detection]:
+        """Not possible: the boxes come from the simulator, which a plain image does not carry."""
+        raise ValueError(
+            "the ground_truth detector needs the simulator's ground truth (Observation.truth), "
+            "not a plain image: on footage use a detector that reads pixels, e.g. 'yolo'"
+        )
 
 
 @register_detector("ground_truth")

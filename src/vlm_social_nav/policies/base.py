@@ -1,22 +1,40 @@
 """What drives the robot: a policy maps an Observation to a Command, one control tick at a time.
 
-Policies register by name (`@register_policy("dwa")`); `make_policy(name, **options)` builds
-one. Adding a policy is adding one module to this package.
+A policy is one module in this package: a class implementing `Policy` and a pydantic options
+model (extra="forbid", every field described), registered together:
+
+    class DWAPolicyOptions(BaseModel): ...
+
+    @register_policy("dwa", options=DWAPolicyOptions)
+    class DWAPolicy:
+        def __init__(self, options: DWAPolicyOptions) -> None: ...
+
+`make_policy(name, **options)` validates the options through the model (a one-line error
+naming the policy, the field and the allowed fields) and builds the policy from the validated
+model. Callers that need to know what a policy accepts (the CLI's `--vlm`, the bench, the ROS
+parameters) ask `policy_options_model(name)`, never the policy's name. The registry imports
+this package's modules on the first look-up; a name registered twice is an error.
 """
 
 from __future__ import annotations
 
-import importlib
-import pkgutil
 from collections.abc import Callable
 from typing import Any, Protocol, runtime_checkable
 
+from pydantic import BaseModel, ValidationError
+
+from vlm_social_nav.io import format_validation_error
+from vlm_social_nav.planner.config import DWAConfig
+from vlm_social_nav.registry import Registry
 from vlm_social_nav.types import Command, Observation
 
 
 @runtime_checkable
 class Policy(Protocol):
     name: str
+    # The planner's config when the policy plans with DWA (the runner checks its dt against the
+    # world's), None for a policy without a planner (bc).
+    planner_config: DWAConfig | None
 
     def reset(self, seed: int | None = None) -> None:
         """Start a new episode (clear advice, histories); `seed` for any randomness."""
@@ -27,37 +45,54 @@ class Policy(Protocol):
     def step_info(self) -> dict[str, Any]:
         """JSON-able record of the last tick (detections, advice, queries) for episode logs."""
 
+    def stats(self) -> dict[str, Any]:
+        """JSON-able statistics of the episode so far (the episode record's `info.policy`)."""
+
     def close(self) -> None:
         """Release threads, models, files."""
 
 
-PolicyFactory = Callable[..., Policy]
-_REGISTRY: dict[str, PolicyFactory] = {}
+PolicyFactory = Callable[[Any], Policy]  # called with the validated options model
+POLICIES: Registry[PolicyFactory] = Registry("policy", package="vlm_social_nav.policies")
+POLICY_OPTIONS: Registry[type[BaseModel]] = Registry("policy options model")
 
 
-def register_policy(name: str) -> Callable[[PolicyFactory], PolicyFactory]:
+def register_policy(
+    name: str, options: type[BaseModel]
+) -> Callable[[PolicyFactory], PolicyFactory]:
+    """Register `factory(options_model_instance) -> Policy` under `name`, with its options model.
+
+    A taken name is an error.
+    """
+
     def decorate(factory: PolicyFactory) -> PolicyFactory:
-        _REGISTRY[name] = factory
+        POLICIES.add(name, factory)
+        POLICY_OPTIONS.add(name, options)
         return factory
 
     return decorate
 
 
-def _import_policy_modules() -> None:
-    import vlm_social_nav.policies as package
-
-    for info in pkgutil.iter_modules(package.__path__):
-        importlib.import_module(f"{package.__name__}.{info.name}")
-
-
 def policy_names() -> list[str]:
-    _import_policy_modules()
-    return sorted(_REGISTRY)
+    return POLICIES.names()
+
+
+def policy_options_model(name: str) -> type[BaseModel]:
+    """The options model of the policy registered as `name`; ValueError names the allowed ones."""
+    POLICIES.get(name)  # imports the plug-ins; the error lists the registered policies
+    return POLICY_OPTIONS.get(name)
 
 
 def make_policy(name: str, **options: Any) -> Policy:
-    """Build the policy registered as `name`; ValueError names the allowed ones."""
-    _import_policy_modules()
-    if name not in _REGISTRY:
-        raise ValueError(f"unknown policy {name!r}: allowed are {sorted(_REGISTRY)}")
-    return _REGISTRY[name](**options)
+    """Build the policy registered as `name` from `options` (validated by its options model).
+
+    ValueError, one line, for an unknown policy or a bad option.
+    """
+    factory = POLICIES.get(name)
+    model = POLICY_OPTIONS.get(name)
+    try:
+        validated = model.model_validate(options)
+    except ValidationError as exc:
+        lines = format_validation_error(f"policy {name!r}", exc, model).splitlines()
+        raise ValueError("; ".join(lines)) from None
+    return factory(validated)

@@ -12,23 +12,43 @@ Inference runs with numpy (bc/weights.py), so the policy needs no torch.
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
+
+from pydantic import BaseModel, ConfigDict, Field
 
 from vlm_social_nav.policies.base import register_policy
 from vlm_social_nav.types import Command, Observation
 
+if TYPE_CHECKING:
+    from vlm_social_nav.planner import DWAConfig
+
 DEFAULT_WEIGHTS = Path(__file__).resolve().parent.parent / "bc" / "default_bc.npz"
 
 
+class BCPolicyOptions(BaseModel):
+    """Options of the `bc` policy (`make_policy("bc", bc_weights="bc.npz")`)."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    bc_weights: Path | None = Field(
+        None,
+        description="weights file (.pt or .npz) from `vsn bc train`; default None: the model "
+        "shipped in the package (vlm_social_nav/bc/default_bc.npz)",
+    )
+
+
+@register_policy("bc", options=BCPolicyOptions)
 class BCPolicy:
     """Observation -> features -> MLP -> Command."""
 
     name = "bc"
+    planner_config: DWAConfig | None = None  # no DWA planner: no planner dt to check
 
-    def __init__(self, bc_weights: str | Path | None = None) -> None:
+    def __init__(self, options: BCPolicyOptions | None = None) -> None:
         from vlm_social_nav.bc.weights import load_weights
 
-        self.weights = Path(bc_weights) if bc_weights is not None else DEFAULT_WEIGHTS
+        options = options if options is not None else BCPolicyOptions()
+        self.weights = options.bc_weights if options.bc_weights is not None else DEFAULT_WEIGHTS
         self.net, self.meta = load_weights(self.weights)
         self.features = self.net.config.features
         self._last: dict[str, Any] = {}
@@ -51,12 +71,3 @@ class BCPolicy:
 
     def close(self) -> None:
         pass
-
-
-@register_policy("bc")
-def make_bc_policy(**options: Any) -> BCPolicy:
-    """Options: `bc_weights` (path of a weights file from `vsn bc train`)."""
-    unknown = sorted(set(options) - {"bc_weights"})
-    if unknown:
-        raise ValueError(f"unknown option(s) {unknown} for policy 'bc': allowed are ['bc_weights']")
-    return BCPolicy(**options)

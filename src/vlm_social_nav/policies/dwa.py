@@ -8,38 +8,34 @@ from __future__ import annotations
 
 from typing import Any
 
+from pydantic import BaseModel, ConfigDict, Field
+
 from vlm_social_nav.planner import DWAConfig, DWAPlanner, Plan
 from vlm_social_nav.policies.base import register_policy
 from vlm_social_nav.types import Command, Observation
 
 
-def as_config(value: Any, model: type, option: str) -> Any:
-    """Accept a config object, a dict of its fields (from YAML or the CLI), or None (defaults).
+class DWAPolicyOptions(BaseModel):
+    """Options of the `dwa` policy (`make_policy("dwa", planner={...})`)."""
 
-    A wrong type or field gives a ValueError naming the policy option.
-    """
-    if value is None:
-        return model()
-    if isinstance(value, model):
-        return value
-    if isinstance(value, dict):
-        try:
-            return model(**value)
-        except (TypeError, ValueError) as exc:
-            raise ValueError(f"policy option {option!r}: {exc}") from exc
-    raise ValueError(
-        f"policy option {option!r} must be a {model.__name__} or a dict of its fields, "
-        f"got {type(value).__name__}"
+    model_config = ConfigDict(extra="forbid")
+
+    planner: DWAConfig = Field(
+        default_factory=DWAConfig,
+        description="the DWA planner: a DWAConfig or a mapping of its fields (each with its "
+        "unit, docs/planner.md); default DWAConfig(), the paper's settings",
     )
 
 
+@register_policy("dwa", options=DWAPolicyOptions)
 class DWAPolicy:
     """Observation -> DWAPlanner.plan(state, goal, obstacles) -> Command."""
 
     name = "dwa"
 
-    def __init__(self, planner: DWAConfig | dict[str, Any] | None = None) -> None:
-        self.planner_config: DWAConfig = as_config(planner, DWAConfig, "planner")
+    def __init__(self, options: DWAPolicyOptions | None = None) -> None:
+        options = options if options is not None else DWAPolicyOptions()
+        self.planner_config: DWAConfig = options.planner
         self.planner = DWAPlanner(self.planner_config)
         self.last_plan: Plan | None = None
 
@@ -59,12 +55,3 @@ class DWAPolicy:
 
     def close(self) -> None:
         pass
-
-
-@register_policy("dwa")
-def make_dwa_policy(**options: Any) -> DWAPolicy:
-    """Options: `planner` (a DWAConfig or a dict of its fields)."""
-    unknown = sorted(set(options) - {"planner"})
-    if unknown:
-        raise ValueError(f"unknown option(s) {unknown} for policy 'dwa': allowed are ['planner']")
-    return DWAPolicy(**options)

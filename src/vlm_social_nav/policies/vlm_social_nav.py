@@ -19,27 +19,70 @@ mode "thread" (the query runs on a worker thread and the control tick never wait
 from __future__ import annotations
 
 from dataclasses import asdict
-from typing import Any, Literal
+from typing import Any, Literal, get_args
+
+from pydantic import BaseModel, ConfigDict, Field
 
 from vlm_social_nav.perception.base import make_detector
 from vlm_social_nav.planner import DWAConfig, DWAPlanner, Plan
 from vlm_social_nav.policies.base import register_policy
-from vlm_social_nav.policies.dwa import as_config
 from vlm_social_nav.social.advisor import AdvisorConfig, SocialAdvisor
 from vlm_social_nav.social.prompt import PromptConfig
 from vlm_social_nav.types import Advice, Command, Detection, Observation
-from vlm_social_nav.vlm.base import make_backend
+from vlm_social_nav.vlm.base import backend_options_model, make_backend
 
-OPTIONS = (
-    "vlm",
-    "vlm_options",
-    "detector",
-    "detector_options",
-    "advisor",
-    "prompt",
-    "planner",
-    "mode",
-)
+
+class VLMSocialNavOptions(BaseModel):
+    """Options of the `vlm_social_nav` policy (`make_policy("vlm_social_nav", vlm=..., ...)`).
+
+    Names and configs; the physical settings, each with its unit, are the fields of
+    AdvisorConfig (docs/social.md) and DWAConfig (docs/planner.md).
+    """
+
+    model_config = ConfigDict(extra="forbid")
+
+    vlm: str = Field(
+        "oracle",
+        description="VLM backend spec SCHEME[:ARG] (make_backend): default 'oracle' (the "
+        "simulator's ground truth written as an answer), or openai:MODEL, hf:PATH, "
+        "replay:FILE.jsonl, faulty:SPEC?...",
+    )
+    vlm_options: dict[str, Any] = Field(
+        default_factory=dict,
+        description="keyword options of the backend (e.g. OracleConfig or OpenAIConfig "
+        "fields); default {}",
+    )
+    detector: str = Field(
+        "ground_truth",
+        description="detector name (make_detector): default 'ground_truth' (simulation), or "
+        "'yolo' (camera frames)",
+    )
+    detector_options: dict[str, Any] = Field(
+        default_factory=dict,
+        description="keyword options of the detector, e.g. {weights: yolov8m.pt}; default {}",
+    )
+    advisor: AdvisorConfig = Field(
+        default_factory=AdvisorConfig,
+        description="gating, timing and scoring of the VLM queries: an AdvisorConfig or a "
+        "mapping of its fields; default AdvisorConfig()",
+    )
+    prompt: PromptConfig | None = Field(
+        None,
+        description="shorthand for advisor.prompt (replaces the advisor's prompt config): a "
+        "PromptConfig or a mapping of its fields, e.g. {rules: left-hand}; default None "
+        "(the advisor's)",
+    )
+    planner: DWAConfig = Field(
+        default_factory=DWAConfig,
+        description="the DWA planner with the social critic: a DWAConfig or a mapping of its "
+        "fields; default DWAConfig()",
+    )
+    mode: Literal["simulated", "thread"] = Field(
+        "simulated",
+        description="how the advisor runs the VLM: 'simulated' (default: the answer arrives "
+        "latency_s of simulated time later, deterministic) or 'thread' (a worker thread, on "
+        "a robot)",
+    )
 
 
 def detection_to_dict(detection: Detection) -> dict[str, Any]:
@@ -57,45 +100,42 @@ def advice_to_dict(advice: Advice | None) -> dict[str, Any] | None:
     return None if advice is None else asdict(advice)
 
 
+@register_policy("vlm_social_nav", options=VLMSocialNavOptions)
 class VLMSocialNavPolicy:
     """Detector -> SocialAdvisor -> DWAPlanner(advice); see the module docstring."""
 
     name = "vlm_social_nav"
 
-    def __init__(
-        self,
-        vlm: str = "oracle",
-        vlm_options: dict[str, Any] | None = None,
-        detector: str = "ground_truth",
-        detector_options: dict[str, Any] | None = None,
-        advisor: AdvisorConfig | dict[str, Any] | None = None,
-        prompt: PromptConfig | dict[str, Any] | None = None,
-        planner: DWAConfig | dict[str, Any] | None = None,
-        mode: Literal["simulated", "thread"] = "simulated",
-    ) -> None:
-        if mode not in ("simulated", "thread"):
-            raise ValueError(f"policy option 'mode'={mode!r}: allowed are 'simulated', 'thread'")
-        self.vlm_spec = vlm
-        self.mode = mode
-        self.planner_config: DWAConfig = as_config(planner, DWAConfig, "planner")
-        self.advisor_config: AdvisorConfig = as_config(advisor, AdvisorConfig, "advisor")
-        if prompt is not None:  # shorthand for advisor={"prompt": ...}
-            prompt_config = as_config(prompt, PromptConfig, "prompt")
-            self.advisor_config = self.advisor_config.model_copy(update={"prompt": prompt_config})
+    def __init__(self, options: VLMSocialNavOptions | None = None) -> None:
+        options = options if options is not None else VLMSocialNavOptions()
+        self.vlm_spec = options.vlm
+        self.mode = options.mode
+        self.planner_config: DWAConfig = options.planner
+        self.advisor_config: AdvisorConfig = options.advisor
+        if options.prompt is not None:  # shorthand for advisor={"prompt": ...}
+            self.advisor_config = self.advisor_config.model_copy(update={"prompt": options.prompt})
         self.planner = DWAPlanner(self.planner_config)
-        self.detector = make_detector(detector, **(detector_options or {}))
-        self.backend = make_backend(vlm, **self._backend_options(vlm, vlm_options or {}))
+        self.detector = make_detector(options.detector, **options.detector_options)
+        self.backend = make_backend(
+            options.vlm, **self._backend_options(options.vlm, options.vlm_options)
+        )
         self.advisor = SocialAdvisor(
-            self.backend, self.advisor_config, limits=self.planner_config.limits, mode=mode
+            self.backend, self.advisor_config, limits=self.planner_config.limits, mode=self.mode
         )
         self.last_plan: Plan | None = None
         self._info: dict[str, Any] = {"detections": [], "advice": None, "queries": []}
 
     def _backend_options(self, vlm: str, options: dict[str, Any]) -> dict[str, Any]:
-        """The oracle follows the advisor's rule set (keep right, or keep left)."""
+        """A backend with a rule set of its own follows the advisor's (keep right or left).
+
+        Such a backend (the oracle) has a `rules` option listing the rule sets it knows; a
+        VLM has none and reads the rules in the prompt. An explicit `rules` option wins.
+        """
         options = dict(options)
+        model = backend_options_model(vlm)
+        field = model.model_fields.get("rules") if model is not None else None
         rules = self.advisor_config.prompt.rules
-        if vlm == "oracle" and rules in ("right-hand", "left-hand"):
+        if field is not None and rules in get_args(field.annotation):
             options.setdefault("rules", rules)
         return options
 
@@ -124,16 +164,3 @@ class VLMSocialNavPolicy:
 
     def close(self) -> None:
         self.advisor.close()
-
-
-@register_policy("vlm_social_nav")
-def make_vlm_social_nav_policy(**options: Any) -> VLMSocialNavPolicy:
-    """Options: vlm (spec), vlm_options, detector (name), detector_options, advisor (an
-    AdvisorConfig or dict), prompt (a PromptConfig or dict, replaces the advisor's), planner (a
-    DWAConfig or dict), mode ('simulated' or 'thread')."""
-    unknown = sorted(set(options) - set(OPTIONS))
-    if unknown:
-        raise ValueError(
-            f"unknown option(s) {unknown} for policy 'vlm_social_nav': allowed are {list(OPTIONS)}"
-        )
-    return VLMSocialNavPolicy(**options)

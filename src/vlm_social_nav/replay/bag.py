@@ -300,8 +300,7 @@ def replay_bag(
         if not math.isnan(t_next) and not done():
             run_tick()  # the last messages of the bag
     summary = agreement(ticks, c)
-    stats = getattr(policy, "stats", None)
-    summary["policy"] = stats() if callable(stats) else {}
+    summary["policy"] = policy.stats()
     return ticks, summary
 
 

@@ -28,13 +28,6 @@ def detection_dict(det: Detection) -> dict[str, Any]:
     return d
 
 
-def _detect(detector: Detector, image: Any) -> list[Detection]:
-    detect_image = getattr(detector, "detect_image", None)
-    if detect_image is None:
-        raise ValueError(f"detector {detector.name!r} cannot run on plain images")
-    return detect_image(image)
-
-
 def detect_file(
     path: str | Path, detector: Detector, out: str | Path | None = None, every_s: float = 0.0
 ) -> dict[str, Any]:
@@ -46,7 +39,7 @@ def detect_file(
     p = Path(path)
     if is_image(p):
         image = read_image(p)
-        found = _detect(detector, image)
+        found = detector.detect_image(image)
         if out is not None:
             write_image(out, draw_detections(image, found))
         frames = [{"frame": 0, "t": 0.0, "detections": [detection_dict(d) for d in found]}]
@@ -63,7 +56,7 @@ def detect_file(
     ok = False
     try:
         for index, t, frame in read_frames(p, every_s):
-            found = _detect(detector, frame)
+            found = detector.detect_image(frame)
             size = frame.shape[1], frame.shape[0]
             frames.append(
                 {"frame": index, "t": round(t, 4), "detections": [detection_dict(d) for d in found]}

@@ -23,6 +23,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
 from vlm_social_nav.data.clouds import CloudConfig
 from vlm_social_nav.planner import DWAConfig
+from vlm_social_nav.policies.base import policy_options_model
 from vlm_social_nav.social.advisor import AdvisorConfig
 
 
@@ -77,7 +78,8 @@ class RosNodeConfig(BaseModel):
     policy: str = Field("vlm_social_nav", description="policy name (make_policy)")
     extra_policy_options: dict[str, Any] = Field(
         default_factory=dict,
-        description="options of any other policy, e.g. {bc_weights: /path/bc.npz} for `bc`",
+        description="policy options that are no node parameter, e.g. {bc_weights: /path/bc.npz} "
+        "for `bc`",
     )
     vlm: str = Field("openai:gpt-4o", description="VLM backend spec (make_backend)")
     vlm_options: dict[str, Any] = Field(default_factory=dict, description="backend options")
@@ -89,12 +91,15 @@ class RosNodeConfig(BaseModel):
     advisor: AdvisorConfig = Field(default_factory=AdvisorConfig)
 
     def policy_options(self) -> dict[str, Any]:
-        """Keyword options of `make_policy(self.policy, ...)`; the VLM always off-thread."""
-        if self.policy == "dwa":
-            return {"planner": self.planner}
-        if self.policy != "vlm_social_nav":
-            return dict(self.extra_policy_options)
-        return {
+        """Keyword options of `make_policy(self.policy, ...)`.
+
+        Each node parameter goes to the policy whose options model has a field of that name
+        (the `dwa` policy takes `planner` only); `mode` is "thread" wherever the policy has one,
+        so the VLM never runs on the control thread. `extra_policy_options` adds the policy's
+        other options; one that is also a node parameter is an error (set the parameter).
+        """
+        fields = policy_options_model(self.policy).model_fields
+        node = {
             "vlm": self.vlm,
             "vlm_options": dict(self.vlm_options),
             "detector": self.detector,
@@ -103,6 +108,14 @@ class RosNodeConfig(BaseModel):
             "planner": self.planner,
             "mode": "thread",
         }
+        options = {name: value for name, value in node.items() if name in fields}
+        both = sorted(set(options) & set(self.extra_policy_options))
+        if both:
+            raise ValueError(
+                f"extra_policy_options {both}: the node sets these itself (from the parameters "
+                "of the same name; mode is always 'thread')"
+            )
+        return {**options, **self.extra_policy_options}
 
 
 # -- flattening ------------------------------------------------------------------------------

@@ -41,6 +41,7 @@ class BagRecorder:
     ) -> None:
         self.policy = policy
         self.name = policy.name
+        self.planner_config = policy.planner_config
         self.record_images = record_images
         self.writer = BagWriter(path, topics=topics, version="ros2", storage=storage,
                                 frame_id="odom", base_frame_id="base_footprint")  # fmt: skip
@@ -76,8 +77,7 @@ class BagRecorder:
         return self.policy.step_info()
 
     def stats(self) -> dict[str, Any]:
-        stats = getattr(self.policy, "stats", None)
-        return stats() if callable(stats) else {}
+        return self.policy.stats()
 
     def abort(self) -> None:
         """Drop the partial bag (the episode failed)."""

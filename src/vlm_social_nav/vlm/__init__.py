@@ -12,6 +12,8 @@ from vlm_social_nav.vlm.base import (
     VLMReply,
     VLMRequest,
     VLMTimeout,
+    backend_options_model,
+    backend_schemes,
     make_backend,
     register_backend,
 )
@@ -24,6 +26,8 @@ __all__ = [
     "VLMReply",
     "VLMRequest",
     "VLMTimeout",
+    "backend_options_model",
+    "backend_schemes",
     "make_backend",
     "register_backend",
 ]

@@ -2,7 +2,9 @@
 
 A backend is chosen by a spec string `SCHEME[:ARG]` (`openai:gpt-4o`, `hf:/models/llava`,
 `replay:log.jsonl`, `oracle`). Each backend module registers its scheme with
-`@register_backend("scheme")`; `make_backend(spec)` builds one.
+`@register_backend("scheme")` (optionally with the pydantic model of its options);
+`make_backend(spec)` builds one. A backend is one file in this package: the registry imports
+the package's modules on the first look-up, and a scheme registered twice is an error.
 """
 
 from __future__ import annotations
@@ -12,7 +14,9 @@ from dataclasses import dataclass
 from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
+from pydantic import BaseModel
 
+from vlm_social_nav.registry import Registry
 from vlm_social_nav.types import SceneDescription
 
 
@@ -64,36 +68,37 @@ class VLMBackend(Protocol):
 
 
 BackendFactory = Callable[..., VLMBackend]
-_REGISTRY: dict[str, BackendFactory] = {}
+BACKENDS: Registry[BackendFactory] = Registry("VLM backend scheme", package="vlm_social_nav.vlm")
+BACKEND_OPTIONS: Registry[type[BaseModel]] = Registry("VLM backend options model")
 
 
-def register_backend(scheme: str) -> Callable[[BackendFactory], BackendFactory]:
-    """Register a factory `f(arg: str, **options) -> VLMBackend` under `scheme`."""
+def register_backend(
+    scheme: str, options: type[BaseModel] | None = None
+) -> Callable[[BackendFactory], BackendFactory]:
+    """Register a factory `f(arg: str, **options) -> VLMBackend` under `scheme`.
+
+    `options`: the pydantic model of the factory's keyword options, when it has one; callers
+    ask it what the backend accepts (the policy gives a backend with a `rules` option the
+    advisor's rule set) instead of checking the scheme's name. A taken scheme is an error.
+    """
 
     def decorate(factory: BackendFactory) -> BackendFactory:
-        _REGISTRY[scheme] = factory
+        BACKENDS.add(scheme, factory)
+        if options is not None:
+            BACKEND_OPTIONS.add(scheme, options)
         return factory
 
     return decorate
 
 
-def _import_backend_modules() -> None:
-    """Import every module of this package once, so each registers its scheme.
-
-    Adding a backend is adding one file: nothing else lists the backends.
-    """
-    import importlib
-    import pkgutil
-
-    import vlm_social_nav.vlm as package
-
-    for info in pkgutil.iter_modules(package.__path__):
-        importlib.import_module(f"{package.__name__}.{info.name}")
-
-
 def backend_schemes() -> list[str]:
-    _import_backend_modules()
-    return sorted(_REGISTRY)
+    return BACKENDS.names()
+
+
+def backend_options_model(spec: str) -> type[BaseModel] | None:
+    """The options model the backend of `spec` registered, or None (it declared none)."""
+    scheme = _scheme(spec)
+    return BACKEND_OPTIONS.get(scheme) if scheme in BACKEND_OPTIONS else None
 
 
 def make_backend(spec: str, **options: Any) -> VLMBackend:
@@ -101,11 +106,15 @@ def make_backend(spec: str, **options: Any) -> VLMBackend:
 
     Raises ValueError naming the allowed schemes for an unknown or malformed spec.
     """
-    _import_backend_modules()
-    scheme, _, arg = spec.partition(":")
-    if scheme not in _REGISTRY:
+    return BACKENDS.get(_scheme(spec))(spec.partition(":")[2], **options)
+
+
+def _scheme(spec: str) -> str:
+    """The scheme of `spec`; ValueError naming the allowed schemes when none is registered."""
+    scheme = spec.partition(":")[0]
+    if scheme not in BACKENDS:
         raise ValueError(
             f"unknown VLM spec {spec!r}: the scheme must be one of {backend_schemes()} "
             "(for example 'openai:gpt-4o', 'hf:/path/to/model', 'replay:log.jsonl', 'oracle')"
         )
-    return _REGISTRY[scheme](arg, **options)
+    return scheme

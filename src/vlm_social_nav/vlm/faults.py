@@ -150,7 +150,7 @@ def _parse_value(text: str) -> Any:
     return text
 
 
-@register_backend("faulty")
+@register_backend("faulty", options=FaultConfig)
 def make_faulty(arg: str, **options: Any) -> FaultyVLM:
     """`faulty:INNER_SPEC?key=value&...`; keyword options override the query string."""
     inner_spec, _, query = arg.rpartition("?") if "?" in arg else (arg, "", "")

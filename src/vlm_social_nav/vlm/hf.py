@@ -97,7 +97,7 @@ class HFVLM:
         return VLMReply(text=text, latency_s=time.perf_counter() - start)
 
 
-@register_backend("hf")
+@register_backend("hf", options=HFConfig)
 def make_hf(arg: str, **options: Any) -> HFVLM:
     """`hf:PATH`, options: the fields of `HFConfig`."""
     return HFVLM(arg, **options)

@@ -183,7 +183,7 @@ class OpenAICompatibleVLM:
         return VLMReply(text=text, latency_s=time.perf_counter() - start)
 
 
-@register_backend("openai")
+@register_backend("openai", options=OpenAIConfig)
 def make_openai(arg: str, **options: Any) -> OpenAICompatibleVLM:
     """`openai:MODEL`, options: the fields of `OpenAIConfig`."""
     return OpenAICompatibleVLM(arg, **options)
