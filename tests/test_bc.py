@@ -167,5 +167,5 @@ def test_bad_weights_and_options(tmp_path):
     (tmp_path / "junk.pt").write_bytes(b"junk")
     with pytest.raises(ValueError, match="cannot be read"):
         make_policy("bc", bc_weights=str(tmp_path / "junk.pt"))
-    with pytest.raises(ValueError, match="field 'weights'.*allowed keys: bc_weights"):
+    with pytest.raises(ValueError, match=r"field 'weights'.*allowed keys: bc_weights"):
         make_policy("bc", weights="x")

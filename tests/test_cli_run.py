@@ -213,7 +213,6 @@ def test_a_flag_the_policy_has_no_option_for_is_refused(tmp_path, policy, flag, 
     args = ["run", "--scenario", "frontal_approach", "--policy", policy, flag, value]
     result = runner.invoke(app, [*args, "--out", str(tmp_path / "x")])
     assert result.exit_code == 2
-    assert result.output.strip().splitlines()[-1].endswith(
-        f"{flag} applies to --policy vlm_social_nav only, not {policy!r}"
-    )
+    expected = f"error: {flag} applies to --policy vlm_social_nav only, not {policy!r}"
+    assert result.output.strip().splitlines() == [expected]  # one line, no traceback
     assert not (tmp_path / "x").exists()

@@ -57,7 +57,7 @@ def test_a_name_registered_twice_is_an_error() -> None:
 
 def test_ground_truth_on_a_plain_image_says_it_needs_the_simulator(tmp_path) -> None:
     detector = make_detector("ground_truth")
-    with pytest.raises(ValueError, match="needs the simulator's ground truth.*'yolo'"):
+    with pytest.raises(ValueError, match=r"needs the simulator's ground truth.*'yolo'"):
         detector.detect_image(np.zeros((4, 4, 3), np.uint8))
     from vlm_social_nav.replay.video import write_image
 

@@ -1,4 +1,4 @@
-"""vlm_social_nav.registry: named plug-ins, duplicates rejected, plug-in packages imported lazily."""
+"""vlm_social_nav.registry: named plug-ins, duplicates rejected, packages imported lazily."""
 
 from __future__ import annotations
 
