@@ -152,7 +152,7 @@ def test_rules_policy_and_world_config_files(tmp_path, short_scenario):
     assert result.exit_code == 0, result.output
     record = EpisodeRecord.load(out / "episode.json")
     assert record.dt == 0.2 and record.steps[1].t == pytest.approx(0.2)
-    answers = {e.get("answer") for s in record.steps for e in s.queries}
+    answers = {e.answer for s in record.steps for e in s.queries}
     assert "Move left with slow down" in answers  # the oracle keeps left too
 
 
@@ -202,4 +202,17 @@ def test_world_and_planner_periods_must_agree(tmp_path):
         ],
     )
     assert result.exit_code == 2 and "dt" in result.output
+    assert not (tmp_path / "x").exists()
+
+
+@pytest.mark.parametrize(
+    ("policy", "flag", "value"), [("dwa", "--vlm", "oracle"), ("bc", "--rules", "left-hand")]
+)
+def test_a_flag_the_policy_has_no_option_for_is_refused(tmp_path, policy, flag, value):
+    """--vlm sets the `vlm` option, --rules the `prompt`: only vlm_social_nav has them."""
+    args = ["run", "--scenario", "frontal_approach", "--policy", policy, flag, value]
+    result = runner.invoke(app, [*args, "--out", str(tmp_path / "x")])
+    assert result.exit_code == 2
+    expected = f"error: {flag} applies to --policy vlm_social_nav only, not {policy!r}"
+    assert result.output.strip().splitlines() == [expected]  # one line, no traceback
     assert not (tmp_path / "x").exists()
