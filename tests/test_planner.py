@@ -7,8 +7,8 @@ import math
 import numpy as np
 import pytest
 
+from planner_loop import simulate
 from vlm_social_nav.planner import DWAConfig, DWAPlanner, Plan
-from vlm_social_nav.planner.demo import simulate
 from vlm_social_nav.planner.distance import nearest_distance_brute
 from vlm_social_nav.types import Advice, Command, RobotLimits, RobotState
 
@@ -85,7 +85,9 @@ def test_braking_rule_keeps_a_short_horizon_safe(braking_check: bool) -> None:
     obstacles = np.concatenate(
         [wall(1.4, -0.6, 1.4, 0.6), wall(-3.0, 0.6, 1.4, 0.6), wall(-3.0, -0.6, 1.4, -0.6)]
     )
-    config = DWAConfig(horizon=0.5, braking_check=braking_check)
+    config = DWAConfig(
+        horizon=0.5, critics={**DWAConfig().critics, "obstacle": {"braking_check": braking_check}}
+    )
     result = simulate(
         DWAPlanner(config), RobotState(0.0, 0.0, 0.0, v=0.7), (4.0, 0.0), obstacles, 60, 0.15
     )
@@ -228,7 +230,8 @@ def test_bad_advice_raises(advice: Advice, match: str) -> None:
         ({"v_samples": 0}, "v_samples"),
         ({"alpha": -1.0}, "alpha"),
         ({"gamma": math.inf}, "gamma"),
-        ({"extra_weights": {"x": -1.0}}, "extra_weights"),
+        ({"critics": {"social": {"weight": -1.0}}}, r"critics\.social\.weight"),
+        ({"critics": {"social": {"w_l": math.nan}}}, r"critics\.social\.w_l"),
         ({"critics": ("goal", "goal")}, "twice"),
         ({"alhpa": 1.0}, "alhpa"),
     ],
@@ -244,5 +247,7 @@ def test_negative_limits_raise() -> None:
 
 
 def test_unknown_critic_raises_listing_the_registered_ones() -> None:
-    with pytest.raises(ValueError, match=r"unknown critic 'nope'.*obstacle"):
-        DWAPlanner(DWAConfig(critics=("goal", "nope")))
+    with pytest.raises(
+        ValueError, match=r"critics\.nope\n.*unknown critic; registered: .*obstacle"
+    ):
+        DWAConfig(critics=("goal", "nope"))

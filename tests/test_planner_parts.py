@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Iterator
 
 import numpy as np
 import pytest
@@ -10,12 +11,14 @@ import pytest
 from vlm_social_nav.planner import (
     CRITICS,
     Critic,
+    CriticConfig,
     DWAConfig,
     DWAPlanner,
     dynamic_window,
     register_critic,
     sample_window,
 )
+from vlm_social_nav.planner.critics.heading import HeadingConfig, HeadingCritic
 from vlm_social_nav.planner.distance import (
     ObstacleField,
     nearest_distance_brute,
@@ -101,52 +104,94 @@ def test_distance_field_without_points_returns_the_cap() -> None:
     assert np.all(lonely.distance(np.array([[0.5, 0.5]])) == 0.7)
 
 
-def test_every_default_critic_is_registered() -> None:
+@pytest.fixture
+def scratch_critics(monkeypatch: pytest.MonkeyPatch) -> Iterator[None]:
+    """Critics registered in a test are gone after it (the registry's entries restored)."""
+    CRITICS.names()  # load the package's critics first
+    monkeypatch.setattr(CRITICS, "_entries", dict(CRITICS._entries))
+    yield
+
+
+def test_every_default_critic_is_registered_with_its_config_class() -> None:
     assert set(DWAConfig().critics) <= set(CRITICS)
+    assert CRITICS.names() == ["goal", "heading", "obstacle", "path", "social", "speed"]
+    for name in CRITICS:
+        critic = CRITICS.get(name)
+        assert critic.name == name and issubclass(critic.config_type, CriticConfig)
+        assert isinstance(DWAConfig(critics=[name]).critics[name], critic.config_type)
 
 
-def test_adding_a_critic_is_one_registered_class() -> None:
-    """A new critic plugs in by name; its weight comes from extra_weights."""
+def test_adding_a_critic_is_one_registered_class(scratch_critics: None) -> None:
+    """A new critic plugs in by name, with its own config class and weight."""
+
+    class PreferLeftConfig(CriticConfig):
+        weight: float = 5.0
 
     @register_critic("test_prefer_left")
     class PreferLeft(Critic):
+        config_type = PreferLeftConfig
+
         def score(self, trajectories: Trajectories) -> np.ndarray:
             return -trajectories.w  # cheaper the more it turns left
 
-    try:
-        state = RobotState(0.0, 0.0, 0.0, v=0.3)
-        base = DWAPlanner().plan(state, (3.0, 0.0))
-        config = DWAConfig(
-            critics=(*DWAConfig().critics, "test_prefer_left"),
-            extra_weights={"test_prefer_left": 5.0},
-        )
-        planner = DWAPlanner(config)
-        plan = planner.plan(state, (3.0, 0.0))
-        assert plan.weights["test_prefer_left"] == 5.0
-        assert "test_prefer_left" in plan.costs
-        assert plan.command.w > base.command.w
-        assert plan.command.w == pytest.approx(plan.window.w_max)
-    finally:
-        del CRITICS["test_prefer_left"]
+    state = RobotState(0.0, 0.0, 0.0, v=0.3)
+    base = DWAPlanner().plan(state, (3.0, 0.0))
+    config = DWAConfig(critics={**DWAConfig().critics, "test_prefer_left": {}})
+    assert list(config.critics)[-1] == "test_prefer_left"
+    plan = DWAPlanner(config).plan(state, (3.0, 0.0))
+    assert plan.weights["test_prefer_left"] == 5.0
+    assert "test_prefer_left" in plan.costs
+    assert plan.command.w > base.command.w
+    assert plan.command.w == pytest.approx(plan.window.w_max)
 
 
-def test_a_critic_returning_nan_vetoes_instead_of_poisoning_the_choice() -> None:
+def test_registering_a_critic_name_twice_is_an_error(scratch_critics: None) -> None:
+    class OtherHeading(Critic):
+        def score(self, trajectories: Trajectories) -> np.ndarray:
+            return np.zeros(len(trajectories))
+
+    with pytest.raises(ValueError, match=r"critic 'heading' is registered twice"):
+        register_critic("heading")(OtherHeading)
+    assert CRITICS.get("heading") is HeadingCritic and OtherHeading.name == ""
+    register_critic("heading")(HeadingCritic)  # the same class again (a reload) is no second one
+
+
+def test_a_critic_needs_a_config_class(scratch_critics: None) -> None:
+    class Untyped(Critic):
+        config_type = dict  # type: ignore[assignment]
+
+    with pytest.raises(TypeError, match="CriticConfig"):
+        register_critic("test_untyped")(Untyped)
+    assert "test_untyped" not in CRITICS
+
+
+def test_a_critic_returning_nan_vetoes_instead_of_poisoning_the_choice(
+    scratch_critics: None,
+) -> None:
     @register_critic("test_nan_on_right")
     class NanOnRight(Critic):
         def score(self, trajectories: Trajectories) -> np.ndarray:
             return np.where(trajectories.w < 0, np.nan, 0.0)
 
-    try:
-        config = DWAConfig(critics=("goal", "obstacle", "test_nan_on_right"))
-        plan = DWAPlanner(config).plan(RobotState(0, 0, 0, 0.3), (3.0, -3.0))
-        assert not np.any(plan.admissible[plan.candidates[:, 1] < 0])
-        assert plan.command.w >= 0.0
-    finally:
-        del CRITICS["test_nan_on_right"]
+    config = DWAConfig(critics=("goal", "obstacle", "test_nan_on_right"))
+    plan = DWAPlanner(config).plan(RobotState(0, 0, 0, 0.3), (3.0, -3.0))
+    assert not np.any(plan.admissible[plan.candidates[:, 1] < 0])
+    assert plan.command.w >= 0.0
 
 
 def test_critic_weights_come_from_the_config() -> None:
-    config = DWAConfig(alpha=2.0, beta=3.0, gamma=4.0, heading_weight=0.5, speed_weight=0.6)
+    config = DWAConfig(
+        alpha=2.0,
+        beta=3.0,
+        gamma=4.0,
+        critics={
+            "path": {},
+            "heading": HeadingConfig(weight=0.5),
+            "speed": {"weight": 0.6},
+            "obstacle": None,
+            "social": {},
+        },
+    )
     plan = DWAPlanner(config).plan(RobotState(0, 0, 0), (1.0, 0.0))
     assert plan.weights == {
         "path": 2.0,  # the goal term of eq. 1 (free-space path distance)

@@ -8,18 +8,26 @@ free-space path instead.
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 import pytest
 
+from planner_loop import simulate
 from vlm_social_nav.planner import DWAConfig, DWAPlanner
 from vlm_social_nav.planner.critics.goal import straight_progress
-from vlm_social_nav.planner.demo import simulate
 from vlm_social_nav.planner.navigation import NavigationFunction
 from vlm_social_nav.types import RobotState
 
 SPACING = 0.05
-STRAIGHT_LINE = ("goal", "heading", "speed", "obstacle", "social")  # the planner before
+# the planner before the path critic: the straight-line goal, heading and obstacle critics
+STRAIGHT_LINE = {
+    "goal": {},
+    "heading": {"follow_path": False},
+    "speed": {},
+    "obstacle": {"follow_path": False},
+    "social": {},
+}
 
 
 def segment(x1: float, y1: float, x2: float, y2: float) -> np.ndarray:
@@ -42,7 +50,7 @@ def doorway_points(gap: float = 0.95) -> np.ndarray:
     )
 
 
-def drive(critics: tuple[str, ...], start: RobotState, goal, points, max_steps: int):
+def drive(critics: dict[str, Any], start: RobotState, goal, points, max_steps: int):
     planner = DWAPlanner(DWAConfig(critics=critics))
     return simulate(planner, start, goal, points, max_steps=max_steps, goal_tolerance=0.2)
 
@@ -105,7 +113,8 @@ def test_a_closed_door_falls_back_to_the_straight_line() -> None:
     planner = DWAPlanner(DWAConfig())
     plan = planner.plan(state, (8.0, 0.0), points)
     critic = next(c for c in planner.critics if c.name == "path")
-    assert critic.navigation is not None and not critic.navigation.reachable
+    nav = planner.navigation.function
+    assert nav is not None and not nav.reachable
     expected = straight_progress(plan.rollout, critic.context)
     np.testing.assert_allclose(plan.costs["path"], expected)
 
@@ -113,18 +122,20 @@ def test_a_closed_door_falls_back_to_the_straight_line() -> None:
 def test_grid_is_rebuilt_every_refresh_period_on_goal_change_and_after_reset() -> None:
     points = doorway_points()
     planner = DWAPlanner(DWAConfig(path_refresh=4))
-    critic = next(c for c in planner.critics if c.name == "path")
     state = RobotState(x=2.0, y=0.0, theta=0.0)
     grids = []
     for _ in range(9):
         planner.plan(state, (8.0, 0.0), points)
-        grids.append(id(critic.navigation))
+        grids.append(id(planner.navigation.function))
     assert len(set(grids)) == 3  # plans 1-4, 5-8, 9
     assert grids[0] == grids[3] != grids[4] == grids[7] != grids[8]
     planner.plan(state, (8.0, 1.0), points)
-    assert id(critic.navigation) != grids[-1]  # a new goal: a new grid at once
+    assert id(planner.navigation.function) != grids[-1]  # a new goal: a new grid at once
+    planner.plan(state, (8.0, 1.0), np.zeros((0, 2)))
+    assert planner.navigation.function is None  # no obstacle points: nothing to go around
+    planner.plan(state, (8.0, 1.0), points)
     planner.reset()
-    assert critic.navigation is None
+    assert planner.navigation.function is None
 
 
 def test_reset_makes_a_reused_planner_plan_like_a_fresh_one() -> None:
@@ -144,6 +155,5 @@ def test_huge_coordinates_keep_the_grid_small() -> None:
     state = RobotState(x=1e6, y=1e6, theta=0.0, v=0.2)
     planner = DWAPlanner(DWAConfig(path_max_cells=2500))
     plan = planner.plan(state, (-1e6, -1e6), points)
-    critic = next(c for c in planner.critics if c.name == "path")
-    assert np.prod(critic.navigation.shape) <= 2601
+    assert np.prod(planner.navigation.function.shape) <= 2601
     assert np.isfinite(plan.command.v) and np.isfinite(plan.command.w)

@@ -138,13 +138,14 @@ def test_strong_social_weight_moves_the_command_toward_the_preferred_action(
     v_axis = np.unique(plan.candidates[:, 0])
     w_axis = np.unique(plan.candidates[:, 1])
     # the best grid point of C_social, within one grid step (other critics weigh 1 %)
-    tol = config.w_l * np.max(np.diff(v_axis), initial=0) + config.w_a * np.max(
+    social = config.critics["social"]
+    tol = social.w_l * np.max(np.diff(v_axis), initial=0) + social.w_a * np.max(
         np.diff(w_axis), initial=0
     )
     best_social = social_cost(
-        plan.candidates[:, 0], plan.candidates[:, 1], v_h, w_h, config.w_l, config.w_a
+        plan.candidates[:, 0], plan.candidates[:, 1], v_h, w_h, social.w_l, social.w_a
     ).min()
-    chosen = social_cost(cmd.v, cmd.w, v_h, w_h, config.w_l, config.w_a)
+    chosen = social_cost(cmd.v, cmd.w, v_h, w_h, social.w_l, social.w_a)
     assert chosen <= best_social + tol + 1e-9
     # so it moves toward (v_h, w_h): never farther than where it is now, beyond the grid step
     now = social_cost(
@@ -152,8 +153,8 @@ def test_strong_social_weight_moves_the_command_toward_the_preferred_action(
         np.clip(state.w, plan.window.w_min, plan.window.w_max),
         v_h,
         w_h,
-        config.w_l,
-        config.w_a,
+        social.w_l,
+        social.w_a,
     )
     assert chosen <= now + tol + 1e-9
     if abs(v_h - state.v) > 0.05:

@@ -21,6 +21,14 @@ def test_every_planner_and_advisor_field_is_a_parameter() -> None:
     assert {"topics/cmd_vel", "frames/world", "sensor_timeout_s", "planner/limits/max_speed"} <= (
         names
     )
+    # each critic's settings in its own namespace (Nav2 DWB style), no alias parameters
+    assert {
+        "planner/critics/path/weight",
+        "planner/critics/heading/fade",
+        "planner/critics/obstacle/braking_check",
+        "planner/critics/social/w_l",
+    } <= names
+    assert not {"planner/alpha", "planner/beta", "planner/gamma"} & names
 
 
 def test_defaults_round_trip_to_the_package_defaults() -> None:
@@ -31,14 +39,16 @@ def test_defaults_round_trip_to_the_package_defaults() -> None:
 
 def test_lookup_overrides_nested_fields_ros1_style() -> None:
     given = {
-        "planner/alpha": 2.5,
+        "planner/critics/path/weight": 2.5,
         "planner/limits/max_speed": 0.4,
         "advisor/prompt/rules": "left-hand",
         "topics/cmd_vel": "/mobile_base/commands/velocity",
         "vlm_options": {"base_url": "http://127.0.0.1:8000/v1"},
     }
     config = params.config_from_lookup(lambda name, default: given.get(name, default))
-    assert config.planner.alpha == 2.5 and config.planner.limits.max_speed == 0.4
+    assert config.planner.critics["path"].weight == 2.5
+    assert config.planner.limits.max_speed == 0.4
+    assert list(config.planner.critics) == ["path", "heading", "speed", "obstacle", "social"]
     assert config.advisor.prompt.rules == "left-hand"
     assert config.topics.cmd_vel == "/mobile_base/commands/velocity"
     options = config.policy_options()
@@ -49,27 +59,30 @@ def test_lookup_overrides_nested_fields_ros1_style() -> None:
 
 def test_ros2_style_dotted_names_and_json_mappings() -> None:
     given = {
-        "planner.gamma": 3.0,
+        "planner.critics.social.weight": 3.0,
         "detector_options": json.dumps({"weights": "/models/yolov8m.pt"}),
         "advisor.scoring.speed_delta": json.dumps(
             {"slow down": -0.2, "speed up": 0.1, "constant": 0.0}
         ),
     }
     config = params.config_from_lookup(lambda n, d: given.get(n, d), sep=".")
-    assert config.planner.gamma == 3.0
+    assert config.planner == DWAConfig(gamma=3.0)
     assert config.detector_options == {"weights": "/models/yolov8m.pt"}
     assert config.advisor.scoring.speed_delta["slow down"] == -0.2
 
 
 def test_bad_values_name_the_parameter() -> None:
-    with pytest.raises(ValueError, match=r"planner/alpha"):
-        params.config_from_lookup(lambda n, d: -1.0 if n == "planner/alpha" else d)
+    name = "planner/critics/path/weight"
+    with pytest.raises(ValueError, match=name):
+        params.config_from_lookup(lambda n, d: -1.0 if n == name else d)
     with pytest.raises(ValueError, match=r"rate_hz"):
         params.config_from_lookup(lambda n, d: 0.0 if n == "rate_hz" else d)
     with pytest.raises(ValueError, match=r"vlm_options.*JSON object"):
         params.config_from_lookup(lambda n, d: "[1, 2" if n == "vlm_options" else d)
     with pytest.raises(ValueError, match=r"unknown parameter.*planner/alpah"):
         params.config_from_flat({"planner/alpah": 1.0})
+    with pytest.raises(ValueError, match=r"unknown parameter.*planner/critics/heading/wieght"):
+        params.config_from_flat({"planner/critics/heading/wieght": 1.0})
 
 
 def test_ros2_parameters_are_typed_and_the_shipped_yaml_is_current() -> None:
@@ -123,12 +136,18 @@ def test_ros2_node_and_launch_file_without_rclpy() -> None:
 
 
 def test_unknown_parameter_names_are_found() -> None:
-    names = ["rate_hz", "planner/alpha", "planner/alpah", "vlm_options/base_url", "topic/scan"]
+    names = [
+        "rate_hz",
+        "planner/critics/path/weight",
+        "planner/alpah",
+        "vlm_options/base_url",
+        "topic/scan",
+    ]
     assert params.unknown_parameters(names) == ["planner/alpah", "topic/scan"]
 
 
 def test_policy_options_per_policy() -> None:
-    dwa = params.config_from_flat({"policy": "dwa", "planner/gamma": 2.0})
+    dwa = params.config_from_flat({"policy": "dwa", "planner/critics/social/weight": 2.0})
     assert dwa.policy_options() == {"planner": dwa.planner}
     bc = params.config_from_flat({"policy": "bc", "extra_policy_options": {"bc_weights": "w"}})
     assert bc.policy_options() == {"bc_weights": "w"}

@@ -8,13 +8,21 @@ Imports only `vlm_social_nav.types` and `vlm_social_nav.social.scoring` of the p
 """
 
 from vlm_social_nav.planner.config import DWAConfig
-from vlm_social_nav.planner.critics import CRITICS, Critic, PlanContext, register_critic
+from vlm_social_nav.planner.critics import (
+    CRITICS,
+    Critic,
+    CriticConfig,
+    PlanContext,
+    register_critic,
+    weight_field,
+)
 from vlm_social_nav.planner.dwa import DWAPlanner, Plan
 from vlm_social_nav.planner.window import DynamicWindow, dynamic_window, sample_window
 
 __all__ = [
     "CRITICS",
     "Critic",
+    "CriticConfig",
     "DWAConfig",
     "DWAPlanner",
     "DynamicWindow",
@@ -23,4 +31,5 @@ __all__ = [
     "dynamic_window",
     "register_critic",
     "sample_window",
+    "weight_field",
 ]

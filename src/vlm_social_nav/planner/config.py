@@ -1,19 +1,117 @@
-"""DWAConfig: every parameter of the planner, with its unit, in one place.
+"""DWAConfig: the planner's settings, with units, in one place; each critic's own settings in
+its config class, beside it in critics/, reached by name through `DWAConfig.critics`.
 
 C = alpha*C_goal + beta*C_obst + gamma*C_social (paper eq. 1) plus the helper critics
 (heading, speed), each critic's cost normalised to about [0, 1] so the weights compare.
+`alpha`, `beta` and `gamma` are accepted as aliases of the weights of the critics that compute
+those terms (`ALIASES`); DWAConfig stores only the critics' own `weight` fields.
+
+    DWAConfig()                                    # the paper's planner, all defaults
+    DWAConfig(gamma=0.5)                           # == critics.social.weight = 0.5
+    DWAConfig(critics={"path": {}, "obstacle": {"weight": 2.0}})   # only these two critics
 """
 
 from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Mapping
+from typing import Any
 
-from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
+from pydantic import (
+    BaseModel,
+    ConfigDict,
+    Field,
+    SerializeAsAny,
+    ValidationError,
+    field_validator,
+    model_validator,
+)
+from pydantic_core import InitErrorDetails, PydanticCustomError
 
+from vlm_social_nav.planner.critics.base import CRITICS, CriticConfig
 from vlm_social_nav.types import RobotLimits
 
 DEFAULT_CRITICS: tuple[str, ...] = ("path", "heading", "speed", "obstacle", "social")
+
+# the paper's eq. 1 weights -> the critics whose `weight` each one sets (those listed)
+ALIASES: dict[str, tuple[str, ...]] = {
+    "alpha": ("path", "goal"),  # C_goal: along the free-space path, or the straight line
+    "beta": ("obstacle",),
+    "gamma": ("social",),
+}
+
+# fields of the DWAConfig before the critics owned their settings -> where they are now
+MOVED: dict[str, str] = {
+    "heading_weight": "critics.heading.weight",
+    "speed_weight": "critics.speed.weight",
+    "extra_weights": "critics.<name>.weight",
+    "heading_fade": "critics.heading.fade",
+    "obstacle_lookahead": "critics.obstacle.lookahead",
+    "lookahead_samples": "critics.obstacle.lookahead_samples",
+    "braking_check": "critics.obstacle.braking_check",
+    "w_l": "critics.social.w_l",
+    "w_a": "critics.social.w_a",
+}
+
+
+def critic_configs(value: Any) -> dict[str, CriticConfig]:
+    """Each critic's settings, validated by its own config class, in the order given.
+
+    `value`: a mapping name -> settings (a mapping of the critic's fields, its config object,
+    or None for all defaults), or a list of names (each at its defaults). Errors name the
+    critic and the field: an unknown critic lists the registered ones, an unknown field the
+    critic's fields.
+    """
+    entries = _critic_entries(value)
+    configs: dict[str, CriticConfig] = {}
+    errors: list[InitErrorDetails] = []
+    for name, settings in entries.items():
+        if name not in CRITICS:
+            message = f"unknown critic; registered: {', '.join(CRITICS.names())}"
+            errors.append(_error("unknown_critic", message, (name,), settings))
+            continue
+        config_type = CRITICS.get(name).config_type
+        try:
+            configs[name] = config_type.model_validate({} if settings is None else settings)
+        except ValidationError as exc:
+            errors += [_critic_field_error(item, name, config_type) for item in exc.errors()]
+    if errors:
+        raise ValidationError.from_exception_data("DWAConfig.critics", errors)
+    return configs
+
+
+def _critic_entries(value: Any) -> dict[str, Any]:
+    if isinstance(value, Mapping):
+        return dict(value)
+    if isinstance(value, str) or not isinstance(value, list | tuple):
+        raise ValueError(
+            "must be a mapping of critic name -> settings (or a list of names), "
+            f"got {type(value).__name__}"
+        )
+    if len(set(value)) != len(value):
+        raise ValueError(f"{list(value)!r} names a critic twice")
+    return {name: None for name in value}
+
+
+def _critic_field_error(item: Any, name: str, config_type: type[CriticConfig]) -> InitErrorDetails:
+    loc = (name, *item["loc"])
+    if item["type"] == "extra_forbidden":
+        message = (
+            f"unknown field of the {name} critic; allowed: {', '.join(config_type.model_fields)}"
+        )
+        return _error("unknown_critic_field", message, loc, item["input"])
+    return _error(item["type"], item["msg"], loc, item["input"])
+
+
+def _error(kind: str, message: str, loc: tuple[Any, ...], value: Any) -> InitErrorDetails:
+    # braces would be read as the template's placeholders
+    text = message.replace("{", "(").replace("}", ")")
+    return InitErrorDetails(type=PydanticCustomError(kind, text), loc=loc, input=value)
+
+
+def _default_critics() -> dict[str, CriticConfig]:
+    return critic_configs(DEFAULT_CRITICS)
 
 
 class DWAConfig(BaseModel):
@@ -30,45 +128,22 @@ class DWAConfig(BaseModel):
     v_samples: int = Field(21, ge=1, le=1000, description="linear velocity samples [-]")
     w_samples: int = Field(41, ge=1, le=1000, description="angular velocity samples [-]")
 
-    critics: tuple[str, ...] = Field(
-        DEFAULT_CRITICS, description="critic names, scored in this order (see planner.critics)"
+    critics: dict[str, SerializeAsAny[CriticConfig]] = Field(
+        default_factory=_default_critics,
+        description="the critics that score, name -> that critic's settings, in scoring order; "
+        "the complete list (a critic not named does not score), each critic's unnamed "
+        "fields at its defaults; a list of names is short for each at its defaults "
+        "(see planner.critics)",
     )
-    alpha: float = Field(
-        1.0,
-        ge=0,
-        description="weight of the goal term (paper eq. 1): the path critic (free-space path "
-        "distance, the default) and the straight-line goal critic [-]",
-    )
-    beta: float = Field(1.0, ge=0, description="weight of the obstacle critic (paper eq. 1) [-]")
-    gamma: float = Field(1.0, ge=0, description="weight of the social critic (paper eq. 1) [-]")
-    heading_weight: float = Field(0.3, ge=0, description="weight of the heading critic [-]")
-    speed_weight: float = Field(0.3, ge=0, description="weight of the speed critic [-]")
-    extra_weights: dict[str, float] = Field(
-        default_factory=dict,
-        description="weights of critics that declare no weight field of their own, by name [-]",
-    )
-
-    w_l: float = Field(4.0, ge=0, description="linear term of C_social (paper eq. 4) [1/(m/s)]")
-    w_a: float = Field(1.5, ge=0, description="angular term of C_social (paper eq. 4) [1/(rad/s)]")
 
     safety_margin: float = Field(
         0.03, ge=0, description="clearance below which a pose counts as colliding [m]"
     )
     obstacle_influence: float = Field(
-        0.5, gt=0, description="clearance beyond which the obstacle cost is zero [m]"
-    )
-    obstacle_lookahead: float | None = Field(
-        None,
+        0.5,
         gt=0,
-        description="shortest path along which the obstacle critic looks, whatever the speed "
-        "(the rollout continued straight); None: max_speed * horizon [m]",
-    )
-    lookahead_samples: int = Field(
-        12, ge=1, le=1000, description="samples on the obstacle critic's straight continuation [-]"
-    )
-    braking_check: bool = Field(
-        True,
-        description="classic DWA admissibility: the stopping distance must fit in the free space",
+        description="clearance beyond which the obstacle cost is zero; with radius and "
+        "safety_margin it caps the shared distance field, which the safe stop reads too [m]",
     )
     grid_resolution: float = Field(
         0.05, gt=0, le=0.5, description="cell size of the local distance grid [m]"
@@ -76,17 +151,18 @@ class DWAConfig(BaseModel):
     free_space_probe: float = Field(
         1.0, ge=0, description="look-ahead of the safe stop's turn toward free space [m]"
     )
-    heading_fade: float = Field(
-        0.3, ge=0, description="within this distance of the goal the heading cost fades out [m]"
-    )
     path_cell: float = Field(
-        0.1, gt=0, le=1.0, description="cell size of the path critic's navigation grid [m]"
+        0.1,
+        gt=0,
+        le=1.0,
+        description="cell size of the navigation grid (the free-space path the path critic "
+        "measures and the heading and obstacle critics follow) [m]",
     )
     path_refresh: int = Field(
         10,
         ge=1,
-        description="the path critic rebuilds its navigation grid every this many plans (and "
-        "when the goal moves or the robot leaves the grid) [plans]",
+        description="the navigation grid is rebuilt every this many plans (and when the goal "
+        "moves by more than a cell or the robot leaves the grid) [plans]",
     )
     path_max_cells: int = Field(
         40000,
@@ -104,6 +180,47 @@ class DWAConfig(BaseModel):
         3.0, gt=0, description="the navigation grid covers robot and goal plus this margin [m]"
     )
 
+    @model_validator(mode="before")
+    @classmethod
+    def _aliases_to_critic_weights(cls, data: Any) -> Any:
+        """alpha, beta, gamma -> the listed critics' weights; a moved field -> where it went."""
+        if not isinstance(data, dict):
+            return data
+        moved = [
+            _error("moved_field", f"moved to {MOVED[name]}", (name,), data[name])
+            for name in data
+            if name in MOVED
+        ]
+        if moved:
+            raise ValidationError.from_exception_data("DWAConfig", moved)
+        weights = {alias: data[alias] for alias in ALIASES if alias in data}
+        if not weights:
+            return data
+        data = {name: value for name, value in data.items() if name not in ALIASES}
+        try:
+            critics = _critic_entries(data.get("critics", DEFAULT_CRITICS))
+        except ValueError:
+            return data  # the critics field's own validator says what is wrong
+        errors = []
+        for alias, weight in weights.items():
+            problem = _alias_problem(alias, weight, critics)
+            if problem:
+                errors.append(_error("weight_alias", problem, (alias,), weight))
+                continue
+            for name in (name for name in ALIASES[alias] if name in critics):
+                settings = critics[name]
+                if settings is None or isinstance(settings, Mapping | BaseModel):
+                    critics[name] = {**_as_fields(settings), "weight": float(weight)}
+        if errors:
+            raise ValidationError.from_exception_data("DWAConfig", errors)
+        data["critics"] = critics
+        return data
+
+    @field_validator("critics", mode="before")
+    @classmethod
+    def _critics_by_name(cls, value: Any) -> dict[str, CriticConfig]:
+        return critic_configs(value)
+
     @field_validator("limits", mode="before")
     @classmethod
     def _limits_from_dict(cls, value: object) -> object:
@@ -118,37 +235,49 @@ class DWAConfig(BaseModel):
                 raise ValueError(f"RobotLimits.{name}={number!r} must be a number")
         return RobotLimits(**{k: float(v) for k, v in value.items()})  # validates itself
 
-    @field_validator("dt", "horizon", "alpha", "beta", "gamma", "w_l", "w_a")
+    @field_validator("dt", "horizon")
     @classmethod
     def _finite(cls, value: float) -> float:
         if not math.isfinite(value):
             raise ValueError(f"must be finite, got {value!r}")
         return value
 
-    @field_validator("extra_weights")
-    @classmethod
-    def _weights_finite(cls, value: dict[str, float]) -> dict[str, float]:
-        for name, weight in value.items():
-            if not (math.isfinite(weight) and weight >= 0):
-                raise ValueError(f"extra_weights[{name!r}]={weight!r} must be finite and >= 0")
-        return value
-
     @model_validator(mode="after")
     def _horizon_covers_a_step(self) -> DWAConfig:
         if self.horizon < self.dt:
             raise ValueError(f"horizon={self.horizon} s must be >= dt={self.dt} s")
-        if len(set(self.critics)) != len(self.critics):
-            raise ValueError(f"critics={self.critics!r} names a critic twice")
         return self
-
-    @property
-    def lookahead_length(self) -> float:
-        """`obstacle_lookahead`, or the farthest the robot can drive in the horizon [m]."""
-        if self.obstacle_lookahead is not None:
-            return self.obstacle_lookahead
-        return self.limits.max_speed * self.steps * self.dt
 
     @property
     def steps(self) -> int:
         """Rollout length in control periods."""
         return max(1, round(self.horizon / self.dt))
+
+
+def _alias_problem(alias: str, weight: Any, critics: dict[str, Any]) -> str | None:
+    """Why `alias=weight` cannot set the weights of its critics in `critics` (None: it can)."""
+    if isinstance(weight, bool) or not isinstance(weight, int | float):
+        return f"must be a number, got {weight!r}"
+    if not (math.isfinite(weight) and weight >= 0):
+        return f"must be finite and >= 0, got {weight!r}"
+    targets = [name for name in ALIASES[alias] if name in critics]
+    if not targets:
+        owners = " or ".join(ALIASES[alias])
+        listed = ", ".join(critics) or "none"
+        return f"sets the weight of the {owners} critic, which critics does not list ({listed})"
+    for name in targets:
+        if "weight" in _given_fields(critics[name]):
+            return f"and critics.{name}.weight both set that weight: give one"
+    return None
+
+
+def _given_fields(settings: Any) -> set[str]:
+    if isinstance(settings, BaseModel):
+        return set(settings.model_fields_set)
+    return set(settings) if isinstance(settings, Mapping) else set()
+
+
+def _as_fields(settings: Mapping[str, Any] | BaseModel | None) -> dict[str, Any]:
+    if isinstance(settings, BaseModel):
+        return settings.model_dump(exclude_unset=True)
+    return dict(settings) if settings is not None else {}

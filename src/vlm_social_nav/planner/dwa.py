@@ -5,7 +5,8 @@ One planning cycle, top to bottom:
 2. candidates: a v_samples x w_samples grid over the window;
 3. rollout: every candidate integrated over the horizon (one numpy computation);
 4. critics: each prepares (once per plan), then each scores all candidates; inf marks an
-   inadmissible one;
+   inadmissible one. What several critics read (distance field, navigation function) is
+   built lazily by the shared `PlanContext`, so no critic depends on another or on the order;
 5. choice: the admissible candidate of least weighted total cost, or else the safe stop.
 
 Safe stop (no admissible candidate): the command is the window's speed nearest 0 (the hardest
@@ -26,7 +27,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from vlm_social_nav.planner.config import DWAConfig
-from vlm_social_nav.planner.critics import Critic, PlanContext, make_critic
+from vlm_social_nav.planner.critics import CRITICS, Critic, PlanContext
+from vlm_social_nav.planner.navigation import NavigationCache
 from vlm_social_nav.planner.rollout import Trajectories, rollout_grid
 from vlm_social_nav.planner.window import DynamicWindow, dynamic_window, window_samples
 from vlm_social_nav.types import Advice, Command, RobotState
@@ -68,11 +70,15 @@ class DWAPlanner:
     def __init__(self, config: DWAConfig | None = None) -> None:
         self.config = config if config is not None else DWAConfig()
         self.critics: list[Critic] = [
-            make_critic(name, self.config) for name in self.config.critics
+            CRITICS.get(name)(settings) for name, settings in self.config.critics.items()
         ]
+        # the navigation function, kept across plans (the path critic's and, when they follow
+        # the path, the heading and obstacle critics')
+        self.navigation = NavigationCache(self.config)
 
     def reset(self) -> None:
-        """Start afresh (a new episode): critics drop what they cached from earlier plans."""
+        """Start afresh (a new episode): drop what earlier plans left behind."""
+        self.navigation.reset()
         for critic in self.critics:
             critic.reset()
 
@@ -98,11 +104,14 @@ class DWAPlanner:
         v_values, w_values = window_samples(window, cfg.v_samples, cfg.w_samples)
         trajectories = rollout_grid(state, v_values, w_values, cfg.dt, cfg.steps)
         candidates = trajectories.candidates
-        context = PlanContext(state, goal_xy, points, advice, cfg, window, trajectories)
+        self.navigation.next_plan(points)
+        context = PlanContext(
+            state, goal_xy, points, advice, cfg, window, trajectories, self.navigation
+        )
 
         costs: dict[str, np.ndarray] = {}
         total = np.zeros(len(candidates))
-        for critic in self.critics:  # all prepare first: one may share with the others
+        for critic in self.critics:
             critic.prepare(context)
         for critic in self.critics:
             cost = np.asarray(critic.score(trajectories), dtype=float)

@@ -30,19 +30,26 @@ bottom:
    border outside it); the descent bearing (for the heading and obstacle critics) is the
    straight bearing bent by the detour's gradient.
 
-Costs: for about 12 000 cells one build takes a few milliseconds, so the critic rebuilds it only
-every `path_refresh` plans (or when the goal moves, or the robot leaves the box); a lookup of
-the 21 525 rollout poses of one plan is a few hundred microseconds.
+Costs: for about 12 000 cells one build takes a few milliseconds, so `NavigationCache` (the
+planner's, shared by every critic that follows the path) rebuilds it only every `path_refresh`
+plans (or when the goal moves, or the robot leaves the box); a lookup of the 21 525 rollout
+poses of one plan is a few hundred microseconds.
 """
 
 from __future__ import annotations
 
 import math
+from typing import TYPE_CHECKING
 
 import numpy as np
 from scipy import ndimage
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import dijkstra
+
+from vlm_social_nav.types import RobotState
+
+if TYPE_CHECKING:
+    from vlm_social_nav.planner.config import DWAConfig
 
 # 8-connected (di, dj): grid paths are at most about 8% longer than straight ones
 _NEIGHBOURS = ((0, 1), (1, 0), (1, 1), (1, -1))
@@ -215,3 +222,59 @@ def _large_structures(marked: np.ndarray, min_extent: float, cell: float) -> np.
         extent = (max(box[0].stop - box[0].start, box[1].stop - box[1].start) - 2) * cell
         keep[label] = extent >= min_extent
     return marked & keep[labels]
+
+
+class NavigationCache:
+    """The planner's navigation function across plans, rebuilt only when it is stale.
+
+    Stale: `path_refresh` plans old, the goal moved by more than a cell, or the robot left the
+    grid; in between, the obstacle points of the last build stand for the static surroundings
+    (the obstacle critic, which sees every scan, keeps the robot safe). A plan without
+    obstacle points drops it: with nothing to go around, the straight line is the path.
+    The planner calls `next_plan` once per plan; `PlanContext.navigation` calls `get`.
+    """
+
+    def __init__(self, config: DWAConfig) -> None:
+        self.config = config
+        self.function: NavigationFunction | None = None
+        self._plans_since_build = 0
+
+    def reset(self) -> None:
+        """Forget the function (a new episode)."""
+        self.function = None
+        self._plans_since_build = 0
+
+    def next_plan(self, obstacles: np.ndarray) -> None:
+        """Count one more plan (before any `get` in it); no obstacle points: drop the function."""
+        self._plans_since_build += 1
+        if len(obstacles) == 0:
+            self.function = None
+
+    def get(
+        self, state: RobotState, goal: np.ndarray, obstacles: np.ndarray
+    ) -> NavigationFunction | None:
+        """The function for this plan, rebuilt from `obstacles` when stale; None without points."""
+        if len(obstacles) == 0:
+            return None
+        cfg = self.config
+        robot = np.array([state.x, state.y])
+        nav = self.function
+        stale = (
+            nav is None
+            or self._plans_since_build >= cfg.path_refresh
+            or float(np.hypot(*(nav.goal - goal))) > cfg.path_cell
+            or not nav.contains(robot)
+        )
+        if stale:
+            self.function = NavigationFunction(
+                obstacles,
+                goal,
+                robot,
+                cell=cfg.path_cell,
+                inflation=cfg.limits.radius,
+                margin=cfg.path_margin,
+                max_cells=cfg.path_max_cells,
+                min_extent=cfg.path_min_extent,
+            )
+            self._plans_since_build = 0
+        return self.function

@@ -5,7 +5,9 @@ Every field of `RosNodeConfig`, including every planner (`DWAConfig`) and adviso
 by their path: `planner/alpha` in ROS 1 (private `~planner/alpha`), `planner.alpha` in ROS 2.
 Both nodes share this module; only the lookup function differs.
 
-Mappings (`vlm_options`, `planner/extra_weights`, `advisor/scoring/speed_delta`, ...) are
+A mapping of named configs (`planner/critics`) is nested like a config: the default critics'
+settings are `planner/critics/obstacle/weight`, ... (which critics score is fixed to the
+defaults here). Mappings (`vlm_options`, `advisor/scoring/speed_delta`, ...) are
 dicts in ROS 1 and JSON strings in ROS 2 (typed parameters cannot hold a dict); a JSON string
 is accepted in ROS 1 too.
 """
@@ -112,6 +114,8 @@ def _children(value: Any) -> dict[str, Any] | None:
         return {name: getattr(value, name) for name in type(value).model_fields}
     if dataclasses.is_dataclass(value) and not isinstance(value, type):
         return {f.name: getattr(value, f.name) for f in dataclasses.fields(value)}
+    if isinstance(value, dict) and value and all(isinstance(v, BaseModel) for v in value.values()):
+        return dict(value)  # named configs (the planner's critics): one namespace each
     return None
 
 

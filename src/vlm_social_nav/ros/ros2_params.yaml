@@ -43,22 +43,27 @@ vlm_social_nav:
     image_timeout_s: 1.0
     max_markers: 50
     planner:
-      alpha: 1.0
-      beta: 1.0
-      braking_check: true
       critics:
-      - path
-      - heading
-      - speed
-      - obstacle
-      - social
+        heading:
+          fade: 0.3
+          follow_path: true
+          weight: 0.3
+        obstacle:
+          braking_check: true
+          follow_path: true
+          lookahead_samples: 12
+          weight: 1.0
+        path:
+          weight: 1.0
+        social:
+          w_a: 1.5
+          w_l: 4.0
+          weight: 1.0
+        speed:
+          weight: 0.3
       dt: 0.1
-      extra_weights: '{}'
       free_space_probe: 1.0
-      gamma: 1.0
       grid_resolution: 0.05
-      heading_fade: 0.3
-      heading_weight: 0.3
       horizon: 2.5
       limits:
         height: 0.42
@@ -68,7 +73,6 @@ vlm_social_nav:
         max_yaw_rate: 1.92
         min_speed: 0.0
         radius: 0.177
-      lookahead_samples: 12
       obstacle_influence: 0.5
       path_cell: 0.1
       path_margin: 3.0
@@ -76,10 +80,7 @@ vlm_social_nav:
       path_min_extent: 1.0
       path_refresh: 10
       safety_margin: 0.03
-      speed_weight: 0.3
       v_samples: 21
-      w_a: 1.5
-      w_l: 4.0
       w_samples: 41
     policy: vlm_social_nav
     rate_hz: 10.0

@@ -1,20 +1,16 @@
-"""Critics of the DWA planner, one file each, registered by name (see critics/base.py)."""
+"""Critics of the DWA planner, one file each (a critic class and its config class), registered
+by name in `CRITICS` (see critics/base.py); the registry imports this package's modules on its
+first look-up, so a new critic is one new file here."""
 
 from __future__ import annotations
-
-import importlib
-import pkgutil
 
 from vlm_social_nav.planner.critics.base import (
     CRITICS,
     Critic,
+    CriticConfig,
     PlanContext,
-    make_critic,
     register_critic,
+    weight_field,
 )
 
-for _info in pkgutil.iter_modules(__path__):
-    if _info.name != "base":
-        importlib.import_module(f"{__name__}.{_info.name}")
-
-__all__ = ["CRITICS", "Critic", "PlanContext", "make_critic", "register_critic"]
+__all__ = ["CRITICS", "Critic", "CriticConfig", "PlanContext", "register_critic", "weight_field"]

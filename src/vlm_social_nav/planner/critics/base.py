@@ -1,34 +1,67 @@
-"""The critic protocol and registry (the Nav2 DWB design, with numpy).
+"""The critic protocol, its settings and its registry (the Nav2 DWB design, with numpy).
 
-A critic scores all candidate trajectories at once: `prepare(context)` runs once per plan
-(build what is shared), `score(trajectories)` returns one cost per candidate, `inf` where the
-candidate is inadmissible. The planner sums `weight * cost` over the critics; a candidate with
-any infinite cost is inadmissible whatever the weights.
+A critic scores all candidate trajectories at once: `prepare(context)` runs once per plan,
+`score(trajectories)` returns one cost per candidate, `inf` where the candidate is
+inadmissible. The planner sums `weight * cost` over the critics; a candidate with any infinite
+cost is inadmissible whatever the weights.
 
-Adding a critic: one file in this package with a class decorated `@register_critic("name")`,
-then list "name" in `DWAConfig.critics` (and give its weight in `DWAConfig.extra_weights`
-unless the class names a DWAConfig field in `weight_field`).
+Each critic owns its settings: a `CriticConfig` subclass (the uniform `weight`, DWB's `scale`,
+plus the critic's own parameters with units) named by the class's `config_type`; the planner
+builds every critic from `DWAConfig.critics[name]`. What several critics read (the distance
+field, the navigation function, the bearing to the goal) is built lazily by `PlanContext` from
+the shared planning inputs, never by one critic for another, so no critic changes what another
+does, and the critics' order changes nothing but the order of the summation.
+
+Adding a critic: one file in this package with a config class and a critic class decorated
+`@register_critic("name")`, then list "name" in `DWAConfig.critics`.
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import ClassVar
+from typing import TYPE_CHECKING, Any, ClassVar
 
 import numpy as np
+from pydantic import BaseModel, ConfigDict, Field
 
-from vlm_social_nav.planner.config import DWAConfig
 from vlm_social_nav.planner.distance import ObstacleField
-from vlm_social_nav.planner.navigation import NavigationFunction
+from vlm_social_nav.planner.navigation import NavigationCache, NavigationFunction
 from vlm_social_nav.planner.rollout import Trajectories
 from vlm_social_nav.planner.window import DynamicWindow
+from vlm_social_nav.registry import Registry
 from vlm_social_nav.types import Advice, RobotState
+
+if TYPE_CHECKING:
+    from vlm_social_nav.planner.config import DWAConfig
+
+
+def weight_field(default: float) -> Any:
+    """The uniform `weight` field of a critic's config, with the critic's default."""
+    return Field(
+        default,
+        ge=0,
+        allow_inf_nan=False,
+        description="weight of the critic's cost in the planner's total (Nav2 DWB's scale) [-]",
+    )
+
+
+class CriticConfig(BaseModel):
+    """A critic's settings. Subclass it beside the critic; unknown fields are an error."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    weight: float = weight_field(1.0)
 
 
 @dataclass
 class PlanContext:
-    """What one planning cycle knows; critics read it in `prepare`."""
+    """What one planning cycle knows; critics read it in `prepare` and `score`.
+
+    The shared pieces are built on first use and then reused by every critic in this plan:
+    the distance field (`obstacle_field`), the navigation function (`navigation`, from the
+    planner's `NavigationCache`, which keeps it across plans) and the bearings to the goal.
+    """
 
     state: RobotState
     goal: np.ndarray  # (2,) world frame [m]
@@ -37,24 +70,38 @@ class PlanContext:
     config: DWAConfig
     window: DynamicWindow
     trajectories: Trajectories
+    # the planner's cache (None: a private one, for a context built outside a planner)
+    navigation_cache: NavigationCache | None = None
     _field: ObstacleField | None = field(default=None, repr=False)
-    # set by the path critic in `prepare`: the free-space cost-to-go to the goal (None: none)
-    navigation: NavigationFunction | None = field(default=None, repr=False)
+    _navigation: NavigationFunction | None = field(default=None, repr=False)
+    _navigation_known: bool = field(default=False, repr=False)
+    _end_bearing: dict[bool, np.ndarray] = field(default_factory=dict, repr=False)
 
-    _end_bearing: np.ndarray | None = field(default=None, repr=False)
+    def navigation(self) -> NavigationFunction | None:
+        """The free-space cost-to-go to the goal, or None when there is no free path to follow
+        (no obstacle points, or the goal cut off at the last rebuild): then the straight line."""
+        if not self._navigation_known:
+            if self.navigation_cache is None:
+                self.navigation_cache = NavigationCache(self.config)
+                self.navigation_cache.next_plan(self.obstacles)
+            self._navigation = self.navigation_cache.get(self.state, self.goal, self.obstacles)
+            self._navigation_known = True
+        nav = self._navigation
+        return nav if nav is not None and nav.reachable else None
 
-    def end_goal_bearing(self) -> np.ndarray:
+    def end_goal_bearing(self, follow_path: bool) -> np.ndarray:
         """(K,) `goal_bearing` at the trajectories' end poses, computed once per plan."""
-        if self._end_bearing is None:
+        if follow_path not in self._end_bearing:
             x, y = self.trajectories.x[:, -1], self.trajectories.y[:, -1]
-            self._end_bearing = self.goal_bearing(x, y)
-        return self._end_bearing
+            self._end_bearing[follow_path] = self.goal_bearing(x, y, follow_path)
+        return self._end_bearing[follow_path]
 
-    def goal_bearing(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
-        """Heading [rad] from (x, y) toward the goal: along the free-space path when the path
-        critic has a navigation function with a path to the goal, else the straight line."""
-        if self.navigation is not None and self.navigation.reachable:
-            return self.navigation.descent_bearing(x, y)
+    def goal_bearing(self, x: np.ndarray, y: np.ndarray, follow_path: bool) -> np.ndarray:
+        """Heading [rad] from (x, y) toward the goal: along the free-space path when
+        `follow_path` and there is one (`navigation`), else the straight line."""
+        nav = self.navigation() if follow_path else None
+        if nav is not None:
+            return nav.descent_bearing(x, y)
         return np.arctan2(self.goal[1] - y, self.goal[0] - x)
 
     def obstacle_field(self, x: np.ndarray, y: np.ndarray) -> ObstacleField:
@@ -75,13 +122,15 @@ class PlanContext:
 
 
 class Critic:
-    """Base class: a named cost over trajectories. Subclasses override `score`."""
+    """Base class: a named cost over trajectories. Subclasses override `score` and name
+    their settings class in `config_type`."""
 
     name: ClassVar[str] = ""
-    weight_field: ClassVar[str | None] = None  # the DWAConfig field holding the weight
+    config_type: ClassVar[type[CriticConfig]] = CriticConfig
 
-    def __init__(self, weight: float) -> None:
-        self.weight = weight
+    def __init__(self, config: CriticConfig | None = None) -> None:
+        self.config = config if config is not None else self.config_type()
+        self.weight = self.config.weight
         self.context: PlanContext | None = None
 
     def prepare(self, context: PlanContext) -> None:
@@ -96,29 +145,22 @@ class Critic:
         raise NotImplementedError
 
 
-CRITICS: dict[str, type[Critic]] = {}
+CRITICS: Registry[type[Critic]] = Registry("critic", package="vlm_social_nav.planner.critics")
 
 
 def register_critic(name: str) -> Callable[[type[Critic]], type[Critic]]:
-    """Class decorator: make the critic available under `name` in `DWAConfig.critics`."""
+    """Class decorator: make the critic available under `name` in `DWAConfig.critics`.
+
+    A name taken by another class is an error (`Registry`), and so is a critic whose
+    `config_type` is not a `CriticConfig`.
+    """
 
     def decorate(cls: type[Critic]) -> type[Critic]:
+        settings = getattr(cls, "config_type", None)
+        if not (isinstance(settings, type) and issubclass(settings, CriticConfig)):
+            raise TypeError(f"critic {name!r}: config_type must be a CriticConfig subclass")
+        CRITICS.add(name, cls)
         cls.name = name
-        CRITICS[name] = cls
         return cls
 
     return decorate
-
-
-def make_critic(name: str, config: DWAConfig) -> Critic:
-    """Build the critic `name` with its weight read from `config`."""
-    if name not in CRITICS:
-        raise ValueError(
-            f"DWAConfig.critics: unknown critic {name!r}; registered: {sorted(CRITICS)}"
-        )
-    cls = CRITICS[name]
-    if cls.weight_field is not None:
-        weight = float(getattr(config, cls.weight_field))
-    else:
-        weight = float(config.extra_weights.get(name, 1.0))
-    return cls(weight)

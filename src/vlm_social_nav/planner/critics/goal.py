@@ -3,14 +3,15 @@
 C_goal = (min_t |p_t - g| - |p_0 - g|) / (max_speed * horizon), about [-1, 1]: the closest
 approach to the goal, relative to where the robot is now, normalised by the farthest the robot
 can travel in the horizon. The closest approach (not the end point) lets a trajectory that
-passes through the goal win instead of one that circles near it.
+passes through the goal win instead of one that circles near it. Its weight is the paper's
+alpha (eq. 1; `DWAConfig(alpha=...)` sets it).
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from vlm_social_nav.planner.critics.base import Critic, PlanContext, register_critic
+from vlm_social_nav.planner.critics.base import Critic, CriticConfig, PlanContext, register_critic
 from vlm_social_nav.planner.rollout import Trajectories
 
 
@@ -29,9 +30,13 @@ def straight_progress(trajectories: Trajectories, context: PlanContext) -> np.nd
     return (closest - d0) / reach
 
 
+class GoalConfig(CriticConfig):
+    """Only the weight."""
+
+
 @register_critic("goal")
 class GoalCritic(Critic):
-    weight_field = "alpha"
+    config_type = GoalConfig
 
     def score(self, trajectories: Trajectories) -> np.ndarray:
         return straight_progress(trajectories, self.context)

@@ -3,10 +3,11 @@
 The path priced is the candidate's rollout over the horizon and, from its end, two straight
 continuations, each `lookahead_length - |v| * horizon` long (empty for a fast candidate) and
 never longer than the distance to the goal, where the robot will stop: one along the end
-heading, one toward the goal. Like Fox et al.'s dist(v, w) this looks as far whatever the
-speed, so creeping slowly toward an obstacle, or turning on the spot, never looks cheaper than
-turning away from it; pricing the way to the goal as well keeps a robot that approaches a gap
-at an angle aiming for the gap rather than veering along the wall.
+heading, one toward the goal (along the free-space path when `follow_path`). Like Fox et al.'s
+dist(v, w) this looks as far whatever the speed, so creeping slowly toward an obstacle, or
+turning on the spot, never looks cheaper than turning away from it; pricing the way to the goal
+as well keeps a robot that approaches a gap at an angle aiming for the gap rather than veering
+along the wall.
 
 clearance_j = distance(p_j, nearest point) - radius - safety_margin - step_j / 2   [m]
     (step_j: path length between rollout samples; the path between two samples stays within
@@ -17,6 +18,8 @@ price(continuation) = ramp, or 1 + (1 - free / lookahead_length) in [1, 2] when 
     obstacle after `free` metres: among blocked directions the one that stays free longest is
     cheapest, which turns a robot facing a wall toward open space
 C_obst = max(ramp(rollout), min(price(heading continuation), price(goal continuation)))
+    and, when `follow_path` and a free-space path is known, at least ramp(walls along the goal
+    continuation): a narrow passage on the way (a door) is priced for every candidate alike
 
 Inadmissible (inf):
 - colliding: a sample of the horizon's rollout has clearance_j < 0 (decided exactly);
@@ -30,34 +33,69 @@ Inadmissible (inf):
 
 from __future__ import annotations
 
-import numpy as np
+from typing import TYPE_CHECKING
 
-from vlm_social_nav.planner.critics.base import Critic, register_critic
+import numpy as np
+from pydantic import Field
+
+from vlm_social_nav.planner.critics.base import Critic, CriticConfig, register_critic
 from vlm_social_nav.planner.distance import ObstacleField
 from vlm_social_nav.planner.rollout import Trajectories
+
+if TYPE_CHECKING:
+    from vlm_social_nav.planner.config import DWAConfig
+
+
+class ObstacleConfig(CriticConfig):
+    """The weight is the paper's beta (eq. 1; `DWAConfig(beta=...)` sets it). The ramp's
+    `obstacle_influence` is `DWAConfig`'s: it also caps the shared distance field."""
+
+    lookahead: float | None = Field(
+        None,
+        gt=0,
+        description="shortest path along which the critic looks, whatever the speed (the "
+        "rollout continued straight); None: max_speed * horizon [m]",
+    )
+    lookahead_samples: int = Field(
+        12, ge=1, le=1000, description="samples on each straight continuation [-]"
+    )
+    braking_check: bool = Field(
+        True,
+        description="classic DWA admissibility: the stopping distance must fit in the free space",
+    )
+    follow_path: bool = Field(
+        True,
+        description="aim the goal continuation along the free-space path and price the narrow "
+        "passages on it (else the straight line to the goal); whether or not the path critic "
+        "is listed",
+    )
+
+    def lookahead_length(self, config: DWAConfig) -> float:
+        """`lookahead`, or the farthest the robot can drive in the horizon [m]."""
+        if self.lookahead is not None:
+            return self.lookahead
+        return config.limits.max_speed * config.steps * config.dt
 
 
 @register_critic("obstacle")
 class ObstacleCritic(Critic):
-    weight_field = "beta"
-
-    def __init__(self, weight: float) -> None:
-        super().__init__(weight)
-        self.clearance = np.zeros(0)  # (K,) min clearance along the last scored paths [m]
+    config_type = ObstacleConfig
+    config: ObstacleConfig
 
     def score(self, trajectories: Trajectories) -> np.ndarray:
         ctx = self.context
         cfg = ctx.config
+        own = self.config
         if len(ctx.obstacles) == 0:  # nothing to hit, nothing to brake for
-            self.clearance = np.full(len(trajectories), np.inf)
             return np.zeros(len(trajectories))
-        steps, extra = trajectories.steps, cfg.lookahead_samples
+        lookahead = own.lookahead_length(cfg)
+        steps, extra = trajectories.steps, own.lookahead_samples
         speed = np.abs(trajectories.v)
         step = speed * cfg.dt  # (K,) path length between rollout samples [m]
         horizon_length = step * steps
         # never look past the goal: the robot stops there
         to_goal = np.hypot(ctx.goal[0] - trajectories.x[:, -1], ctx.goal[1] - trajectories.y[:, -1])
-        continuation = np.minimum(np.maximum(cfg.lookahead_length - horizon_length, 0.0), to_goal)
+        continuation = np.minimum(np.maximum(lookahead - horizon_length, 0.0), to_goal)
         step_c = continuation / extra
 
         # samples: the rollout (K, T) and two straight continuations (K, extra) from its end,
@@ -65,7 +103,7 @@ class ObstacleCritic(Critic):
         s = step_c[:, None] * np.arange(1, extra + 1)
         x_end, y_end = trajectories.x[:, -1:], trajectories.y[:, -1:]
         heading = trajectories.theta[:, -1:]
-        bearing = ctx.end_goal_bearing()[:, None]  # along the free-space path when known
+        bearing = ctx.end_goal_bearing(own.follow_path)[:, None]
         x_h, y_h = x_end + s * np.cos(heading), y_end + s * np.sin(heading)
         x_g, y_g = x_end + s * np.cos(bearing), y_end + s * np.sin(bearing)
         field = ctx.obstacle_field(
@@ -83,23 +121,22 @@ class ObstacleCritic(Critic):
         # the continuations only price, so no sampling margin there
         clearance_h = field.distance_xy(x_h, y_h, in_box=True) - base
         clearance_g = field.distance_xy(x_g, y_g, in_box=True) - base
-        along = (horizon_length, step_c, cfg.obstacle_influence, cfg.lookahead_length)
+        along = (horizon_length, step_c, cfg.obstacle_influence, lookahead)
         ahead_g = _continuation_cost(clearance_g, *along)
         ahead = np.minimum(_continuation_cost(clearance_h, *along), ahead_g)
-        if ctx.navigation is not None:
-            # The way to the goal is known (path critic): a narrow passage between walls on
-            # it (a door) is priced for every candidate alike; otherwise, with the cheaper of
-            # the two continuations counting, facing away from a door looks cheaper than
-            # going through it and the robot turns away. Walls only (the grid's structure,
-            # people left out: a person is the other critics' and the advice's business).
-            walls = ctx.navigation.structure_clearance(x_g, y_g) - base
+        nav = ctx.navigation() if own.follow_path else None
+        if nav is not None:
+            # The way to the goal is known: a narrow passage between walls on it (a door) is
+            # priced for every candidate alike; otherwise, with the cheaper of the two
+            # continuations counting, facing away from a door looks cheaper than going
+            # through it and the robot turns away. Walls only (the grid's structure, people
+            # left out: a person is the other critics' and the advice's business).
+            walls = nav.structure_clearance(x_g, y_g) - base
             passage = _ramp(walls.min(axis=1), cfg.obstacle_influence)
             ahead = np.maximum(ahead, passage)
-        rollout_clearance = clearance.min(axis=1)
-        cost = np.maximum(_ramp(rollout_clearance, cfg.obstacle_influence), ahead)
-        self.clearance = np.minimum(rollout_clearance, clearance_h.min(axis=1))
+        cost = np.maximum(_ramp(clearance.min(axis=1), cfg.obstacle_influence), ahead)
 
-        if cfg.braking_check:
+        if own.braking_check:
             # Within the rollout the collision veto already implies the braking rule; only
             # a stop longer than the rollout needs the continuation.
             stop_distance = step + speed**2 / (2.0 * cfg.limits.max_accel)

@@ -11,13 +11,17 @@ import math
 
 import numpy as np
 
-from vlm_social_nav.planner.critics.base import Critic, register_critic
+from vlm_social_nav.planner.critics.base import Critic, CriticConfig, register_critic, weight_field
 from vlm_social_nav.planner.rollout import Trajectories
+
+
+class SpeedConfig(CriticConfig):
+    weight: float = weight_field(0.3)
 
 
 @register_critic("speed")
 class SpeedCritic(Critic):
-    weight_field = "speed_weight"
+    config_type = SpeedConfig
 
     def score(self, trajectories: Trajectories) -> np.ndarray:
         ctx = self.context

@@ -1,20 +1,36 @@
-"""The planner demo: a robot crosses a small room with point obstacles to a goal.
+"""The planner alone: a robot crosses a small room with point obstacles to a goal.
 
-`simulate` is a minimal closed loop (perfect velocity tracking, exact unicycle step) used by
-the demo, the benchmark and the tests; `run_demo` adds the room; `draw_demo` the picture.
+    python examples/plan_demo.py --out out/demo [--config dwa.yaml] [--max-steps 600]
+
+Writes OUT/plan_demo.png (the path, and the candidate fans at a few steps) and
+OUT/summary.json (reached, steps, ms per plan), and prints the summary. `--config` takes a
+YAML/JSON file of DWAConfig fields (docs/planner.md).
+
+`simulate` is a minimal closed loop (perfect velocity tracking, the rollout's own unicycle
+step) that the planner benchmark (benchmarks/planner.py) and the planner tests drive too;
+`run_demo` adds the room, `draw_demo` the picture. Only the installed package is imported.
 """
 
 from __future__ import annotations
 
+import argparse
+import json
 import math
 import time
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
-from vlm_social_nav.planner.config import DWAConfig
-from vlm_social_nav.planner.dwa import DWAPlanner, Plan
+from vlm_social_nav.io import (
+    InputError,
+    atomic_path,
+    load_yaml_mapping,
+    validate_model,
+    write_json_atomic,
+)
+from vlm_social_nav.planner import DWAConfig, DWAPlanner, Plan
 from vlm_social_nav.types import Advice, Command, RobotState
 
 
@@ -56,34 +72,6 @@ def room_points(config: DemoConfig) -> np.ndarray:
     ring = config.pillar_radius * np.stack([np.cos(a), np.sin(a)], axis=1)
     pillars = [ring + np.asarray(c) for c in config.pillars]
     return np.concatenate(walls + pillars, axis=0)
-
-
-def lidar_points(
-    state: RobotState, config: DemoConfig, beams: int = 360, max_range: float = 8.0
-) -> np.ndarray:
-    """(M, 2) world-frame hits of a planar lidar with `beams` rays in the demo room.
-
-    Exact ray casting against the room's walls and round pillars; beams without a hit
-    within `max_range` [m] are dropped (like LaserScan.points()).
-    """
-    width, depth = config.room
-    a = state.theta + np.linspace(-math.pi, math.pi, beams, endpoint=False)
-    c, s = np.cos(a), np.sin(a)
-    with np.errstate(divide="ignore"):
-        tx = np.where(c > 0, (width - state.x) / c, np.where(c < 0, -state.x / c, np.inf))
-        ty = np.where(s > 0, (depth - state.y) / s, np.where(s < 0, -state.y / s, np.inf))
-    t = np.minimum(tx, ty)
-    if config.pillars:
-        centres = np.asarray(config.pillars, dtype=float)  # (P, 2)
-        ox = state.x - centres[:, 0:1]  # (P, 1)
-        oy = state.y - centres[:, 1:2]
-        b = ox * c + oy * s  # (P, beams)
-        disc = b * b - (ox * ox + oy * oy - config.pillar_radius**2)
-        hit = -b - np.sqrt(np.maximum(disc, 0.0))
-        hit = np.where((disc >= 0) & (hit > 0), hit, np.inf)
-        t = np.minimum(t, hit.min(axis=0))
-    keep = t <= max_range
-    return np.stack([state.x + t[keep] * c[keep], state.y + t[keep] * s[keep]], axis=1)
 
 
 def unicycle_step(state: RobotState, command: Command, dt: float) -> RobotState:
@@ -226,3 +214,35 @@ def draw_demo(
     fig.tight_layout()
     fig.savefig(path)
     plt.close(fig)
+
+
+def load_planner_config(path: str | Path) -> DWAConfig:
+    """A DWAConfig from a YAML or JSON file of its fields; InputError naming file and field."""
+    return validate_model(DWAConfig, load_yaml_mapping(path, "DWAConfig"), str(path))
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--out", required=True, type=Path, help="output folder (created)")
+    parser.add_argument("--config", help="YAML/JSON file of DWAConfig fields (default: defaults)")
+    parser.add_argument("--max-steps", type=int, default=600, help="control periods [-]")
+    args = parser.parse_args(argv)
+    if args.max_steps < 1:
+        parser.error("--max-steps must be >= 1")
+    try:
+        planner_config = load_planner_config(args.config) if args.config else DWAConfig()
+    except InputError as exc:
+        parser.exit(2, f"error: {exc}\n")
+    demo = DemoConfig(max_steps=args.max_steps)
+    result, points = run_demo(demo, planner_config)
+    report = summary(result)
+    png = args.out / "plan_demo.png"
+    report["png"] = str(png)
+    with atomic_path(png) as tmp:
+        draw_demo(result, points, demo.goal, planner_config.limits.radius, str(tmp))
+    write_json_atomic(args.out / "summary.json", report, indent=2)
+    print(json.dumps(report))
+
+
+if __name__ == "__main__":
+    main()
