@@ -44,12 +44,12 @@ run: $(VENV)/.core
 
 test: system-deps $(VENV)/.all
 	@mkdir -p $(MESA_SHADER_CACHE_DIR)
-	$(BIN)/ruff check src tests benchmarks
+	$(BIN)/ruff check src tests benchmarks examples
 	$(BIN)/python -m pytest -q
 
 lint: $(VENV)/.all
-	$(BIN)/ruff check src tests benchmarks
-	$(BIN)/ruff format --check src tests benchmarks
+	$(BIN)/ruff check src tests benchmarks examples
+	$(BIN)/ruff format --check src tests benchmarks examples
 
 # The speed benchmarks (each prints one JSON object).
 bench: $(VENV)/.core

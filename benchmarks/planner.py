@@ -36,9 +36,8 @@ for _folder in (HERE, HERE.parent / "examples"):  # textbook_dwa, plan_demo
     if str(_folder) not in sys.path:
         sys.path.insert(0, str(_folder))
 
-from plan_demo import DemoConfig, unicycle_step  # noqa: E402
-
 import textbook_dwa as textbook  # noqa: E402
+from plan_demo import DemoConfig, unicycle_step  # noqa: E402
 from vlm_social_nav.machine import cpu_model  # noqa: E402
 from vlm_social_nav.planner import DWAConfig, DWAPlanner  # noqa: E402
 from vlm_social_nav.planner.distance import (  # noqa: E402

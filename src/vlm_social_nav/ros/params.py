@@ -2,7 +2,7 @@
 
 Every field of `RosNodeConfig`, including every planner (`DWAConfig`) and advisor
 (`AdvisorConfig`) field, is a ROS parameter with the package's default. Nested fields are named
-by their path: `planner/alpha` in ROS 1 (private `~planner/alpha`), `planner.alpha` in ROS 2.
+by their path: `planner/dt` in ROS 1 (private `~planner/dt`), `planner.dt` in ROS 2.
 Both nodes share this module; only the lookup function differs.
 
 A mapping of named configs (`planner/critics`) is nested like a config: the default critics'
@@ -130,7 +130,7 @@ def _plain(value: Any) -> Any:
 
 
 def flatten(config: BaseModel, sep: str = "/") -> dict[str, Any]:
-    """{'planner/alpha': 1.0, ...}: every leaf field of `config` by its path."""
+    """{'planner/dt': 0.1, ...}: every leaf field of `config` by its path."""
     flat: dict[str, Any] = {}
 
     def walk(prefix: str, value: Any) -> None:
@@ -212,7 +212,7 @@ ROS2_PARAMS_FILE = Path(__file__).with_name("ros2_params.yaml")
 
 
 def ros2_parameter_defaults() -> dict[str, Any]:
-    """ROS 2 parameter names ('planner.alpha') and declarable defaults.
+    """ROS 2 parameter names ('planner.dt') and declarable defaults.
 
     ROS 2 parameters are typed: mappings, empty lists and mixed lists become JSON strings;
     None-valued fields are left undeclared (the package default applies).

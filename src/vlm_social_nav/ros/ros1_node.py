@@ -6,7 +6,7 @@ rules, then the same policy object the simulator drives) and publishes `cmd_vel`
 as JSON and the candidate/chosen trajectories as markers. The VLM runs on the advisor's worker
 thread (mode "thread"), never on a callback or timer thread.
 
-Every parameter is a private ROS parameter (`~rate_hz`, `~topics/scan`, `~planner/alpha`, ...;
+Every parameter is a private ROS parameter (`~rate_hz`, `~topics/scan`, `~planner/dt`, ...;
 see `vlm_social_nav.ros.params` and docs/ros.md), defaulting to the package's defaults.
 
 rospy comes from Debian's (or ROS's) system packages, built for /usr/bin/python3; when it is

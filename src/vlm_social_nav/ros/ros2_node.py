@@ -9,7 +9,7 @@ safety rules (`adapter`). See docs/ros.md.
 Run: `python -m vlm_social_nav.ros.ros2_node --ros-args --params-file ros2_params.yaml`, or
 `ros2 launch vlm_social_nav.launch.py` (the launch file next to this module).
 
-Parameters are declared with the package defaults under dotted names (`planner.alpha`,
+Parameters are declared with the package defaults under dotted names (`planner.dt`,
 `topics.scan`); mappings are JSON strings. Subscriptions run in their own callback group on a
 multi-threaded executor, so a slow tick never delays the sensor callbacks; the VLM runs on the
 advisor's worker thread, never in a callback.
