@@ -2,10 +2,12 @@
 
 Every field of `RosNodeConfig`, including every planner (`DWAConfig`) and advisor
 (`AdvisorConfig`) field, is a ROS parameter with the package's default. Nested fields are named
-by their path: `planner/alpha` in ROS 1 (private `~planner/alpha`), `planner.alpha` in ROS 2.
+by their path: `planner/dt` in ROS 1 (private `~planner/dt`), `planner.dt` in ROS 2.
 Both nodes share this module; only the lookup function differs.
 
-Mappings (`vlm_options`, `planner/extra_weights`, `advisor/scoring/speed_delta`, ...) are
+A mapping of named configs (`planner/critics`) is nested like a config: the default critics'
+settings are `planner/critics/obstacle/weight`, ... (which critics score is fixed to the
+defaults here). Mappings (`vlm_options`, `advisor/scoring/speed_delta`, ...) are
 dicts in ROS 1 and JSON strings in ROS 2 (typed parameters cannot hold a dict); a JSON string
 is accepted in ROS 1 too.
 """
@@ -125,6 +127,8 @@ def _children(value: Any) -> dict[str, Any] | None:
         return {name: getattr(value, name) for name in type(value).model_fields}
     if dataclasses.is_dataclass(value) and not isinstance(value, type):
         return {f.name: getattr(value, f.name) for f in dataclasses.fields(value)}
+    if isinstance(value, dict) and value and all(isinstance(v, BaseModel) for v in value.values()):
+        return dict(value)  # named configs (the planner's critics): one namespace each
     return None
 
 
@@ -139,7 +143,7 @@ def _plain(value: Any) -> Any:
 
 
 def flatten(config: BaseModel, sep: str = "/") -> dict[str, Any]:
-    """{'planner/alpha': 1.0, ...}: every leaf field of `config` by its path."""
+    """{'planner/dt': 0.1, ...}: every leaf field of `config` by its path."""
     flat: dict[str, Any] = {}
 
     def walk(prefix: str, value: Any) -> None:
@@ -221,7 +225,7 @@ ROS2_PARAMS_FILE = Path(__file__).with_name("ros2_params.yaml")
 
 
 def ros2_parameter_defaults() -> dict[str, Any]:
-    """ROS 2 parameter names ('planner.alpha') and declarable defaults.
+    """ROS 2 parameter names ('planner.dt') and declarable defaults.
 
     ROS 2 parameters are typed: mappings, empty lists and mixed lists become JSON strings;
     None-valued fields are left undeclared (the package default applies).
