@@ -9,7 +9,7 @@ from vlm_social_nav.perception.base import detector_names, make_detector
 from vlm_social_nav.perception.ground_truth import GroundTruthDetector
 from vlm_social_nav.sim.scenario import load_scenario, parse_scenario
 from vlm_social_nav.sim.world import World
-from vlm_social_nav.types import Command, Observation, RobotState
+from vlm_social_nav.types import Command, GroundTruthSource, Observation, RobotState
 
 
 def room(pedestrians=(), walls=(), start=(0.0, 0.0, 0.0)):
@@ -128,3 +128,29 @@ def test_door_frame_is_detected_in_the_doorway_scenario():
     (p,) = by_kind(make_detector("ground_truth", source="projection").detect(obs), "door")
     (s,) = by_kind(make_detector("ground_truth", source="segmentation").detect(obs), "door")
     np.testing.assert_allclose(p.box, s.box, atol=2.0)
+
+
+def test_both_truth_sources_satisfy_the_protocol():
+    from vlm_social_nav.ros.convert import RelayedTruth
+
+    world = World(room([{"start": [3.0, 0.0], "waypoints": [[-4.0, 0.0]], "speed": 1.0}]))
+    try:
+        obs = world.reset(0)
+        assert isinstance(obs.truth, GroundTruthSource)
+        relayed = RelayedTruth(detections=())
+        assert isinstance(relayed, GroundTruthSource)
+        assert relayed.from_projection() == [] and relayed.from_segmentation() == []
+    finally:
+        world.close()
+
+
+def test_truth_of_a_past_tick_is_refused():
+    world = World(room([{"start": [3.0, 0.0], "waypoints": [[-4.0, 0.0]], "speed": 1.0}]))
+    try:
+        old = world.reset(0)
+        world.step(Command(0.0, 0.0))
+        for read in (old.truth.from_projection, old.truth.from_segmentation, old.image):
+            with pytest.raises(RuntimeError, match="stale observation: it is from tick 0"):
+                read()
+    finally:
+        world.close()

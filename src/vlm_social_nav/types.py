@@ -12,7 +12,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Any, Literal
+from typing import Any, Literal, Protocol, runtime_checkable
 
 import numpy as np
 
@@ -485,6 +485,23 @@ def world_to_robot(points: np.ndarray, state: RobotState) -> np.ndarray:
     return np.stack([c * dx + s * dy, -s * dx + c * dy], axis=1)
 
 
+@runtime_checkable
+class GroundTruthSource(Protocol):
+    """What `Observation.truth` provides: the boxes a perfect detector would return this tick.
+
+    The simulator's `sim.truth.CameraTruth` and the ROS node's `ros.convert.RelayedTruth`
+    implement it; the `ground_truth` detector calls it.
+    """
+
+    def from_projection(self) -> list[Detection]:
+        """Boxes from projecting each visible body into the camera model (no rendering)."""
+        ...
+
+    def from_segmentation(self) -> list[Detection]:
+        """Boxes from the rendered segmentation of the frame (what is visible in it)."""
+        ...
+
+
 @dataclass
 class Observation:
     """Everything a policy sees at one control tick, on a robot or in the simulator.
@@ -500,9 +517,9 @@ class Observation:
     obstacles: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))  # (N, 2) world [m]
     render: Callable[[], np.ndarray] | None = None  # returns an HxWx3 uint8 RGB frame
     scene: SceneDescription | None = None  # simulator ground truth (oracle only)
-    # simulator ground truth for the `ground_truth` detector (sim.world.CameraTruth): boxes
-    # from segmentation of the rendered frame or from projection; None on a robot
-    truth: Any = None
+    # ground truth for the `ground_truth` detector (the simulator's sim.truth.CameraTruth, or
+    # boxes relayed from a truth topic); None on a robot
+    truth: GroundTruthSource | None = None
     _image: np.ndarray | None = field(default=None, repr=False)
 
     def image(self) -> np.ndarray | None:

@@ -1,32 +1,25 @@
 """Ground-truth perception in simulation: the boxes a perfect detector would return.
 
 The simulator attaches a ground-truth source to each observation (`Observation.truth`, a
-`sim.world.CameraTruth`). When the camera frame of that tick was rendered, the boxes come
-from the rendered segmentation (what is actually visible, occlusion included); otherwise
-from projecting each visible body's geometry into the camera model, which costs no
-rendering. Both give the same boxes within a pixel or so for an unoccluded body, so gating
-on box height behaves the same either way, and like YOLO on a robot (kind person / gesture /
-door, score 1.0, the simulator's id as track id).
+`types.GroundTruthSource`: there `sim.truth.CameraTruth`). When the camera frame of that tick
+was rendered, the boxes come from the rendered segmentation (what is actually visible,
+occlusion included); otherwise from projecting each visible body's geometry into the camera
+model, which costs no rendering. Both give the same boxes within a pixel or so for an
+unoccluded body, so gating on box height behaves the same either way, and like YOLO on a
+robot (kind person / gesture / door, score 1.0, the simulator's id as track id).
 
-This module reads `obs.truth` through a small protocol and imports nothing of `sim`.
+This module reads `obs.truth` through that protocol and imports nothing of `sim`.
 """
 
 from __future__ import annotations
 
-from typing import Literal, Protocol, runtime_checkable
+from typing import Literal
 
 from vlm_social_nav.perception.base import register_detector
-from vlm_social_nav.types import DETECTION_KINDS, Detection, Observation
+from vlm_social_nav.types import DETECTION_KINDS, Detection, GroundTruthSource, Observation
 
 Source = Literal["auto", "segmentation", "projection"]
 SOURCES: tuple[str, ...] = ("auto", "segmentation", "projection")
-
-
-@runtime_checkable
-class GroundTruthSource(Protocol):
-    def from_projection(self) -> list[Detection]: ...
-
-    def from_segmentation(self) -> list[Detection]: ...
 
 
 class GroundTruthDetector:

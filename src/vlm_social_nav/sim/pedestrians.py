@@ -10,6 +10,17 @@ that we integrate. A small state machine on top plays the scenario's script:
 
 An event fires once, while walking, at a time or when the robot comes within a distance.
 While gesturing the pedestrian stands, turns to face the robot and raises the right hand.
+
+Distance kept from the robot. navground's SocialForce is Helbing & Molnar (1995): a neighbour
+repels with the potential V(b) = v_a exp(-b / v_r) (v_a = 2.1 m^2/s^2, v_r = 0.3 m), b the
+semi-minor axis of the ellipse around the neighbour's next step, measured centre to centre;
+it ignores both bodies' radii and the safety margin. With those values a person overtaking
+the robot at 0.86 m/s against 0.7 m/s settles 0.5 m behind it, centre to centre (0.1 m
+between bodies), where people following someone keep about 0.36 m + 1.06 s x v, 1.1 m at
+0.7 m/s (Seyfried et al. 2005, single-file fundamental diagram). `robot_margin` moves the
+robot's potential outwards by that distance, V(b - robot_margin) (the form of Helbing,
+Farkas & Vicsek 2000, which measure from the body's surface); with ORCA it is added to the
+robot's radius as a neighbour. Between pedestrians nothing changes.
 """
 
 from __future__ import annotations
@@ -19,6 +30,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from navground import core
+from navground.core.behaviors.social_force import SocialForceBehavior
 from pydantic import BaseModel, ConfigDict, Field
 
 from vlm_social_nav.sim.humanoid import STRIDE
@@ -49,6 +61,11 @@ class PedestrianConfig(BaseModel):
         4.0, gt=0.0, description="walls and people farther than this are ignored [m]"
     )
     see_robot: bool = Field(True, description="the robot is a neighbour pedestrians avoid")
+    robot_margin: float = Field(
+        0.0, ge=0.0, description="extra distance people keep from the robot [m]: SocialForce "
+        "feels the robot as V(b - robot_margin), ORCA as a disc this much wider (see the "
+        "module docstring; 0: the robot is a plain Helbing-Molnar neighbour)"
+    )
     gesture_raise_time: float = Field(0.5, gt=0.0, description="time to raise the arm [s]")
     gesture_visible: float = Field(
         0.8, gt=0.0, le=1.0, description="arm raised at least this much counts as gesturing"
@@ -89,11 +106,35 @@ class Pedestrian:
     gesture: float = 0.0  # arm raise blend in [0, 1]
 
 
+ROBOT_NEIGHBOR_ID = 2**31 - 1  # the robot as a navground neighbour (the pedestrians keep id 0)
+
+
+class RobotAwareSocialForce(SocialForceBehavior):
+    """navground's SocialForce, with the robot's potential moved out by `robot_margin`.
+
+    V(b - m) = v_a exp(-(b - m) / v_r) = exp(m / v_r) V(b): the robot's repulsion is scaled by
+    exp(m / v_r), everything else is navground's own code.
+    """
+
+    def __init__(self, robot_margin: float) -> None:
+        super().__init__()
+        self.robot_margin = robot_margin
+
+    def neighbor_repulsion_force(self, neighbor: core.Neighbor) -> np.ndarray:
+        force = super().neighbor_repulsion_force(neighbor)
+        if neighbor.id == ROBOT_NEIGHBOR_ID and self.robot_margin > 0:
+            force = force * math.exp(self.robot_margin / self.v_r)
+        return force
+
+
 def make_behavior(
     name: str, radius: float, speed: float, config: PedestrianConfig
 ) -> core.Behavior:
     """A navground behaviour for a walking person."""
-    behavior = core.Behavior.make_type(name)
+    if name == "SocialForce":
+        behavior = RobotAwareSocialForce(config.robot_margin)
+    else:
+        behavior = core.Behavior.make_type(name)
     if behavior is None:
         raise ValueError(f"navground has no behaviour {name!r}: use SocialForce or ORCA")
     kinematics = core.Kinematics.make_type("Omni")
@@ -248,8 +289,10 @@ class Crowd:
             if other is not ped and np.hypot(*(pos - ped.position)) < near + radius
         ]
         if self.config.see_robot and np.hypot(*(robot_xy - ped.position)) < near + robot_radius:
-            neighbors.append(core.Neighbor(position=tuple(robot_xy), radius=robot_radius,
-                                           velocity=tuple(robot_velocity)))
+            # SocialForce reads the margin from the id, ORCA from the wider radius.
+            neighbors.append(core.Neighbor(
+                position=tuple(robot_xy), radius=robot_radius + self.config.robot_margin,
+                velocity=tuple(robot_velocity), id=ROBOT_NEIGHBOR_ID))
         state = behavior.environment_state
         state.neighbors = neighbors
         if len(self.edges):
