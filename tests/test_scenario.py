@@ -141,7 +141,7 @@ def test_broken_scenario_files_name_file_field_and_rule(tmp_path: Path, what, pa
 def test_invalid_yaml_and_non_mapping_and_missing_files(tmp_path: Path):
     bad = tmp_path / "bad.yaml"
     bad.write_text("name: [unclosed\n")
-    with pytest.raises(ValueError, match=r"bad\.yaml: invalid YAML"):
+    with pytest.raises(ValueError, match=r"bad\.yaml: not valid YAML"):
         load_scenario(bad)
     listy = tmp_path / "list.yaml"
     listy.write_text("- 1\n- 2\n")

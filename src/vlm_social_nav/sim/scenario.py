@@ -15,16 +15,16 @@ import math
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
-import yaml
 from pydantic import (
     BaseModel,
     BeforeValidator,
     ConfigDict,
     Field,
-    ValidationError,
     field_validator,
     model_validator,
 )
+
+from vlm_social_nav.io import load_yaml, validate_model
 
 SCENARIO_DIR = Path(__file__).parent / "scenarios"
 PEDESTRIAN_BEHAVIORS = ("SocialForce", "ORCA")
@@ -251,56 +251,9 @@ def scenario_names() -> list[str]:
     return sorted(p.stem for p in SCENARIO_DIR.glob("*.yaml"))
 
 
-def _model_at(model: type[BaseModel], loc: tuple[Any, ...]) -> type[BaseModel] | None:
-    """The pydantic model class found by following an error location from `model`."""
-    current: Any = model
-    for part in loc:
-        if isinstance(part, int):
-            continue
-        if not (isinstance(current, type) and issubclass(current, BaseModel)):
-            return None
-        info = current.model_fields.get(part)
-        if info is None:
-            return None
-        current = _inner_model(info.annotation)
-    return current if isinstance(current, type) and issubclass(current, BaseModel) else None
-
-
-def _inner_model(annotation: Any) -> Any:
-    if isinstance(annotation, type) and issubclass(annotation, BaseModel):
-        return annotation
-    for arg in getattr(annotation, "__args__", ()):
-        found = _inner_model(arg)
-        if found is not None:
-            return found
-    return None
-
-
-def format_validation_error(source: str, error: ValidationError) -> str:
-    """One line per problem: 'FILE: field PATH: MESSAGE (allowed ...)'."""
-    lines = []
-    for item in error.errors():
-        loc = tuple(p for p in item["loc"] if p not in ("function-after",))
-        path = ".".join(str(p) for p in loc) or "<top level>"
-        message = item["msg"]
-        if item["type"] == "extra_forbidden":
-            parent = _model_at(Scenario, loc[:-1])
-            if parent is not None:
-                message += f"; allowed keys: {', '.join(parent.model_fields)}"
-        elif item["type"] == "missing":
-            message = "required field is missing"
-        lines.append(f"{source}: field '{path}': {message}")
-    return "\n".join(lines)
-
-
 def parse_scenario(data: Any, source: str = "<scenario>") -> Scenario:
     """Validate a mapping as a scenario; ValueError names `source`, the field and the rule."""
-    if not isinstance(data, dict):
-        raise ValueError(f"{source}: expected a mapping of scenario fields at the top level")
-    try:
-        return Scenario.model_validate(data)
-    except ValidationError as exc:
-        raise ValueError(format_validation_error(source, exc)) from None
+    return validate_model(Scenario, data, source)
 
 
 def load_scenario(name_or_path: str | Path) -> Scenario:
@@ -316,8 +269,4 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
         path = candidate
     if not path.is_file():
         raise ValueError(f"{path}: scenario file not found")
-    try:
-        data = yaml.safe_load(path.read_text())
-    except yaml.YAMLError as exc:
-        raise ValueError(f"{path}: invalid YAML: {exc}") from None
-    return parse_scenario(data, source=str(path))
+    return parse_scenario(load_yaml(path, "scenario file"), source=str(path))

@@ -16,13 +16,10 @@ the current `Advice` (or None) at once, whatever the VLM is doing. Per tick, in 
    older than `refresh_after_s`, or the cues changed kind since it was asked.
 5. Return the advice with weight 0.5 ** (age / half_life_s).
 
-Modes. "thread" (robots): queries run on a worker thread started ahead of time and "now" is
-`obs.t`; a query that misses its timeout is abandoned (its late answer is ignored) and its
-worker replaced, so a stalled VLM never blocks the next one. "simulated" (the simulator,
-reproducible): the backend is called synchronously inside `observe()` at the tick the query
-starts, with `VLMRequest.simulated` set, and its answer is released at the first tick with
-obs.t >= t_query + reply.latency_s; a latency beyond the timeout is a timeout released at
-t_query + query_timeout_s.
+Modes. "thread" (robots) and "simulated" (the simulator, reproducible) are two strategies of
+`social.execution` (`ThreadExecution`, `SimulatedExecution`): where the backend runs and when
+its outcome becomes visible. Everything above is the same in both. The JSONL query log is
+`social.querylog`.
 
 Imports: `vlm_social_nav.types`, the rest of `social`, and the VLM protocol and query log
 (`vlm.base`, `vlm.replay`), which import nothing of `social`.
@@ -30,19 +27,24 @@ Imports: `vlm_social_nav.types`, the rest of `social`, and the VLM protocol and 
 
 from __future__ import annotations
 
-import contextlib
 import math
-import queue
-import threading
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass, field
+from functools import partial
 from typing import Any, Literal
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
-from vlm_social_nav.social.answer import parse_answer
+from vlm_social_nav.social.execution import (
+    Execution,
+    Query,
+    SimulatedExecution,
+    ThreadExecution,
+    run_query,
+)
 from vlm_social_nav.social.prompt import PromptConfig, build_prompt
+from vlm_social_nav.social.querylog import AdvisorQueryLog
 from vlm_social_nav.social.scoring import ScoringConfig, preferred_action
 from vlm_social_nav.types import (
     DETECTION_KINDS,
@@ -54,8 +56,7 @@ from vlm_social_nav.types import (
     RobotLimits,
     RobotState,
 )
-from vlm_social_nav.vlm.base import VLMBackend, VLMError, VLMReply, VLMRequest
-from vlm_social_nav.vlm.replay import QueryLog, image_sha256, query_key
+from vlm_social_nav.vlm.base import VLMBackend, VLMError, VLMRequest
 
 AdvisorMode = Literal["thread", "simulated"]
 FAILURE_KINDS = ("timeout", "http_error", "connection_error", "unparseable", "error")
@@ -117,23 +118,6 @@ class AdvisorConfig(BaseModel):
 
 
 @dataclass
-class _Query:
-    """One question in flight. The worker thread fills `reply`/`error` and sets `done`."""
-
-    t_start: float
-    prompt: str
-    v_t: float
-    cues: frozenset[str]
-    request: VLMRequest
-    done: threading.Event = field(default_factory=threading.Event)
-    reply: VLMReply | None = None
-    error: BaseException | None = None
-    release_t: float = math.inf  # simulated mode: when the outcome becomes visible
-    image_hash: str | None = None  # for the query log, computed by the worker
-    behavior: Behavior | None = None  # the parsed reply, parsed by the worker
-
-
-@dataclass
 class _Current:
     """The advice in force."""
 
@@ -146,29 +130,16 @@ class _Current:
     cues: frozenset[str]
 
 
-class _Worker:
-    """A daemon thread that runs the queries handed to it; handing one over never waits.
+@dataclass
+class QueryStats:
+    """What `SocialAdvisor.stats()` reports, counted since the last reset."""
 
-    Started once, ahead of the first query (starting a thread waits for it to run). A worker
-    stuck in a query past its timeout is retired: it ends after that query, and a new worker
-    takes the next one, so a stalled VLM never holds up the following queries.
-    """
-
-    def __init__(self, run: Callable[[_Query], None]) -> None:
-        self._inbox: queue.SimpleQueue[_Query | None] = queue.SimpleQueue()
-        self._run = run
-        self._thread = threading.Thread(target=self._loop, name="vsn-vlm-worker", daemon=True)
-        self._thread.start()
-
-    def submit(self, query: _Query) -> None:
-        self._inbox.put(query)
-
-    def retire(self) -> None:
-        self._inbox.put(None)
-
-    def _loop(self) -> None:
-        while (query := self._inbox.get()) is not None:
-            self._run(query)
+    queries: int = 0
+    answered: int = 0
+    failures: dict[str, int] = field(default_factory=lambda: dict.fromkeys(FAILURE_KINDS, 0))
+    latencies: list[float] = field(default_factory=list)  # of the replies [s]
+    ticks: int = 0
+    active_ticks: int = 0  # ticks with advice in force
 
 
 def cue_kinds(detections: Sequence[Detection], config: AdvisorConfig) -> frozenset[str]:
@@ -209,38 +180,41 @@ class SocialAdvisor:
         self.limits = limits or RobotLimits()
         self.mode: AdvisorMode = mode
         self._rules = self.config.prompt.rule_lines()
-        self._log: QueryLog | None = None
+        self._log: AdvisorQueryLog | None = None
         if self.config.log_path:
-            self._log = QueryLog(self.config.log_path, self.config.log_images)
-        self._worker: _Worker | None = None
-        self.reset()
-
-    # -- state -------------------------------------------------------------------------------
-    def reset(self) -> None:
-        """Forget the advice, the query in flight (abandoned), the statistics and the events."""
-        self._log_in_flight()
-        if getattr(self, "_query", None) is not None:
-            self._retire_worker()  # it may be stuck in the abandoned query
-        if self.mode == "thread" and self._worker is None:
-            self._worker = _Worker(self._run_query)
-        self._query: _Query | None = None
+            backend_name = getattr(backend, "name", type(backend).__name__)
+            self._log = AdvisorQueryLog(self.config.log_path, self.config.log_images, backend_name)
+        run = partial(run_query, backend=backend, hash_image=self._log is not None)
+        timeout = self.config.query_timeout_s
+        self._execution: Execution = (
+            SimulatedExecution(run, timeout)
+            if mode == "simulated"
+            else ThreadExecution(run, timeout)
+        )
+        self._query: Query | None = None
         self._current: _Current | None = None
         self._last_query_t = -math.inf
         self._last_failure_t = -math.inf
         self._last_cue_t = -math.inf
         self._events: list[QueryEvent] = []
-        self._queries = 0
-        self._answered = 0
-        self._failures = dict.fromkeys(FAILURE_KINDS, 0)
-        self._latencies: list[float] = []
-        self._ticks = 0
-        self._active_ticks = 0
+        self._stats = QueryStats()
+
+    # -- state -------------------------------------------------------------------------------
+    def reset(self) -> None:
+        """Forget the advice, the query in flight (abandoned), the statistics and the events."""
+        self._log_in_flight()
+        self._execution.reset(abandon=self._query is not None)
+        self._query = None
+        self._current = None
+        self._last_query_t = self._last_failure_t = self._last_cue_t = -math.inf
+        self._events = []
+        self._stats = QueryStats()
 
     def close(self) -> None:
         """Flush the query log. A query still in flight is abandoned (and logged as such)."""
         self._log_in_flight()
         self._query = None
-        self._retire_worker()
+        self._execution.close()
         if self._log is not None:
             self._log.close()
             self._log = None
@@ -255,7 +229,7 @@ class SocialAdvisor:
         cues = cue_kinds(detections, self.config)
         if cues:
             self._last_cue_t = t
-        self._ticks += 1
+        self._stats.ticks += 1
 
         self._collect(t)
         self._expire(t)
@@ -266,7 +240,7 @@ class SocialAdvisor:
         current = self._current
         if current is None:
             return None
-        self._active_ticks += 1
+        self._stats.active_ticks += 1
         age = t - current.issued_at
         return Advice(
             v_h=current.v_h,
@@ -312,73 +286,31 @@ class SocialAdvisor:
             prompt=prompt,
             image=obs.image(),
             scene=obs.scene,
-            simulated=self.mode == "simulated",
+            simulated=self._execution.simulated,
         )
-        query = _Query(t_start=t, prompt=prompt, v_t=state.v, cues=cues, request=request)
+        query = Query(t_start=t, prompt=prompt, v_t=state.v, cues=cues, request=request)
         self._query = query
         self._last_query_t = t
-        self._queries += 1
+        self._stats.queries += 1
         self._events.append(
             QueryEvent(t=t, event="query_started", cues=tuple(sorted(cues)), v=state.v, w=state.w)
         )
-        if self.mode == "simulated":
-            self._run_query(query)
-            self._schedule_release(query)
-        else:
-            if self._worker is None:  # only after close()
-                self._worker = _Worker(self._run_query)
-            self._worker.submit(query)
-
-    def _retire_worker(self) -> None:
-        if self._worker is not None:
-            self._worker.retire()
-            self._worker = None
-
-    def _run_query(self, query: _Query) -> None:
-        """Runs on the worker thread (thread mode) or inline (simulated mode)."""
-        if self._log is not None:  # hash the frame here, not on the control thread
-            query.image_hash = image_sha256(query.request.image)
-        try:
-            query.reply = self.backend.query(query.request)
-            query.behavior = parse_answer(query.reply.text)  # off the control thread
-        except Exception as exc:  # any backend failure is a failed query, never a crash
-            query.error = exc
-        query.done.set()
-
-    def _schedule_release(self, query: _Query) -> None:
-        if query.reply is not None:
-            latency = query.reply.latency_s
-        else:
-            latency = float(getattr(query.error, "latency_s", 0.0) or 0.0)
-        query.release_t = query.t_start + min(latency, self.config.query_timeout_s)
+        self._execution.submit(query)
 
     # -- collecting --------------------------------------------------------------------------
     def _collect(self, t: float) -> None:
         query = self._query
         if query is None:
             return
-        timeout = self.config.query_timeout_s
-        if self.mode == "simulated":
-            if t < query.release_t:
-                return
-            if query.reply is not None and query.reply.latency_s > timeout:
-                self._finish_failed(
-                    query,
-                    query.t_start + timeout,
-                    "timeout",
-                    f"no answer within {timeout:g} s (latency {query.reply.latency_s:g} s)",
-                )
-            else:
-                self._finish(query, query.release_t)
+        done = self._execution.poll(query, t)
+        if done is None:
             return
-        if query.done.is_set():
-            self._finish(query, t)
-        elif t - query.t_start > timeout:
-            self._finish_failed(query, t, "timeout", f"no answer within {timeout:g} s")
-            self._retire_worker()
-            self._worker = _Worker(self._run_query)
+        if done.timeout is not None:
+            self._finish_failed(query, done.t, "timeout", done.timeout)
+        else:
+            self._finish(query, done.t)
 
-    def _finish(self, query: _Query, t_done: float) -> None:
+    def _finish(self, query: Query, t_done: float) -> None:
         if query.error is not None:
             error = query.error
             kind = error.kind if isinstance(error, VLMError) else "error"
@@ -388,7 +320,7 @@ class SocialAdvisor:
             return
         reply = query.reply
         assert reply is not None
-        self._latencies.append(reply.latency_s)
+        self._stats.latencies.append(reply.latency_s)
         behavior = query.behavior
         if behavior is None:
             self._finish_failed(query, t_done, "unparseable", "no single 'Move X with Y' answer")
@@ -398,7 +330,7 @@ class SocialAdvisor:
             behavior, reply.text, t_done, reply.latency_s, v_h, w_h, query.cues
         )
         self._query = None
-        self._answered += 1
+        self._stats.answered += 1
         self._events.append(
             QueryEvent(
                 t=t_done,
@@ -413,10 +345,10 @@ class SocialAdvisor:
         )
         self._write_log(query, t_done, behavior, None, None)
 
-    def _finish_failed(self, query: _Query, t_done: float, kind: str, message: str) -> None:
+    def _finish_failed(self, query: Query, t_done: float, kind: str, message: str) -> None:
         self._query = None
         self._last_failure_t = t_done
-        self._failures[kind] += 1
+        self._stats.failures[kind] += 1
         reply = query.reply
         self._events.append(
             QueryEvent(
@@ -433,50 +365,21 @@ class SocialAdvisor:
 
     def _write_log(
         self,
-        query: _Query,
+        query: Query,
         t_done: float,
         behavior: Behavior | None,
         kind: str | None,
         message: str | None,
     ) -> None:
-        if self._log is None:
-            return
-        # The worker hashed the frame (unless it was cut off first); the log's own thread
-        # writes the file.
-        image_hash = query.image_hash
-        if image_hash is None and query.request.image is not None:
-            image_hash = image_sha256(query.request.image)
-        reply = query.reply
-        latency = reply.latency_s if reply is not None else None
-        if latency is None and query.error is not None:
-            latency = getattr(query.error, "latency_s", None)
-        if latency is not None and not math.isfinite(latency):
-            latency = None
-        record = {
-            "t": query.t_start,
-            "t_done": t_done,
-            "backend": getattr(self.backend, "name", type(self.backend).__name__),
-            "prompt": query.prompt,
-            "image_sha256": image_hash,
-            "image_file": self._log.image_file(image_hash),
-            "key": query_key(query.prompt, image_hash),
-            "answer": reply.text if reply is not None else None,
-            "behavior": None
-            if behavior is None
-            else {"direction": behavior.direction, "speed": behavior.speed},
-            "latency_s": latency,
-            "error": kind,
-            "message": message,
-        }
-        with contextlib.suppress(Exception):  # the log must never stop the robot
-            self._log.write(record, query.request.image)
+        if self._log is not None:
+            self._log.write(query, t_done, behavior, kind, message)
 
     def _log_in_flight(self) -> None:
         """Log a query cut off by reset() or close(), so that a replay asks it too.
 
         In simulated mode its answer is already known and is logged with it.
         """
-        query = getattr(self, "_query", None)
+        query = self._query
         if query is not None:
             t_end = query.release_t if math.isfinite(query.release_t) else query.t_start
             self._write_log(query, t_end, None, "in_flight", "cut off by reset() or close()")
@@ -489,13 +392,14 @@ class SocialAdvisor:
 
     def stats(self) -> dict[str, Any]:
         """Counts, failures by kind, latency percentiles and the fraction of advised ticks."""
+        s = self._stats
         return {
-            "queries": self._queries,
-            "answered": self._answered,
-            "failures": dict(self._failures),
+            "queries": s.queries,
+            "answered": s.answered,
+            "failures": dict(s.failures),
             "in_flight": self._query is not None,
-            "latency_p50_s": _percentile(self._latencies, 50),
-            "latency_p95_s": _percentile(self._latencies, 95),
-            "ticks": self._ticks,
-            "active_fraction": self._active_ticks / self._ticks if self._ticks else 0.0,
+            "latency_p50_s": _percentile(s.latencies, 50),
+            "latency_p95_s": _percentile(s.latencies, 95),
+            "ticks": s.ticks,
+            "active_fraction": s.active_ticks / s.ticks if s.ticks else 0.0,
         }

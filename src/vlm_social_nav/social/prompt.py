@@ -14,9 +14,9 @@ from __future__ import annotations
 from collections.abc import Sequence
 from pathlib import Path
 
-import yaml
 from pydantic import BaseModel, ConfigDict, Field, PrivateAttr, model_validator
 
+from vlm_social_nav.io import load_yaml
 from vlm_social_nav.types import DIRECTIONS, SPEEDS
 
 RULES_DIR = Path(__file__).with_name("rules")
@@ -32,10 +32,7 @@ def rule_set_names() -> list[str]:
 
 
 def _read_rule_file(path: Path) -> dict:
-    try:
-        data = yaml.safe_load(path.read_text(encoding="utf-8"))
-    except (OSError, yaml.YAMLError) as exc:
-        raise ValueError(f"rule file {str(path)!r} cannot be read: {exc}") from exc
+    data = load_yaml(path, "rule file")
     if not isinstance(data, dict):
         raise ValueError(f"rule file {str(path)!r}: expected a mapping with a 'rules' list")
     rules = data.get("rules")
