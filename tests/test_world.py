@@ -7,6 +7,7 @@ import math
 import numpy as np
 import pytest
 
+from vlm_social_nav.sim.pedestrians import PedestrianConfig
 from vlm_social_nav.sim.scenario import load_scenario, parse_scenario
 from vlm_social_nav.sim.world import World, WorldConfig, integrate_unicycle, limit_command
 from vlm_social_nav.types import Command, RobotLimits, RobotState, world_to_robot
@@ -298,3 +299,51 @@ def test_people_avoid_each_other_and_wait_on_cue():
     resume = next(e for e in world.events if e.event == "resume")
     assert wait.ped == 1 and wait.t == pytest.approx(6.0)
     assert resume.t - wait.t == pytest.approx(1.5)
+
+
+def test_robot_margin_scales_only_the_robots_social_force():
+    """A neighbour 1 m ahead, standing: navground's b = 1 m and its gradient 2.5 x (-1, 0)
+    (for a zero step its formula gives 5 delta / 2b), so the force is
+    -2.5 * 2.1 / 0.3 * exp(-1 / 0.3) = -17.5 exp(-10/3) = -0.6243 m/s^2 along x; a margin m
+    moves the robot's potential out by m: times exp(m / 0.3), e for m = 0.3 m."""
+    from navground import core
+
+    from vlm_social_nav.sim.pedestrians import ROBOT_NEIGHBOR_ID, RobotAwareSocialForce
+
+    behavior = RobotAwareSocialForce(robot_margin=0.3)
+    behavior.position = (0.0, 0.0)
+    person = core.Neighbor(position=(1.0, 0.0), radius=0.25, velocity=(0.0, 0.0))
+    robot = core.Neighbor(position=(1.0, 0.0), radius=0.177, velocity=(0.0, 0.0),
+                          id=ROBOT_NEIGHBOR_ID)
+    plain = -17.5 * math.exp(-10.0 / 3.0)
+    assert behavior.neighbor_repulsion_force(person)[0] == pytest.approx(plain, rel=1e-6)
+    assert behavior.neighbor_repulsion_force(robot)[0] == pytest.approx(plain * math.e, rel=1e-6)
+    assert RobotAwareSocialForce(0.0).neighbor_repulsion_force(robot)[0] == pytest.approx(
+        plain, rel=1e-6
+    )
+
+
+def overtaking_distance(margin: float) -> float:
+    """Closest centre distance of a 0.86 m/s person overtaking the robot at 0.7 m/s from 3 m
+    behind, in a 2.8 m corridor (benchmarks/overtaking.py, 30 s)."""
+    corridor = room(
+        walls=[{"segment": [-5, 1.4, 40, 1.4]}, {"segment": [-5, -1.4, 40, -1.4]}],
+        goal=(38.0, 0.0),
+        pedestrians=[{"start": [-3.0, 0.0], "waypoints": [[39.0, 0.0]], "speed": 0.86}],
+    )
+    world = World(corridor, WorldConfig(pedestrians=PedestrianConfig(robot_margin=margin)))
+    world.reset(0)
+    closest = math.inf
+    for _ in range(300):
+        world.step(Command(0.7, 0.0))
+        (p,) = world.pedestrians
+        closest = min(closest, math.hypot(p.x - world.robot.x, p.y - world.robot.y))
+    world.close()
+    return closest
+
+
+def test_people_following_the_robot_keep_a_walking_headway():
+    # Seyfried et al. 2005: single file, people keep 0.36 m + 1.06 s x 0.7 m/s = 1.1 m.
+    # Without a margin the Helbing-Molnar field lets the person close to 0.91 m.
+    assert overtaking_distance(0.0) < 0.95
+    assert overtaking_distance(0.3) > 1.1
