@@ -7,7 +7,7 @@ waypoint far ahead. Prints one JSON object per `robot_margin` value: the minimum
 centre distance, and the mean distance over the last 10 s (the following distance once the
 person has settled behind the robot, or passed it).
 
-    .venv/bin/python benchmarks/overtaking.py [--margins 0.0 0.5 0.6]
+    .venv/bin/python benchmarks/overtaking.py [--margins 0.0 0.3 0.5]
 """
 
 from __future__ import annotations
@@ -75,7 +75,7 @@ def follow(
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--margins", type=float, nargs="+", default=[0.0, 0.6])
+    parser.add_argument("--margins", type=float, nargs="+", default=[0.0, 0.3])
     parser.add_argument("--robot-speed", type=float, default=0.7, help="[m/s]")
     parser.add_argument("--person-speed", type=float, default=0.86, help="[m/s]")
     parser.add_argument("--gap", type=float, default=3.0, help="start behind the robot [m]")

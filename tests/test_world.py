@@ -130,7 +130,9 @@ def test_pedestrian_walks_its_waypoints_and_gives_way_to_the_robot():
     world = World(room([ped], start=(0.0, 0.0, 0.0), goal=(-4.0, 0.0)))
     world.reset(0)
     lateral = []
-    for _ in range(80):
+    # 10 s: with the 0.3 m robot margin the person stops about 0.85 m short of the robot for
+    # 2 s (a near head-on approach to a standing neighbour) before stepping around it.
+    for _ in range(100):
         world.step(Command(0.0, 0.0))  # the robot stands in the way
         p = world.pedestrians[0]
         lateral.append(abs(p.y))

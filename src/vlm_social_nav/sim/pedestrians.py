@@ -14,13 +14,16 @@ While gesturing the pedestrian stands, turns to face the robot and raises the ri
 Distance kept from the robot. navground's SocialForce is Helbing & Molnar (1995): a neighbour
 repels with the potential V(b) = v_a exp(-b / v_r) (v_a = 2.1 m^2/s^2, v_r = 0.3 m), b the
 semi-minor axis of the ellipse around the neighbour's next step, measured centre to centre;
-it ignores both bodies' radii and the safety margin. With those values a person overtaking
-the robot at 0.86 m/s against 0.7 m/s settles 0.5 m behind it, centre to centre (0.1 m
-between bodies), where people following someone keep about 0.36 m + 1.06 s x v, 1.1 m at
-0.7 m/s (Seyfried et al. 2005, single-file fundamental diagram). `robot_margin` moves the
+it ignores both bodies' radii and the safety margin. With those values a person at 0.86 m/s
+was seen following the robot at 0.7 m/s 0.52 m centre to centre (0.09 m between bodies), and
+behind a robot driving straight at 0.3-0.7 m/s settles 0.65-0.91 m back, where people
+following someone keep about 0.36 m + 1.06 s x v: 0.68-1.1 m (Seyfried et al. 2005,
+single-file fundamental diagram). `robot_margin` moves the
 robot's potential outwards by that distance, V(b - robot_margin) (the form of Helbing,
 Farkas & Vicsek 2000, which measure from the body's surface); with ORCA it is added to the
-robot's radius as a neighbour. Between pedestrians nothing changes.
+robot's radius as a neighbour. Between pedestrians nothing changes. The default, 0.3 m,
+keeps a follower 0.95-1.2 m behind a robot driving 0.3-0.7 m/s (benchmarks/overtaking.py;
+docs/sim.md has the table); 0 restores the plain neighbour.
 """
 
 from __future__ import annotations
@@ -62,7 +65,7 @@ class PedestrianConfig(BaseModel):
     )
     see_robot: bool = Field(True, description="the robot is a neighbour pedestrians avoid")
     robot_margin: float = Field(
-        0.0, ge=0.0, description="extra distance people keep from the robot [m]: SocialForce "
+        0.3, ge=0.0, description="extra distance people keep from the robot [m]: SocialForce "
         "feels the robot as V(b - robot_margin), ORCA as a disc this much wider (see the "
         "module docstring; 0: the robot is a plain Helbing-Molnar neighbour)"
     )
