@@ -343,7 +343,8 @@ class SocialAdvisor:
                 latency_s=reply.latency_s,
             )
         )
-        self._write_log(query, t_done, behavior, None, None)
+        if self._log is not None:
+            self._log.write(query, t_done, behavior, None, None)
 
     def _finish_failed(self, query: Query, t_done: float, kind: str, message: str) -> None:
         self._query = None
@@ -361,18 +362,8 @@ class SocialAdvisor:
                 latency_s=None if reply is None else reply.latency_s,
             )
         )
-        self._write_log(query, t_done, None, kind, message)
-
-    def _write_log(
-        self,
-        query: Query,
-        t_done: float,
-        behavior: Behavior | None,
-        kind: str | None,
-        message: str | None,
-    ) -> None:
         if self._log is not None:
-            self._log.write(query, t_done, behavior, kind, message)
+            self._log.write(query, t_done, None, kind, message)
 
     def _log_in_flight(self) -> None:
         """Log a query cut off by reset() or close(), so that a replay asks it too.
@@ -380,9 +371,9 @@ class SocialAdvisor:
         In simulated mode its answer is already known and is logged with it.
         """
         query = self._query
-        if query is not None:
+        if query is not None and self._log is not None:
             t_end = query.release_t if math.isfinite(query.release_t) else query.t_start
-            self._write_log(query, t_end, None, "in_flight", "cut off by reset() or close()")
+            self._log.write(query, t_end, None, "in_flight", "cut off by reset() or close()")
 
     # -- reporting ---------------------------------------------------------------------------
     def drain_events(self) -> list[QueryEvent]:

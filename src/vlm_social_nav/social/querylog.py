@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import contextlib
 import math
-from typing import Any
 
 from vlm_social_nav.social.execution import Query
 from vlm_social_nav.types import Behavior
@@ -32,20 +31,8 @@ class AdvisorQueryLog:
         kind: str | None,
         message: str | None,
     ) -> None:
-        """Log one query's outcome: its behaviour, or its failure `kind` and `message`."""
-        record = self.record(query, t_done, behavior, kind, message)
-        with contextlib.suppress(Exception):  # the log must never stop the robot
-            self._log.write(record, query.request.image)
-
-    def record(
-        self,
-        query: Query,
-        t_done: float,
-        behavior: Behavior | None,
-        kind: str | None,
-        message: str | None,
-    ) -> dict[str, Any]:
-        """The JSONL record (keys read by `vlm.replay`)."""
+        """Log one query's outcome: its behaviour, or its failure `kind` and `message` (the
+        keys read by `vlm.replay`)."""
         # The worker hashed the frame (unless it was cut off first).
         image_hash = query.image_hash
         if image_hash is None and query.request.image is not None:
@@ -56,7 +43,7 @@ class AdvisorQueryLog:
             latency = getattr(query.error, "latency_s", None)
         if latency is not None and not math.isfinite(latency):
             latency = None
-        return {
+        record = {
             "t": query.t_start,
             "t_done": t_done,
             "backend": self.backend_name,
@@ -72,6 +59,8 @@ class AdvisorQueryLog:
             "error": kind,
             "message": message,
         }
+        with contextlib.suppress(Exception):  # the log must never stop the robot
+            self._log.write(record, query.request.image)
 
     def close(self) -> None:
         self._log.close()
