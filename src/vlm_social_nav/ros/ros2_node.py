@@ -1,27 +1,33 @@
 """ROS 2 (rclpy, Humble or newer) node: the same adapter as the ROS 1 node.
 
-UNTESTED: rclpy cannot be installed on the machines this project is built and tested on
-(it is neither in Debian 12 nor on PyPI). What it shares with the ROS 1 node is tested: the
-message conversions (`data.messages`, against real ROS 2 CDR messages from `rosbags`), the
-parameters (`params`, including the shipped `ros2_params.yaml`) and the control tick with its
-safety rules (`adapter`). See docs/ros.md.
+Tested end to end (tests/test_ros2_node.py) with the rclpy wheels from PyPI (`.[ros2]`, Kilted's
+rclpy over Fast DDS) in a virtualenv of its own, beside a simulated robot over real topics.
 
 Run: `python -m vlm_social_nav.ros.ros2_node --ros-args --params-file ros2_params.yaml`, or
-`ros2 launch vlm_social_nav.launch.py` (the launch file next to this module).
+`ros2 launch vlm_social_nav.launch.py` (the launch file next to this module; untested: there is
+no `launch` wheel).
 
 Parameters are declared with the package defaults under dotted names (`planner.alpha`,
 `topics.scan`); mappings are JSON strings. Subscriptions run in their own callback group on a
 multi-threaded executor, so a slow tick never delays the sensor callbacks; the VLM runs on the
 advisor's worker thread, never in a callback.
+
+On SIGINT or SIGTERM the node publishes one zero command and waits (at most
+`FINAL_STOP_ACK_S`) for the subscribers to acknowledge it, then shuts rclpy down: the node
+installs its own signal handlers (rclpy's would shut the context down first, and a publisher
+of a shut-down context cannot publish).
 """
 
 from __future__ import annotations
 
 import json
+import signal
 import sys
+import threading
 from typing import Any
 
 from vlm_social_nav.data import messages
+from vlm_social_nav.io import one_line
 from vlm_social_nav.policies.base import Policy, make_policy
 from vlm_social_nav.ros import convert
 from vlm_social_nav.ros.adapter import STOP, PolicyAdapter, TickResult
@@ -33,6 +39,9 @@ from vlm_social_nav.ros.params import (
     ros2_parameter_defaults,
     ros2_topic,
 )
+
+FINAL_STOP_ACK_S = 1.0  # bound on waiting for the final zero command to be acknowledged [s]
+SPIN_PERIOD_S = 0.1  # how often the main loop checks for a stop signal [s]
 
 
 def import_rclpy() -> Any:
@@ -95,6 +104,8 @@ def make_node_class() -> type:
             self.timer = self.create_timer(
                 1.0 / config.rate_hz, self._on_timer, callback_group=control
             )
+            # a tick in flight on the executor's pool must not publish after the final zero
+            self._publish_lock = threading.Lock()
             self._closed = False
 
         def _load_config(self) -> RosNodeConfig:
@@ -126,6 +137,11 @@ def make_node_class() -> type:
             self.publish(self.adapter.tick(now), now)
 
         def publish(self, result: TickResult, now: float) -> None:
+            with self._publish_lock:
+                if not self._closed:
+                    self._publish(result, now)
+
+        def _publish(self, result: TickResult, now: float) -> None:
             self.cmd_pub.publish(messages.fill_twist(self._Twist(), result.command))
             record = dict(result.advice, reason=result.reason)
             self.advice_pub.publish(self._String(data=json.dumps(record, sort_keys=True)))
@@ -139,13 +155,22 @@ def make_node_class() -> type:
                 self.marker_pub.publish(self._MarkerArray(markers=markers))
 
         def shutdown(self) -> None:
-            if self._closed:
-                return
-            self._closed = True
+            """Stop ticking, publish one zero command (while the context is valid), wait for
+            it to be acknowledged, release the policy."""
+            with self._publish_lock:  # a tick's publish under way ends first; later ones skip
+                if self._closed:
+                    return
+                self._closed = True
             self.timer.cancel()
             try:
                 self.cmd_pub.publish(messages.fill_twist(self._Twist(), STOP))
-            except Exception as exc:  # the context may already be shut down (Ctrl-C)
+                from rclpy.duration import Duration
+
+                if not self.cmd_pub.wait_for_all_acked(Duration(seconds=FINAL_STOP_ACK_S)):
+                    self.get_logger().warning(
+                        f"final zero command not acknowledged within {FINAL_STOP_ACK_S} s"
+                    )
+            except Exception as exc:  # the context was shut down by someone else
                 self.get_logger().warning(f"could not publish the final zero command: {exc}")
             finally:
                 self.policy.close()
@@ -153,21 +178,49 @@ def make_node_class() -> type:
     return Ros2PolicyNode
 
 
+def install_stop_handlers(stop: threading.Event) -> None:
+    """SIGINT and SIGTERM set `stop` (the main loop then stops the robot and shuts down); a
+    second signal gets the default behaviour, so a hung shutdown can still be interrupted."""
+
+    def on_signal(signum: int, _frame: Any) -> None:
+        stop.set()
+        signal.signal(signal.SIGINT, signal.default_int_handler)
+        signal.signal(signal.SIGTERM, signal.SIG_DFL)
+
+    signal.signal(signal.SIGINT, on_signal)
+    signal.signal(signal.SIGTERM, on_signal)
+
+
 def main(args: list[str] | None = None) -> None:
-    """`python -m vlm_social_nav.ros.ros2_node --ros-args ...`: run until Ctrl-C."""
+    """`python -m vlm_social_nav.ros.ros2_node --ros-args ...`: run until SIGINT or SIGTERM."""
     rclpy = import_rclpy()
     from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
+    from rclpy.signals import SignalHandlerOptions
 
-    rclpy.init(args=sys.argv if args is None else args)
-    node = make_node_class()()
+    stop = threading.Event()
+    install_stop_handlers(stop)
+    rclpy.init(
+        args=sys.argv if args is None else args, signal_handler_options=SignalHandlerOptions.NO
+    )
+    try:
+        node = make_node_class()()
+    except ValueError as exc:  # bad parameters: one line, exit code 2
+        print(f"error: {one_line(str(exc))}", file=sys.stderr)
+        rclpy.try_shutdown()
+        raise SystemExit(2) from None
     executor = MultiThreadedExecutor(num_threads=2)
     executor.add_node(node)
+    node.get_logger().info(
+        f"policy {node.config.policy}, vlm {node.config.vlm}, detector {node.config.detector}, "
+        f"{node.config.rate_hz} Hz, cmd_vel on {node.cmd_pub.topic_name}"
+    )
     try:
-        executor.spin()
+        while not stop.is_set() and rclpy.ok():
+            executor.spin_once(timeout_sec=SPIN_PERIOD_S)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
-        node.shutdown()
+        node.shutdown()  # the zero command, while the context is still valid
         executor.shutdown()
         node.destroy_node()
         rclpy.try_shutdown()
