@@ -4,6 +4,10 @@
 PYTHON ?= python3
 VENV ?= .venv
 BIN := $(VENV)/bin
+# ROS 2's wheels get a virtualenv of their own: beside ROS 1's Debian packages they would shadow
+# them (both ship std_msgs, sensor_msgs, ...). The ROS 2 tests run their nodes in it.
+VENV_ROS2 ?= .venv-ros2
+export VSN_ROS2_PYTHON := $(CURDIR)/$(VENV_ROS2)/bin/python
 # torch and torchvision first, pinned: this pair imports together (see README, Install).
 TORCH := torch==2.14.1 torchvision==0.29.1
 export MUJOCO_GL ?= egl
@@ -32,6 +36,13 @@ $(VENV)/.all: pyproject.toml | $(BIN)/python
 	$(BIN)/pip install --quiet -e '.[all,test]'
 	touch $(VENV)/.core $@
 
+# The package and `.[ros2]` (rclpy, Fast DDS, the message packages): no torch.
+$(VENV_ROS2)/.ros2: pyproject.toml
+	$(PYTHON) -m venv $(VENV_ROS2)
+	$(VENV_ROS2)/bin/pip install --quiet --upgrade pip
+	$(VENV_ROS2)/bin/pip install --quiet -e '.[ros2]'
+	touch $@
+
 # Debian packages the tests use: Mesa for offscreen rendering (EGL, OSMesa fallback).
 system-deps:
 	@bash .ci/system-deps
@@ -42,7 +53,7 @@ run: $(VENV)/.core
 	@mkdir -p $(MESA_SHADER_CACHE_DIR)
 	$(BIN)/vsn bench --out $(RUN_OUT)
 
-test: system-deps $(VENV)/.all
+test: system-deps $(VENV)/.all $(VENV_ROS2)/.ros2
 	@mkdir -p $(MESA_SHADER_CACHE_DIR)
 	$(BIN)/ruff check src tests benchmarks
 	$(BIN)/python -m pytest -q
@@ -60,4 +71,4 @@ bench: $(VENV)/.core
 	$(BIN)/python benchmarks/eval_bench.py
 
 clean:
-	rm -rf $(VENV) out .cache .pytest_cache
+	rm -rf $(VENV) $(VENV_ROS2) out .cache .pytest_cache

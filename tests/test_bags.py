@@ -168,3 +168,92 @@ def test_point_cloud_scan_topic_is_flattened(tmp_path, version):
     # each beam is its 1-degree bin: lateral positions within one bin width (0.036 m at 2 m)
     assert np.allclose(sorted(hits[:, 1]), [-0.5, 0.0, 0.5], atol=0.04)
     assert np.allclose(np.hypot(*hits.T), np.hypot(2.0, [0.5, 0.0, 0.5]), atol=1e-3)
+
+
+# -- the CLI on each bag format, and on bad bags -----------------------------------------------
+def _write_demo(path, version: str, storage: str) -> None:
+    """40 ticks of a robot driving straight towards (4, 0) at 0.25 m/s (10 Hz)."""
+    with BagWriter(path, version=version, storage=storage) as w:
+        w.write_goal(0.0, (4.0, 0.0))
+        for k in range(40):
+            t = 0.1 * k
+            w.write_scan(t, _scan(k))
+            w.write_odom(t, RobotState(0.025 * k, 0.0, 0.0, v=0.25))
+            w.write_cmd(t, Command(0.25, 0.0))
+
+
+@pytest.mark.parametrize(
+    ("version", "storage", "name"),
+    [("ros2", "mcap", "demo_mcap"), ("ros2", "sqlite3", "demo_db3"), ("ros1", "", "demo.bag")],
+)
+def test_bc_train_and_topics_read_each_bag_format(tmp_path, version, storage, name):
+    import json
+
+    from typer.testing import CliRunner
+
+    from vlm_social_nav.cli import app
+
+    _write_demo(tmp_path / name, version, storage or "sqlite3")
+    runner = CliRunner()
+    listing = runner.invoke(app, ["bc", "topics", str(tmp_path / name)])
+    assert listing.exit_code == 0, listing.output
+    assert "/cmd_vel" in listing.output and "40" in listing.output
+    out = tmp_path / "bc.npz"
+    trained = runner.invoke(
+        app, ["bc", "train", str(tmp_path), "--out", str(out), "--epochs", "1"]
+    )  # fmt: skip  (a directory of one bag)
+    assert trained.exit_code == 0, trained.output
+    summary = json.loads(trained.output.strip().splitlines()[-1])
+    assert summary["bags"] == 1 and summary["samples"] > 0 and out.exists()
+
+
+def _cut_short_mcap(folder):
+    """An MCAP rosbag2 whose .mcap file lost its second half (a recorder killed mid-write)."""
+    _write_demo(folder / "cut", "ros2", "mcap")
+    (mcap,) = (folder / "cut").glob("*.mcap")
+    data = mcap.read_bytes()
+    mcap.write_bytes(data[: len(data) // 2])
+    return folder / "cut"
+
+
+def _other_distribution_bag(folder):
+    """An MCAP rosbag2 whose geometry_msgs/msg/Twist is not ROS 2's (flat linear_x, angular_z)."""
+    from rosbags.rosbag2 import StoragePlugin, Writer
+    from rosbags.typesys import Stores, get_types_from_msg, get_typestore
+
+    store = get_typestore(Stores.EMPTY)
+    twist = "geometry_msgs/msg/Twist"
+    store.register(get_types_from_msg("float64 linear_x\nfloat64 angular_z", twist))
+    path = folder / "other"
+    with Writer(path, version=9, storage_plugin=StoragePlugin.MCAP) as w:
+        conn = w.add_connection("/cmd_vel", twist, typestore=store)
+        for k in range(3):
+            msg = store.types[twist](linear_x=0.1, angular_z=0.2)
+            w.write(conn, k * 100_000_000, store.serialize_cdr(msg, twist))
+    return path
+
+
+@pytest.mark.parametrize("make_bag", [_cut_short_mcap, _other_distribution_bag],
+                         ids=["mcap_cut_short", "other_distribution"])  # fmt: skip
+@pytest.mark.parametrize("command", ["bc train", "replay-bag --list", "bc topics"])
+def test_bad_bags_give_one_line_and_exit_2(tmp_path, make_bag, command):
+    from typer.testing import CliRunner
+
+    from vlm_social_nav.cli import app
+
+    bag = make_bag(tmp_path)
+    out = tmp_path / "out" / "bc.npz"
+    args = {
+        "bc train": ["bc", "train", str(bag), "--out", str(out), "--epochs", "1"],
+        "replay-bag --list": ["replay-bag", str(bag), "--list"],
+        "bc topics": ["bc", "topics", str(bag)],
+    }[command]
+    result = CliRunner().invoke(app, args)
+    if make_bag is _other_distribution_bag and command != "bc train":
+        # listing reads no message: the bag's own definitions are listed as they are
+        assert result.exit_code == 0 and "geometry_msgs/msg/Twist" in result.output
+        return
+    assert result.exit_code == 2, result.output
+    lines = result.output.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("error:") and str(bag) in lines[0]
+    assert not (tmp_path / "out").exists()  # nothing half-written

@@ -53,8 +53,10 @@ SCAN = LaserScan(ranges=np.full(90, 2.0), angle_min=-math.pi / 4,
                  angle_increment=(math.pi / 2) / 89, range_max=10.0)  # fmt: skip
 
 
-def write_bag(path, version: str, topics: TopicMap, compressed: bool) -> None:
-    with BagWriter(path, topics=topics, version=version) as bag:
+def write_bag(
+    path, version: str, topics: TopicMap, compressed: bool, storage: str = "sqlite3"
+) -> None:
+    with BagWriter(path, topics=topics, version=version, storage=storage) as bag:
         for i in range(int(DURATION * ODOM_HZ)):
             bag.write_odom(i / ODOM_HZ, pose(i / ODOM_HZ))
         for i in range(int(DURATION * CMD_HZ)):
@@ -80,8 +82,13 @@ def bags(tmp_path_factory) -> dict:
     scand = TopicMap(image="/camera/rgb/image_raw/compressed",
                      odom="/jackal_velocity_controller/odom")  # fmt: skip
     write_bag(folder / "ros2", "ros2", TopicMap(), compressed=False)
+    write_bag(folder / "ros2_mcap", "ros2", TopicMap(), compressed=False, storage="mcap")
     write_bag(folder / "ros1.bag", "ros1", scand, compressed=True)
-    return {"ros2": (folder / "ros2", TopicMap()), "ros1": (folder / "ros1.bag", scand)}
+    return {
+        "ros2": (folder / "ros2", TopicMap()),
+        "ros2_mcap": (folder / "ros2_mcap", TopicMap()),
+        "ros1": (folder / "ros1.bag", scand),
+    }
 
 
 @pytest.fixture(scope="module")
@@ -105,7 +112,7 @@ def make_test_policy(tiny_yolo_weights, vlm_log):
     )  # fmt: skip
 
 
-@pytest.mark.parametrize("which", ["ros2", "ros1"])
+@pytest.mark.parametrize("which", ["ros2", "ros2_mcap", "ros1"])
 def test_replay_pairs_the_plan_with_the_human_command(which, bags, tiny_yolo_weights, vlm_log):
     path, topics = bags[which]
     policy = make_test_policy(tiny_yolo_weights, vlm_log)
@@ -212,8 +219,9 @@ def test_missing_topics_name_what_the_bag_has(bags, tiny_yolo_weights, vlm_log):
         policy.close()
 
 
-def test_cli_replay_bag(bags, tiny_yolo_weights, vlm_log, tmp_path):
-    path, _ = bags["ros2"]
+@pytest.mark.parametrize("which", ["ros2", "ros2_mcap"])
+def test_cli_replay_bag(which, bags, tiny_yolo_weights, vlm_log, tmp_path):
+    path, _ = bags[which]
     runner = CliRunner()
     out = tmp_path / "out"
     result = runner.invoke(app, ["replay-bag", str(path), "--vlm", f"replay:{vlm_log}",

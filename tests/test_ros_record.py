@@ -61,6 +61,24 @@ def test_bag_holds_every_tick_of_the_episode(recorded: tuple[EpisodeRecord, Path
     assert active and active[0]["behavior"].startswith("Move ")
 
 
+def test_the_bag_is_mcap_by_default(recorded: tuple[EpisodeRecord, Path]) -> None:
+    _, bag = recorded
+    assert sorted(f.name for f in bag.iterdir()) == ["episode_bag.mcap", "metadata.yaml"]
+    assert "storage_identifier: mcap" in (bag / "metadata.yaml").read_text()
+
+
+def test_bag_format_sqlite3_and_a_bad_format(tmp_path: Path) -> None:
+    args = ["run", "--scenario", "frontal_approach", "--out", str(tmp_path / "out")]
+    result = CliRunner().invoke(app, [*args, "--bag", str(tmp_path / "db"),
+                                      "--bag-format", "sqlite3"])  # fmt: skip
+    assert result.exit_code == 0, result.output
+    assert sorted(f.name for f in (tmp_path / "db").iterdir()) == ["db.db3", "metadata.yaml"]
+    assert list_topics(tmp_path / "db")["/goal"] == ("geometry_msgs/msg/PoseStamped", 1)
+    bad = CliRunner().invoke(app, [*args, "--bag", str(tmp_path / "x"), "--bag-format", "db3"])
+    assert bad.exit_code == 2 and "--bag-format 'db3'" in bad.output
+    assert not (tmp_path / "x").exists()
+
+
 def test_existing_bag_path_is_refused_cleanly(tmp_path: Path) -> None:
     (tmp_path / "bag").mkdir()
     result = CliRunner().invoke(

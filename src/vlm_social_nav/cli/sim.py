@@ -82,6 +82,13 @@ def run_command(
             "scan, odom, image, cmd_vel, advice (docs/ros.md)",
         ),
     ] = None,
+    bag_format: Annotated[
+        str,
+        typer.Option(
+            "--bag-format",
+            help="storage of the --bag rosbag2: mcap (ROS 2's default since Iron) or sqlite3",
+        ),
+    ] = "mcap",
 ) -> None:
     """Run one episode and write DIR/episode.json (and DIR/episode.mp4 with --video).
 
@@ -102,6 +109,8 @@ def run_command(
     for name, value in (("--vlm", vlm), ("--rules", rules)):
         if value is not None and policy not in POLICIES_WITH_VLM:
             fail(f"{name} applies to --policy {allowed} only, not {policy!r}")
+    if bag_format not in ("mcap", "sqlite3"):
+        fail(f"--bag-format {bag_format!r}: allowed are 'mcap', 'sqlite3'")
     world = None
     if world_config is not None:
         from vlm_social_nav.sim.world import WorldConfig
@@ -135,7 +144,7 @@ def run_command(
         from vlm_social_nav.ros.record import BagRecorder
 
         try:
-            policy_obj = BagRecorder(policy_obj, bag)
+            policy_obj = BagRecorder(policy_obj, bag, storage=bag_format)
         except ValueError as exc:
             policy_obj.close()
             fail(f"--bag {bag}: {one_line(exc)}")

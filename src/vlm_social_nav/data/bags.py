@@ -34,11 +34,12 @@ from typing import Any, Literal
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 from rosbags.highlevel import AnyReader
+from rosbags.interfaces import Nodetype
 from rosbags.typesys import Stores, get_typestore
 
 from vlm_social_nav.data import messages
 from vlm_social_nav.data.clouds import CloudConfig, cloud_msg_to_scan
-from vlm_social_nav.io import partial_path
+from vlm_social_nav.io import one_line, partial_path
 from vlm_social_nav.types import Command, LaserScan, RobotState
 
 BagVersion = Literal["ros2", "ros1"]
@@ -424,13 +425,62 @@ def read_bag(
                 selected.append(conn)
         if not selected:  # rosbags reads every connection when given none
             return
-        for conn, stamp, raw in reader.messages(connections=selected):
-            kind = topics.kind_of(conn.topic)
-            msg = reader.deserialize(raw, conn.msgtype)
-            data = _convert(kind, conn.msgtype, msg, cloud, lazy_images)
+        reference = get_typestore(Stores.ROS2_HUMBLE)
+        for conn in selected:
+            check_definition(reader.typestore, reference, conn.msgtype, _bag_of(conn, bag_paths))
+        messages_in = reader.messages(connections=selected)
+        while True:
+            try:  # a file cut short or a message that does not decode: a ValueError naming it
+                item = next(messages_in, None)
+                if item is None:
+                    return
+                conn, stamp, raw = item
+                kind = topics.kind_of(conn.topic)
+                msg = reader.deserialize(raw, conn.msgtype)
+                data = _convert(kind, conn.msgtype, msg, cloud, lazy_images)
+            except Exception as exc:  # rosbags and the decoders raise their own error types
+                where = [str(p) for p in bag_paths]
+                raise ValueError(f"cannot read bag(s) {where}: {one_line(str(exc))}") from exc
             yield BagMessage(t=stamp * 1e-9, topic=conn.topic, kind=kind, data=data)
     finally:
         reader.close()
+
+
+def _bag_of(conn: Any, paths: Sequence[Path]) -> str:
+    """The bag file or directory a connection comes from (rosbags' reader of it has a path)."""
+    path = getattr(conn.owner, "path", None)
+    return str(path) if path is not None else str([str(p) for p in paths])
+
+
+def _field_names(store: Any, msgtype: str) -> dict[str, Any]:
+    return dict(store.fielddefs[msgtype][1])
+
+
+def check_definition(theirs: Any, reference: Any, msgtype: str, bag: str) -> None:
+    """A bag carries its own message definitions (rosbags decodes with them). One whose
+    message lacks a field the conversions read (another ROS distribution's, or a custom type
+    under a standard name) raises ValueError naming the bag, the type and the fields, before
+    any message is read. Nested message types are checked too; extra fields are fine (a ROS 1
+    Header's `seq`)."""
+    if msgtype not in reference.fielddefs:
+        return
+    missing = sorted(set(_field_names(reference, msgtype)) - set(_field_names(theirs, msgtype)))
+    if missing:
+        raise ValueError(
+            f"bag {bag}: its {msgtype} has no field(s) {missing}: a definition of another ROS "
+            "distribution (or a custom type under that name), not ROS 2 Humble's or newer, "
+            "nor ROS 1 Noetic's"
+        )
+    for name, (nodetype, spec) in reference.fielddefs[msgtype][1]:
+        if nodetype != Nodetype.NAME:
+            continue
+        their_node, their_spec = _field_names(theirs, msgtype)[name]
+        if (their_node, their_spec) != (nodetype, spec):
+            raise ValueError(
+                f"bag {bag}: field {name!r} of its {msgtype} is not a {spec}: a definition of "
+                "another ROS distribution (or a custom type under that name)"
+            )
+        check_definition(theirs, reference, spec, bag)
 
 
 @dataclass

@@ -1,4 +1,4 @@
-"""Record a simulated episode as a rosbag2: `vsn run ... --bag DIR`.
+"""Record a simulated episode as a rosbag2 (MCAP by default): `vsn run ... --bag DIR`.
 
 `BagRecorder` wraps the episode's policy (the runner sees an ordinary Policy) and, at every
 tick the policy acts, writes what a robot's `rosbag record` would hold, through
@@ -37,7 +37,7 @@ class BagRecorder:
         path: str | Path,
         topics: TopicMap | None = None,
         record_images: bool = True,
-        storage: str = "sqlite3",
+        storage: str = "mcap",  # or "sqlite3"; MCAP is ROS 2's default storage since Iron
     ) -> None:
         self.policy = policy
         self.name = policy.name
