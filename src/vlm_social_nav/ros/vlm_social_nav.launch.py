@@ -1,5 +1,5 @@
 # ruff: noqa: N999  (ROS 2 launch files are named *.launch.py)
-"""ROS 2 launch file for the vlm_social_nav node (UNTESTED here: no rclpy; see docs/ros.md).
+"""ROS 2 launch file for the vlm_social_nav node (untested with the real `launch`: docs/ros.md).
 
     ROS_DIR=$(python -c "import vlm_social_nav.ros as r; print(r.__path__[0])")
     ros2 launch $ROS_DIR/vlm_social_nav.launch.py params_file:=my.yaml cmd_vel:=/cmd_vel_social
