@@ -80,6 +80,13 @@ def run_command(
             "scan, odom, image, cmd_vel, advice (docs/ros.md)",
         ),
     ] = None,
+    bag_format: Annotated[
+        str,
+        typer.Option(
+            "--bag-format",
+            help="storage of the --bag rosbag2: mcap (ROS 2's default since Iron) or sqlite3",
+        ),
+    ] = "mcap",
 ) -> None:
     """Run one episode and write DIR/episode.json (and DIR/episode.mp4 with --video).
 
@@ -101,6 +108,8 @@ def run_command(
         if value is not None and field not in policy_options_model(policy).model_fields:
             having = [n for n in policy_names() if field in policy_options_model(n).model_fields]
             fail(f"{flag} applies to --policy {' or '.join(having)} only, not {policy!r}")
+    if bag_format not in ("mcap", "sqlite3"):
+        fail(f"--bag-format {bag_format!r}: allowed are 'mcap', 'sqlite3'")
     world = None
     if world_config is not None:
         from vlm_social_nav.sim.world import WorldConfig
@@ -134,7 +143,7 @@ def run_command(
         from vlm_social_nav.ros.record import BagRecorder
 
         try:
-            policy_obj = BagRecorder(policy_obj, bag)
+            policy_obj = BagRecorder(policy_obj, bag, storage=bag_format)
         except ValueError as exc:
             policy_obj.close()
             fail(f"--bag {bag}: {one_line(exc)}")
