@@ -346,6 +346,7 @@ class Recorder:
     """A policy that stops and keeps the observations it was given."""
 
     name = "recorder"
+    planner_config = None
 
     def __init__(self) -> None:
         self.seen: list[Observation] = []
@@ -359,6 +360,9 @@ class Recorder:
 
     def step_info(self) -> StepInfo:
         return StepInfo()
+
+    def stats(self) -> dict[str, Any]:
+        return {}
 
     def close(self) -> None:
         pass
