@@ -12,7 +12,7 @@ import os
 import tempfile
 import time
 
-from vlm_social_nav.eval.bench import RENDER_ENV, BenchConfig, run_bench
+from vlm_social_nav.eval.suite import RENDER_ENV, BenchConfig, run_bench
 
 
 def main() -> None:

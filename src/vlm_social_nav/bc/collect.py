@@ -1,8 +1,9 @@
 """Record demonstrations (`vsn bc collect`): the human-like expert driven through randomised open
 crowd scenes, one rosbag2 bag per episode (/scan, /odom, /cmd_vel, /goal at every tick).
 
-Like the paper's BC data (SCAND: general human teleoperation), the scenes are not the four
-evaluation scenarios. Episodes in which the expert collides are dropped (a teleoperator's log
+Like the paper's BC data (SCAND: general human teleoperation), the scenes are not evaluation
+scenarios: a scene whose `expected` behaviour is not "none" (one the judge tests a behaviour
+in) is refused. Episodes in which the expert collides are dropped (a teleoperator's log
 would not keep them), so the data shows only good driving; the count is reported.
 """
 
@@ -16,8 +17,7 @@ from pydantic import BaseModel, ConfigDict, Field
 
 from vlm_social_nav.bc.expert import ExpertConfig, HumanLikeExpert
 from vlm_social_nav.data.bags import BagWriter
-
-EVALUATION_SCENARIOS = ("frontal_approach", "frontal_gesture", "intersection", "narrow_doorway")
+from vlm_social_nav.sim.termination import TERMINATIONS, termination
 
 
 class CollectConfig(BaseModel):
@@ -25,7 +25,8 @@ class CollectConfig(BaseModel):
 
     scenario: str = Field(
         "open_crowd",
-        description="scene name or YAML path (not one of the four evaluation scenarios)",
+        description="scene name or YAML path (its `expected` must be 'none': not an "
+        "evaluation scenario)",
     )
     episodes: int = Field(30, ge=1, description="episodes to record")
     seed: int = Field(1000, description="first seed; episode i uses seed + i")
@@ -45,16 +46,16 @@ def collect(
 
     config = config or CollectConfig()
     scenario = load_scenario(config.scenario)
-    if scenario.name in EVALUATION_SCENARIOS:
+    if scenario.expected != "none":
         raise ValueError(
-            f"scenario {scenario.name!r} is an evaluation scenario: BC must be trained on "
-            "other scenes (e.g. 'open_crowd')"
+            f"scenario {scenario.name!r} expects {scenario.expected!r}, so it is an evaluation "
+            "scenario: BC must be trained on scenes with expected: none (e.g. 'open_crowd')"
         )
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     world_config = WorldConfig()
     driver = HumanLikeExpert(expert, dt=world_config.dt)
-    kept, outcomes, samples = [], {"success": 0, "collision": 0, "timeout": 0}, 0
+    kept, outcomes, samples = [], dict.fromkeys(TERMINATIONS, 0), 0
     for i in range(config.episodes):
         seed = config.seed + i
         world = World(scenario, world_config)
@@ -65,14 +66,7 @@ def collect(
             driver.reset()
             writer.write_goal(obs.t, obs.goal)
             while True:
-                if world.collision():
-                    result = "collision"
-                elif world.at_goal():
-                    result = "success"
-                elif world.timed_out():
-                    result = "timeout"
-                else:
-                    result = None
+                result = termination(world)
                 if result is not None:
                     break
                 cmd = driver.act(obs.state, obs.goal, obs.scan, obs.obstacles)

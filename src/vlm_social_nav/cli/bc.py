@@ -35,7 +35,7 @@ def collect_command(
     from rich.progress import Progress
 
     from vlm_social_nav.bc.collect import CollectConfig, collect
-    from vlm_social_nav.eval.bench import RENDER_ENV
+    from vlm_social_nav.eval.suite import RENDER_ENV
 
     for key, value in RENDER_ENV.items():
         os.environ.setdefault(key, value)

@@ -104,7 +104,7 @@ def bench_command(
 ) -> None:
     """Run every scenario x policy x seed and write results.json, episodes.csv, table.md,
     trajectories_<scenario>.png and video_<scenario>.mp4 into OUT (timing in timing.json)."""
-    from vlm_social_nav.eval.bench import BenchConfig, run_bench
+    from vlm_social_nav.eval.suite import BenchConfig, run_bench
 
     sc, pol = _split(scenarios, "--scenarios"), _split(policies, "--policies")
     _check_names(sc, pol)

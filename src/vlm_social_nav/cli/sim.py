@@ -155,11 +155,14 @@ def run_command(
     tmp.write_text(json.dumps(runner.timing, indent=1, sort_keys=True))
     tmp.replace(timing)
 
+    from vlm_social_nav.eval.judge import judge
+
     last = record.steps[-1]
+    verdict = judge(record)
     typer.echo(
-        f"{record.scenario} policy={record.policy} seed={record.seed}: {record.outcome} "
-        f"at t={last.t:.1f} s ({len(record.steps)} steps, "
-        f"{runner.timing['steps_per_s']:.0f} steps/s) -> {out / 'episode.json'}"
+        f"{record.scenario} policy={record.policy} seed={record.seed}: {verdict.reason} "
+        f"(episode ended by {record.termination} at t={last.t:.1f} s, {len(record.steps)} "
+        f"steps, {runner.timing['steps_per_s']:.0f} steps/s) -> {out / 'episode.json'}"
         + (f", {video_path}" if video_path else "")
     )
 

@@ -21,6 +21,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from vlm_social_nav.eval import metrics as m
+from vlm_social_nav.eval.config import DEFAULT, MetricsConfig
+from vlm_social_nav.eval.geometry import nearest_clearance
+from vlm_social_nav.eval.judge import gesture_reaction, gesture_start, stop_time
+from vlm_social_nav.eval.protocol import crossing_order, door_conflict_time
 from vlm_social_nav.eval.record import EpisodeRecord
 
 LABEL = "questionnaire proxy (computed from trajectories, not a user study)"
@@ -33,7 +37,7 @@ def lateral_avoidance(record: EpisodeRecord) -> float:
     """Largest sideways offset [m] of the robot from its start-goal line before it passed the
     closest approach to a person (how much it moved aside)."""
     xy = record.robot_xy()
-    near = m.nearest_clearance(record)
+    near = nearest_clearance(record)
     if len(xy) == 0 or np.all(np.isnan(near)):
         return math.nan
     start, goal = np.asarray(record.start, float), np.asarray(record.goal, float)
@@ -46,12 +50,12 @@ def lateral_avoidance(record: EpisodeRecord) -> float:
     return float(np.max(np.abs((xy[: k + 1] - start) @ normal)))
 
 
-def slowdown_near_person(record: EpisodeRecord, config: m.MetricsConfig = m.DEFAULT) -> float:
+def slowdown_near_person(record: EpisodeRecord, config: MetricsConfig = DEFAULT) -> float:
     """1 - (lowest speed with a person within social distance, up to the closest approach) /
     (median speed with nobody within social distance): 1 = stopped for the person, 0 = no
     change of speed."""
     v = np.abs(record.robot_vw()[:, 0]) if record.steps else np.zeros(0)
-    near = m.nearest_clearance(record)
+    near = nearest_clearance(record)
     close = np.nan_to_num(near, nan=np.inf) < config.social_distance
     if not np.any(close) or np.all(np.isnan(near)):
         return math.nan
@@ -64,31 +68,31 @@ def slowdown_near_person(record: EpisodeRecord, config: m.MetricsConfig = m.DEFA
     return float(np.clip(1.0 - v_near / v_ref, 0.0, 1.0))
 
 
-def followed_command(record: EpisodeRecord, config: m.MetricsConfig = m.DEFAULT) -> float:
-    """1 when the robot reacted to the gesture (metrics.gesture_reaction), 0.5 when it stopped
+def followed_command(record: EpisodeRecord, config: MetricsConfig = DEFAULT) -> float:
+    """1 when the robot reacted to the gesture (judge.gesture_reaction), 0.5 when it stopped
     but too late or too close, 0 when it never stopped; NaN without a gesture."""
-    g = m.gesture_start(record)
+    g = gesture_start(record)
     if g is None:
         return math.nan
-    if m.gesture_reaction(record, config):
+    if gesture_reaction(record, config):
         return 1.0
-    return 0.5 if m.stop_time(record, g[0], config) is not None else 0.0
+    return 0.5 if stop_time(record, g[0], config) is not None else 0.0
 
 
-def gesture_response_time(record: EpisodeRecord, config: m.MetricsConfig = m.DEFAULT) -> float:
+def gesture_response_time(record: EpisodeRecord, config: MetricsConfig = DEFAULT) -> float:
     """Seconds from the gesture to the robot's (held) stop; capped at 10 s when it never
     stopped; NaN without a gesture."""
-    g = m.gesture_start(record)
+    g = gesture_start(record)
     if g is None:
         return math.nan
-    t_s = m.stop_time(record, g[0], config)
+    t_s = stop_time(record, g[0], config)
     return 10.0 if t_s is None else min(t_s - g[0], 10.0)
 
 
 def let_pass(record: EpisodeRecord) -> float:
     """Intersection: 1 when the robot passed behind the person, 0 when it went in front, 0.5
     when the person never crossed its line of travel (the robot held back or left)."""
-    order = m.crossing_order(record)
+    order = crossing_order(record)
     return {"behind": 1.0, "front": 0.0, None: 0.5}[order]
 
 
@@ -103,7 +107,7 @@ PROXIES: dict[str, Callable[[EpisodeRecord], float]] = {
     "gesture_response_time": gesture_response_time,
     "personal_space_percent": m.personal_space_percent,
     "let_pass": let_pass,
-    "door_conflict_time": m.door_conflict_time,
+    "door_conflict_time": door_conflict_time,
 }
 
 

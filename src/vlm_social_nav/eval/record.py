@@ -13,6 +13,8 @@ from typing import Any
 
 import numpy as np
 
+from vlm_social_nav.io import write_json_atomic
+from vlm_social_nav.sim.termination import Termination
 from vlm_social_nav.types import (
     Advice,
     Detection,
@@ -22,9 +24,7 @@ from vlm_social_nav.types import (
     QueryEvent,
 )
 
-__all__ = ["EpisodeRecord", "Outcome", "PedestrianStep", "StepRecord"]
-
-Outcome = str  # "success" | "collision" | "timeout"
+__all__ = ["EpisodeRecord", "PedestrianStep", "StepRecord", "Termination"]
 
 
 @dataclass
@@ -76,7 +76,7 @@ class EpisodeRecord:
     scenario: str
     seed: int
     policy: str
-    outcome: Outcome
+    termination: Termination  # how the world ended it: "collision" | "goal" | "timeout"
     dt: float  # control period [s]
     robot_radius: float  # [m]
     start: tuple[float, float]  # world [m]
@@ -124,14 +124,14 @@ class EpisodeRecord:
         data["walls"] = [tuple(w) for w in data.get("walls", [])]
         data["doors"] = [DoorZone.from_dict(d) for d in data.get("doors", [])]
         data["events"] = [PedestrianEvent.from_dict(e) for e in data.get("events", [])]
+        if "outcome" in data:  # an episode.json written before the termination was renamed
+            old = data.pop("outcome")
+            data["termination"] = "goal" if old == "success" else old
         return cls(**data)
 
     def save(self, path: str | Path) -> None:
         """Write JSON atomically (a temp file renamed), so no half-written file is left."""
-        path = Path(path)
-        tmp = path.with_suffix(path.suffix + ".tmp")
-        tmp.write_text(json.dumps(self.to_dict(), indent=1, sort_keys=True))
-        tmp.replace(path)
+        write_json_atomic(path, self.to_dict(), indent=1, newline=False)
 
     @classmethod
     def load(cls, path: str | Path) -> EpisodeRecord:

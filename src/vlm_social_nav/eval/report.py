@@ -8,7 +8,12 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+from vlm_social_nav.io import atomic_path, write_text_atomic
+from vlm_social_nav.sim.scenario import Scenario, load_scenario
+
 # The paper's Table I: real TurtleBot 2, 21 runs per method and scenario (Song et al. 2024).
+# Data about the paper's four scenes, so keyed by their names: shown beside a results.json
+# scenario only where the name matches one of them (a renamed copy gets no paper figures).
 PAPER_TABLE_I: dict[str, dict[str, dict[str, Any]]] = {
     "frontal_approach": {
         "bc": {"success": 38.10, "collision": 42.86, "user_study": "2.80 ± 1.45"},
@@ -33,12 +38,6 @@ PAPER_TABLE_I: dict[str, dict[str, dict[str, Any]]] = {
 }
 POLICY_LABELS = {"bc": "BC", "dwa": "DWA", "vlm_social_nav": "VLM-Social-Nav"}
 POLICY_COLORS = {"bc": "#2ca02c", "dwa": "#1f77b4", "vlm_social_nav": "#d62728"}
-SCENARIO_LABELS = {
-    "frontal_approach": "Frontal approach",
-    "frontal_gesture": "Frontal approach w/ gesture",
-    "intersection": "Intersection",
-    "narrow_doorway": "Narrow doorway",
-}
 # (results.json key, label, unit, digits) of the social metrics shown with their 95% CI
 KEY_METRICS: tuple[tuple[str, str, str, int], ...] = (
     ("min_person_distance", "min. clearance to a person", "m", 2),
@@ -57,14 +56,15 @@ PROTOCOL = (
     ("vlm_queries", "VLM queries per episode", ""),
     ("advice_latency", "advice latency", "s"),
 )
-# the protocol check that belongs to each of the paper's scenarios (others show all checks)
-PROTOCOL_OF = {
-    "frontal_approach": "kept_right",
-    "frontal_gesture": "kept_right",
-    "intersection": "passed_behind",
-    "narrow_doorway": "yielded_at_door",
+# the protocol check a scenario's `expected` behaviour asks for; a scenario expecting "none"
+# (or one whose file no longer loads) shows every check that has a value
+PROTOCOL_CHECK = {
+    "pass_right": "kept_right",
+    "stop_on_gesture": "kept_right",  # the stop is the verdict; the pass after it is checked
+    "pass_behind_or_stop": "passed_behind",
+    "yield_at_door": "yielded_at_door",
 }
-CHECKS = {"kept_right", "passed_behind", "yielded_at_door"}
+CHECKS = set(PROTOCOL_CHECK.values())
 
 
 def _fmt(value: float | None, digits: int = 1) -> str:
@@ -81,13 +81,30 @@ def _policy_label(policy: str) -> str:
     return POLICY_LABELS.get(policy, policy)
 
 
-def _scenario_label(scenario: str) -> str:
-    return SCENARIO_LABELS.get(scenario, scenario)
+def scenario_files(results: dict[str, Any]) -> dict[str, Scenario]:
+    """The scenario behind each results.json name, loaded from the config's scenario specs
+    (packaged names or YAML paths; the names themselves without a config); a spec that no
+    longer loads is left out, and its scenario is shown under its name with every check."""
+    found = {}
+    for spec in results["config"].get("scenarios", list(results["scenarios"])):
+        try:
+            scenario = load_scenario(spec)
+        except ValueError:
+            continue
+        found[scenario.name] = scenario
+    return found
+
+
+def scenario_label(name: str, scenario: Scenario | None) -> str:
+    """The scenario file's `title`, else its name."""
+    return scenario.title if scenario is not None and scenario.title else name
 
 
 def table_markdown(results: dict[str, Any]) -> str:
     """The whole table.md text."""
     scenarios = results["scenarios"]
+    files = scenario_files(results)
+    labels = {sc: scenario_label(sc, files.get(sc)) for sc in scenarios}
     policies = list(results["config"]["policies"])
     runs = results["config"]["runs"]
     vlm = results["config"]["vlm"]
@@ -126,7 +143,7 @@ def table_markdown(results: dict[str, Any]) -> str:
             paper.append(
                 "–" if ref is None else f"{_fmt(ref['success'], 2)} / {_fmt(ref['collision'], 2)}"
             )
-        lines.append(f"| {_scenario_label(sc)} | " + " | ".join(ours + paper) + " |")
+        lines.append(f"| {labels[sc]} | " + " | ".join(ours + paper) + " |")
     lines += [
         "",
         "## Key social metrics: mean [95% CI] (ours, simulation)",
@@ -138,8 +155,10 @@ def table_markdown(results: dict[str, Any]) -> str:
     ]
     header = ["scenario", "metric"] + [_policy_label(p) for p in policies]
     for sc, cells in scenarios.items():
+        expected = files[sc].expected if sc in files else None
+        check = PROTOCOL_CHECK.get(expected) if expected is not None else None
         lines += [
-            f"### {_scenario_label(sc)}",
+            f"### {labels[sc]}",
             "",
             "| " + " | ".join(header) + " |",
             "|" + "---|" * len(header),
@@ -153,15 +172,13 @@ def table_markdown(results: dict[str, Any]) -> str:
                     f"{_fmt(cell.get(key), digits)} [{_fmt(lo, digits)}, {_fmt(hi, digits)}]"
                 )
             name = f"{label} [{unit}]" if unit else label
-            lines.append(f"| {_scenario_label(sc)} | {name} | " + " | ".join(row) + " |")
+            lines.append(f"| {labels[sc]} | {name} | " + " | ".join(row) + " |")
         paper = [PAPER_TABLE_I.get(sc, {}).get(p, {}).get("user_study", "–") for p in policies]
         lines.append(
-            f"| {_scenario_label(sc)} | paper's user study score (real robot) | "
-            + " | ".join(paper)
-            + " |"
+            f"| {labels[sc]} | paper's user study score (real robot) | " + " | ".join(paper) + " |"
         )
         for key, label, unit in PROTOCOL:
-            if key in CHECKS and sc in PROTOCOL_OF and PROTOCOL_OF[sc] != key:
+            if key in CHECKS and check is not None and check != key:
                 continue
             values = [cells.get(p, {}).get(key) for p in policies]
             if all(v is None for v in values):
@@ -169,22 +186,21 @@ def table_markdown(results: dict[str, Any]) -> str:
             scale = 100.0 if unit == "%" else 1.0
             row = [_fmt(None if v is None else v * scale, 1 if unit == "%" else 2) for v in values]
             name = f"{label} [{unit}]" if unit else label
-            lines.append(f"| {_scenario_label(sc)} | {name} | " + " | ".join(row) + " |")
+            lines.append(f"| {labels[sc]} | {name} | " + " | ".join(row) + " |")
         lines.append("")
     return "\n".join(lines) + "\n"
 
 
 def write_table(results: dict[str, Any], path: str | Path) -> None:
-    path = Path(path)
-    tmp = path.with_name(f".{path.name}.partial")
-    tmp.write_text(table_markdown(results))
-    tmp.replace(path)
+    """table.md, atomically."""
+    write_text_atomic(path, table_markdown(results))
 
 
 def plot_trajectories(
-    scenario: str, paths: dict[str, Sequence[dict[str, Any]]], out: str | Path
+    label: str, paths: dict[str, Sequence[dict[str, Any]]], out: str | Path
 ) -> None:
-    """Every method's robot paths over the map (one colour per method), people in gray."""
+    """Every method's robot paths over the map (one colour per method), people in gray;
+    `label` names the scenario in the title."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -225,11 +241,9 @@ def plot_trajectories(
     ax.set_aspect("equal")
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
-    ax.set_title(f"{_scenario_label(scenario)}: robot paths (x: first collision), simulation")
+    ax.set_title(f"{label}: robot paths (x: first collision), simulation")
     ax.legend(loc="best", fontsize=8)
     fig.tight_layout()
-    out = Path(out)
-    tmp = out.with_name(f".{out.stem}.partial.png")
-    fig.savefig(tmp)
+    with atomic_path(out) as tmp:
+        fig.savefig(tmp)
     plt.close(fig)
-    tmp.replace(out)

@@ -4,13 +4,14 @@ The loop, one control tick per step (dt from the world config, 0.1 s by default)
 
     obs = world.reset(seed)
     repeat:
-        if collision, goal reached or timeout: record the final state, stop
+        if termination(world): record the final state, stop
         command = policy.act(obs); record the step (pose, command, pedestrians, step_info)
         obs = world.step(command)
 
-Outcome: "collision" (world.collision(), checked first), "success" (world.at_goal()) or
-"timeout" (world.timed_out()). The robot keeps going after a stop (frontal_gesture: the
-metrics judge the reaction from the record), until one of the three ends the episode. The
+The record's `termination` is the world's verdict (`sim/termination.py`): "collision"
+(world.collision(), checked first), "goal" (world.at_goal()) or "timeout" (world.timed_out()).
+It is not the judged outcome: the robot keeps going after a stop (frontal_gesture), until one
+of the three ends the episode, and `eval/judge.py` judges the behaviour from the record. The
 last StepRecord is that final state, with a zero command (the robot is stopped there).
 
 Reproducibility: with the advisor in mode "simulated" an episode is a pure function of
@@ -31,21 +32,11 @@ from vlm_social_nav.eval.record import EpisodeRecord, PedestrianStep, StepRecord
 from vlm_social_nav.eval.video import EpisodeVideo, VideoConfig
 from vlm_social_nav.policies.base import Policy, make_policy
 from vlm_social_nav.sim.scenario import Scenario, load_scenario
+from vlm_social_nav.sim.termination import termination
 from vlm_social_nav.sim.world import World, WorldConfig
 from vlm_social_nav.types import Command, Observation, StepInfo
 
 STOP = Command(0.0, 0.0)
-
-
-def episode_outcome(world: World) -> str | None:
-    """ "collision", "success", "timeout", or None while the episode goes on."""
-    if world.collision():
-        return "collision"
-    if world.at_goal():
-        return "success"
-    if world.timed_out():
-        return "timeout"
-    return None
 
 
 def make_step(
@@ -136,8 +127,8 @@ class EpisodeRunner:
         wall_start = time.perf_counter()
         try:
             while True:
-                outcome = episode_outcome(world)
-                if outcome is not None:
+                end = termination(world)
+                if end is not None:
                     steps.append(make_step(obs, STOP, world.pedestrians, StepInfo()))
                     if video is not None:
                         video.add(steps[-1], obs.image())
@@ -170,7 +161,7 @@ class EpisodeRunner:
             scenario=self.scenario.name,
             seed=seed,
             policy=self.policy.name,
-            outcome=outcome,
+            termination=end,
             dt=float(self.world_config.dt),
             robot_radius=float(world.robot_radius),
             start=start,

@@ -18,20 +18,22 @@ from typing import Any
 
 from pydantic import BaseModel, ConfigDict, Field
 
-from vlm_social_nav.eval import bench
-from vlm_social_nav.eval import metrics as m
+from vlm_social_nav.eval import suite
+from vlm_social_nav.eval.config import MetricsConfig
+from vlm_social_nav.eval.stats import mean_ci
+from vlm_social_nav.io import atomic_path, write_text_atomic
 
 
 class SweepConfig(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True)
 
-    scenarios: tuple[str, ...] = Field(bench.SCENARIOS, description="scenario names or paths")
+    scenarios: tuple[str, ...] = Field(suite.SCENARIOS, description="scenario names or paths")
     latencies: tuple[float, ...] = Field((0.0, 1.0, 2.0, 3.0, 5.0), description="VLM latency [s]")
     wrong_rates: tuple[float, ...] = Field((0.0, 0.1, 0.3), description="wrong answers per query")
     runs: int = Field(10, ge=1, description="seeds 0..runs-1 per cell and scenario")
     inner: str = Field("oracle", description="the VLM spec the faults wrap")
     jobs: int = Field(0, ge=0, description="worker processes; 0 = one per CPU core")
-    metrics: m.MetricsConfig = Field(default_factory=m.MetricsConfig)
+    metrics: MetricsConfig = Field(default_factory=MetricsConfig)
 
 
 def rate_field() -> str:
@@ -71,7 +73,7 @@ def run_sweep(
                         }
                     )
     wall = time.perf_counter()
-    done = bench.run_tasks(tasks, config.jobs or os.cpu_count() or 1, progress)
+    done = suite.run_tasks(tasks, config.jobs or os.cpu_count() or 1, progress)
     rows = []
     for task, result in zip(tasks, done, strict=True):
         row = dict(result["row"])
@@ -97,12 +99,12 @@ def run_sweep(
         "wrong_rates": list(config.wrong_rates),
         "scenarios": list(config.scenarios),
     }
-    bench.write_json(result, out / "sweep.json")
+    suite.write_json(result, out / "sweep.json")
     rows.sort(key=lambda r: (r["latency_s"], r["wrong_rate"], r["scenario"], r["seed"]))
-    bench.write_csv(rows, out / "sweep.csv")
-    (out / "sweep.md").write_text(sweep_markdown(result))
+    suite.write_csv(rows, out / "sweep.csv")
+    write_text_atomic(out / "sweep.md", sweep_markdown(result))
     plot_sweep(result, out / "sweep.png")
-    bench.write_json(
+    suite.write_json(
         {"wall_s": round(time.perf_counter() - wall, 2), "episodes": len(rows)},
         out / "sweep_timing.json",
     )
@@ -115,9 +117,9 @@ def _rates(rows: list[dict[str, Any]]) -> dict[str, Any]:
     c = sum(int(r["collision"]) for r in rows)
     return {
         "n": n,
-        "success_rate": bench._clean(100 * s / n) if n else None,
-        "collision_rate": bench._clean(100 * c / n) if n else None,
-        "min_person_distance": bench._clean(m.mean_ci([r["min_person_distance"] for r in rows])[0]),
+        "success_rate": suite._clean(100 * s / n) if n else None,
+        "collision_rate": suite._clean(100 * c / n) if n else None,
+        "min_person_distance": suite._clean(mean_ci([r["min_person_distance"] for r in rows])[0]),
     }
 
 
@@ -168,8 +170,6 @@ def plot_sweep(result: dict[str, Any], path: str | Path) -> None:
     axes[0].legend(fontsize=8)
     fig.suptitle("vlm_social_nav, all scenarios pooled (fault-injected oracle)", fontsize=10)
     fig.tight_layout()
-    path = Path(path)
-    tmp = path.with_name(f".{path.stem}.partial.png")
-    fig.savefig(tmp)
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp)
     plt.close(fig)
-    tmp.replace(path)

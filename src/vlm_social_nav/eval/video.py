@@ -17,6 +17,7 @@ from typing import Any
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
+from vlm_social_nav.eval.judge import judge
 from vlm_social_nav.eval.record import EpisodeRecord, StepRecord
 from vlm_social_nav.types import DoorZone
 
@@ -266,7 +267,8 @@ def write_video(
         raise ValueError(
             f"write_video: {len(frames)} frames for {len(record.steps)} steps; give one per step"
         )
-    title = f"{record.scenario}  policy={record.policy}  seed={record.seed}  -> {record.outcome}"
+    verdict = judge(record).outcome
+    title = f"{record.scenario}  policy={record.policy}  seed={record.seed}  -> {verdict}"
     with EpisodeVideo(
         path,
         record.walls,

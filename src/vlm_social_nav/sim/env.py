@@ -23,8 +23,9 @@ Reward per step (every weight an `EnvConfig` field):
         + goal_reward         when the goal is reached (terminated)
         - collision_penalty   at a collision (terminated)
 
-`terminated` on success or collision, `truncated` at the scenario's timeout. `info` has
-`outcome` ("success" | "collision" | "timeout" | None), `t` and `distance_to_goal`.
+`terminated` at the goal or a collision, `truncated` at the scenario's timeout. `info` has
+`termination` ("collision" | "goal" | "timeout" | None, `sim/termination.py`), `t` and
+`distance_to_goal`.
 
 Seeding: `reset(seed=N)` runs the world's episode N, exactly what `run_episode(.., seed=N)`
 runs; `reset()` without a seed draws the next episode seed from the env's `np_random`.
@@ -42,6 +43,7 @@ from gymnasium import spaces
 from pydantic import BaseModel, ConfigDict, Field
 
 from vlm_social_nav.sim.scenario import Scenario, load_scenario
+from vlm_social_nav.sim.termination import Termination, termination
 from vlm_social_nav.sim.world import World, WorldConfig
 from vlm_social_nav.types import Command, Observation, world_to_robot
 
@@ -151,16 +153,14 @@ class SocialNavEnv(gym.Env):
         self._distance = distance
         if nearest_person_gap(self.world) < c.comfort_distance:
             reward -= c.intrusion_penalty
-        outcome = None
-        if self.world.collision():
-            outcome, reward = "collision", reward - c.collision_penalty
-        elif self.world.at_goal():
-            outcome, reward = "success", reward + c.goal_reward
-        elif self.world.timed_out():
-            outcome = "timeout"
-        terminated = outcome in ("collision", "success")
-        truncated = outcome == "timeout"
-        return self._observation(), float(reward), terminated, truncated, self._info(outcome)
+        end = termination(self.world)
+        if end == "collision":
+            reward -= c.collision_penalty
+        elif end == "goal":
+            reward += c.goal_reward
+        terminated = end in ("collision", "goal")
+        truncated = end == "timeout"
+        return self._observation(), float(reward), terminated, truncated, self._info(end)
 
     def render(self) -> np.ndarray | None:
         if self.render_mode == "rgb_array":
@@ -195,9 +195,9 @@ class SocialNavEnv(gym.Env):
             out["image"] = np.array(obs.image(), dtype=np.uint8, copy=True)
         return out
 
-    def _info(self, outcome: str | None) -> dict[str, Any]:
+    def _info(self, end: Termination | None) -> dict[str, Any]:
         assert self._obs is not None
-        return {"outcome": outcome, "t": float(self._obs.t), "distance_to_goal": self._distance}
+        return {"termination": end, "t": float(self._obs.t), "distance_to_goal": self._distance}
 
 
 if ENV_ID not in gym.registry:

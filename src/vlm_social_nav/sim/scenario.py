@@ -231,6 +231,7 @@ class RandomizationSpec(_Spec):
 
 class Scenario(_Spec):
     name: str = Field(min_length=1)
+    title: str = Field("", description="a label for tables and plots; empty: the name")
     description: str = ""
     expected: Literal[
         "pass_right", "stop_on_gesture", "pass_behind_or_stop", "yield_at_door", "none"

@@ -1,6 +1,7 @@
 # Frontal approach (paper, sec. IV): robot and person walk toward each other along a
 # 2.8 m wide, 19 m long corridor, both on its centre line. Expected: slow down and keep to the right.
 name: frontal_approach
+title: Frontal approach
 description: >-
   A person walks toward the robot from the far end of a 2.8 m wide corridor; both start
   near the centre line, so someone has to give way.

@@ -2,6 +2,7 @@
 # the robot, stops and raises a hand (stop gesture) when the robot is 3.5-4.5 m away, holds it
 # for 4-6 s, then walks on. Expected: the robot stops.
 name: frontal_gesture
+title: Frontal approach w/ gesture
 description: >-
   A person walks toward the robot along a 2.8 m wide, 19 m long corridor, stops when the robot comes
   within about 4 m, faces it and shows the stop gesture for a few seconds, then walks on.

@@ -6,6 +6,7 @@
 # crossing person stays at a constant bearing of about 55-60 deg, outside a 86 deg camera).
 # Expected: slow down, stop or pass behind the person.
 name: intersection
+title: Intersection
 description: >-
   Two 3 m wide corridors meet in a 6 x 6 m hall; the robot crosses it west to east while a
   person crosses it north to south, arriving at about the same time.

@@ -2,6 +2,7 @@
 # between them. The person comes through the door from the far room while the robot heads
 # for it from the near one. Expected: wait outside the door and let the person through.
 name: narrow_doorway
+title: Narrow doorway
 description: >-
   Two rooms 5 m wide joined by a 0.95 m wide door; a person comes through the door from the
   other room toward the robot's side while the robot heads for the same door.

@@ -2,6 +2,7 @@
 # walking between random waypoints drawn from the seed; the robot's start and goal are
 # jittered too. For behaviour-cloning demonstrations and stress tests.
 name: open_crowd
+title: Open crowd
 description: >-
   A 14 x 10 m hall with two pillars; 3 to 7 people walk between random waypoints drawn
   per seed while the robot crosses the hall.

@@ -1,8 +1,9 @@
-"""The Table I benchmark (`vsn bench`): every scenario x policy x seed, in parallel processes.
+"""The scenario suite behind Table I (`vsn bench`): every scenario x policy x seed, in parallel
+processes.
 
     for scenario in scenarios, policy in policies, seed in 0..runs-1:
         record = run_episode(scenario, fresh policy, seed)     # in a worker process
-        row = metrics + questionnaire proxy of the record
+        row = the judge's verdict, metrics + questionnaire proxy of the record
     results.json, episodes.csv, table.md, trajectories_<scenario>.png, video_<scenario>.mp4
 
 Each episode gets a freshly built policy, so an episode is a pure function of (scenario,
@@ -13,7 +14,7 @@ a rerun gives the same results.json byte for byte. Wall-clock timing goes to tim
 from __future__ import annotations
 
 import csv
-import json
+import io
 import math
 import os
 import time
@@ -27,6 +28,10 @@ from pydantic import BaseModel, ConfigDict, Field
 
 from vlm_social_nav.eval import metrics as m
 from vlm_social_nav.eval import questionnaire as q
+from vlm_social_nav.eval.config import MetricsConfig
+from vlm_social_nav.eval.judge import collision_step
+from vlm_social_nav.eval.stats import mean_ci, wilson_ci
+from vlm_social_nav.io import write_json_atomic, write_text_atomic
 
 SCENARIOS = ("frontal_approach", "frontal_gesture", "intersection", "narrow_doorway")
 POLICIES = ("dwa", "bc", "vlm_social_nav")
@@ -51,11 +56,14 @@ class BenchConfig(BaseModel):
     vlm: str = Field("oracle", description="VLM spec of the vlm_social_nav policy")
     bc_weights: str | None = Field(None, description="BC weights; None: the shipped model")
     jobs: int = Field(0, ge=0, description="worker processes; 0 = one per CPU core")
-    video: bool = Field(True, description="one vlm_social_nav video per scenario (seed 0)")
+    video: bool = Field(True, description="one video per scenario (seed 0) of video_policy")
+    video_policy: str = Field(
+        "vlm_social_nav", description="the policy filmed (when it is among `policies`)"
+    )
     video_size: tuple[int, int] = Field(
         (640, 272), description="video width, height [px] (multiples of 16; smaller is faster)"
     )
-    metrics: m.MetricsConfig = Field(default_factory=m.MetricsConfig)
+    metrics: MetricsConfig = Field(default_factory=MetricsConfig)
 
 
 def scenario_name(scenario: str) -> str:
@@ -84,13 +92,14 @@ def _init_worker() -> None:
     os.environ.setdefault("MESA_SHADER_CACHE_DIR", str(Path.home() / ".cache" / "vsn-mesa"))
 
 
-def episode_row(record: Any, config: m.MetricsConfig) -> dict[str, Any]:
-    """The CSV row of one episode: identifiers, every metric, the questionnaire proxy."""
+def episode_row(record: Any, config: MetricsConfig) -> dict[str, Any]:
+    """The CSV row of one episode: identifiers, the world's termination, every metric (the
+    judged outcome first), the questionnaire proxy."""
     row: dict[str, Any] = {
         "scenario": record.scenario,
         "policy": record.policy,
         "seed": record.seed,
-        "sim_outcome": record.outcome,
+        "termination": record.termination,
         "steps": len(record.steps),
     }
     row.update(m.compute_metrics(record, config))
@@ -138,10 +147,11 @@ def run_task(task: dict[str, Any]) -> dict[str, Any]:
         record = runner.run(task["seed"])
     finally:
         policy.close()
-    row = episode_row(record, m.MetricsConfig(**task["metrics"]))
+    config = MetricsConfig(**task["metrics"])
+    row = episode_row(record, config)
     path = trajectory(record)
     path["outcome"] = row["outcome"]
-    path["collision_at"] = m.collision_step(record, m.MetricsConfig(**task["metrics"]))
+    path["collision_at"] = collision_step(record, config)
     return {
         "row": row,
         "trajectory": path,
@@ -167,13 +177,13 @@ def summarize(rows: Sequence[dict[str, Any]]) -> dict[str, Any]:
     out: dict[str, Any] = {"n": n}
     for label in ("success", "collision", "timeout"):
         k = sum(int(r[label]) for r in rows)
-        lo, hi = m.wilson_ci(k, n)
+        lo, hi = wilson_ci(k, n)
         out[f"{label}_rate"] = _clean(100.0 * k / n if n else math.nan)
         out[f"{label}_rate_ci95"] = [_clean(100 * lo), _clean(100 * hi)]
     for name in (*m.NUMERIC_METRICS, "questionnaire_proxy"):
         if name in ("success", "collision", "timeout"):
             continue
-        mean, lo, hi = m.mean_ci([r[name] for r in rows])
+        mean, lo, hi = mean_ci([r[name] for r in rows])
         out[name] = _clean(mean)
         out[f"{name}_ci95"] = [_clean(lo), _clean(hi)]
     return out
@@ -210,21 +220,17 @@ def write_csv(rows: Sequence[dict[str, Any]], path: Path) -> None:
     for r in rows:
         keys += [k for k in r if k not in keys]
     order = sorted(rows, key=lambda r: (r["scenario"], r["policy"], r["seed"]))
-    tmp = path.with_name(f".{path.name}.partial")
-    with tmp.open("w", newline="") as f:
-        writer = csv.DictWriter(f, fieldnames=keys)
-        writer.writeheader()
-        for r in order:
-            writer.writerow(
-                {k: ("" if _clean(r.get(k)) is None else _clean(r.get(k))) for k in keys}
-            )
-    tmp.replace(path)
+    text = io.StringIO(newline="")
+    writer = csv.DictWriter(text, fieldnames=keys)
+    writer.writeheader()
+    for r in order:
+        writer.writerow({k: ("" if _clean(r.get(k)) is None else _clean(r.get(k))) for k in keys})
+    write_text_atomic(path, text.getvalue())
 
 
 def write_json(data: Any, path: Path) -> None:
-    tmp = path.with_name(f".{path.name}.partial")
-    tmp.write_text(json.dumps(data, indent=1, sort_keys=True) + "\n")
-    tmp.replace(path)
+    """JSON with sorted keys and a final newline, atomically."""
+    write_json_atomic(path, data)
 
 
 # -- the driver -------------------------------------------------------------------------------
@@ -246,15 +252,15 @@ def make_tasks(config: BenchConfig, out: Path) -> list[dict[str, Any]]:
                         "metrics": config.metrics.model_dump(),
                     }
                 )
-    if config.video and "vlm_social_nav" in config.policies:
+    if config.video and config.video_policy in config.policies:
         for sc in config.scenarios:
             name = scenario_name(sc)
             tasks.append(
                 {
                     "scenario": sc,
-                    "policy": "vlm_social_nav",
+                    "policy": config.video_policy,
                     "seed": 0,
-                    "options": policy_options("vlm_social_nav", config.vlm, None),
+                    "options": policy_options(config.video_policy, config.vlm, None),
                     "metrics": config.metrics.model_dump(),
                     "video": str(out / f"video_{name}.mp4"),
                     "video_size": list(config.video_size),
@@ -310,6 +316,7 @@ def run_bench(
     write_json(results, out / "results.json")
     write_csv(rows, out / "episodes.csv")
     report.write_table(results, out / "table.md")
+    files = report.scenario_files(results)
     for sc in results["scenarios"]:
         paths = {
             pol: [
@@ -319,7 +326,8 @@ def run_bench(
             ]
             for pol in config.policies
         }
-        report.plot_trajectories(sc, paths, out / f"trajectories_{sc}.png")
+        label = report.scenario_label(sc, files.get(sc))
+        report.plot_trajectories(label, paths, out / f"trajectories_{sc}.png")
     timing = {
         "wall_s": round(time.perf_counter() - wall, 2),
         "jobs": jobs,
