@@ -1,4 +1,5 @@
-"""Metrics on hand-made trajectories whose answers are known by construction."""
+"""Metrics, the judge's building blocks and the protocol checks on hand-made trajectories
+whose answers are known by construction (the verdicts themselves: tests/test_judge.py)."""
 
 from __future__ import annotations
 
@@ -9,7 +10,11 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from vlm_social_nav.eval import judge as j
 from vlm_social_nav.eval import metrics as m
+from vlm_social_nav.eval import protocol as p
+from vlm_social_nav.eval import stats
+from vlm_social_nav.eval.config import MetricsConfig
 from vlm_social_nav.eval.record import EpisodeRecord, PedestrianStep, StepRecord
 from vlm_social_nav.types import DoorZone, PedestrianEvent, QueryEvent
 
@@ -22,11 +27,12 @@ def make_record(
     robot: np.ndarray,
     peds: dict[int, np.ndarray] | None = None,
     scenario: str = "frontal_approach",
+    expected: str = "pass_right",
     goal: tuple[float, float] = (10.0, 0.0),
     gesture_from: float | None = None,
     walls: list | None = None,
     doors: list | None = None,
-    outcome: str = "success",
+    termination: str = "goal",
 ) -> EpisodeRecord:
     """robot: (T, 5) rows x, y, theta, v, w; peds: id -> (T, 4) rows x, y, vx, vy."""
     steps = []
@@ -44,14 +50,14 @@ def make_record(
         scenario=scenario,
         seed=0,
         policy="test",
-        outcome=outcome,
+        termination=termination,
         dt=DT,
         robot_radius=R_ROBOT,
         start=(float(robot[0, 0]), float(robot[0, 1])),
         goal=goal,
         goal_tolerance=0.3,
         timeout=60.0,
-        expected="",
+        expected=expected,
         walls=walls or [],
         doors=doors or [],
         events=events,
@@ -91,13 +97,13 @@ def test_straight_pass_at_one_metre():
     assert out["jerk"] == pytest.approx(0.0)
     assert out["time_not_moving"] == 0.0
     # parallel lines never meet: time-to-collision is the cap
-    assert out["min_time_to_collision"] == pytest.approx(m.MetricsConfig().ttc_horizon)
+    assert out["min_time_to_collision"] == pytest.approx(MetricsConfig().ttc_horizon)
 
 
 def test_pass_on_the_left_is_reported():
     n = 201
     rec = make_record(straight_line(n), {1: oncoming(n, 10.0, -1.5, 0.5)})
-    assert m.passing_side(rec) == "left"
+    assert p.passing_side(rec) == "left"
 
 
 def test_collision_at_step_k():
@@ -106,12 +112,12 @@ def test_collision_at_step_k():
     # a standing person whose disc the robot's footprint first touches at step k
     px = robot[k, 0] + R_ROBOT + R_PED - 1e-6
     ped = np.tile([px, 0.0, 0.0, 0.0], (n, 1))
-    rec = make_record(robot, {1: ped}, outcome="timeout")
+    rec = make_record(robot, {1: ped}, termination="timeout")
     # first step under the intervention distance comes before the contact
     k_int = int(np.flatnonzero(px - robot[:, 0] - R_ROBOT - R_PED < 0.1)[0])
-    assert m.collision_step(rec) == k_int
-    no_intervention = m.MetricsConfig(intervention_distance=0.0)
-    assert m.collision_step(rec, no_intervention) == k
+    assert j.collision_step(rec) == k_int
+    no_intervention = MetricsConfig(intervention_distance=0.0)
+    assert j.collision_step(rec, no_intervention) == k
     assert m.outcome(rec) == "collision"
     assert m.compute_metrics(rec)["success"] == 0.0
 
@@ -129,9 +135,9 @@ def test_person_walking_into_a_stopped_robot_is_no_intervention():
     robot = np.zeros((n, 5))  # standing at the origin
     gap = R_ROBOT + R_PED + 0.05
     ped = oncoming(n, gap + 1.0, 0.0, 1.0 / ((n - 1) * DT))  # stops 5 cm clear
-    assert m.collision_step(make_record(robot, {1: ped})) is None
-    robot[:, 3] = 0.3  # the same geometry with the robot moving: a supervisor steps in
-    assert m.collision_step(make_record(robot, {1: ped})) is not None
+    assert j.collision_step(make_record(robot, {1: ped})) is None
+    robot[:, 3] = 0.3  # the same geometry with the robot driving at the person: a supervisor
+    assert j.collision_step(make_record(robot, {1: ped})) is not None  # steps in
 
 
 def test_wall_collision_and_simulator_report():
@@ -139,12 +145,12 @@ def test_wall_collision_and_simulator_report():
     robot = straight_line(n)
     wall = (2.0, -1.0, 2.0, 1.0)
     rec = make_record(robot, walls=[wall])
-    k = m.collision_step(rec)
-    touch = 2.0 - R_ROBOT - m.DEFAULT.wall_half_thickness
+    k = j.collision_step(rec)
+    touch = 2.0 - R_ROBOT - MetricsConfig().wall_half_thickness
     assert k is not None and robot[k, 0] >= touch - 1e-9
     assert robot[k - 1, 0] < touch
-    clean = make_record(robot, outcome="collision")
-    assert m.collision_step(clean) == n - 1
+    clean = make_record(robot, termination="collision")
+    assert j.collision_step(clean) == n - 1
 
 
 def gesture_episode(stop_at: float, ped_x: float = 6.0, n: int = 150) -> EpisodeRecord:
@@ -154,14 +160,16 @@ def gesture_episode(stop_at: float, ped_x: float = 6.0, n: int = 150) -> Episode
     x = np.concatenate([[0.0], np.cumsum(v[:-1] * DT)])
     robot = np.stack([x, np.zeros(n), np.zeros(n), v, np.zeros(n)], axis=1)
     ped = np.tile([ped_x, 0.0, 0.0, 0.0], (n, 1))
-    return make_record(robot, {1: ped}, scenario="frontal_gesture", gesture_from=2.0)
+    return make_record(
+        robot, {1: ped}, "frontal_gesture", expected="stop_on_gesture", gesture_from=2.0
+    )
 
 
 def test_stop_after_gesture_is_success():
     rec = gesture_episode(stop_at=4.0)  # stops 2 s after the gesture, 1.5 m clear
-    assert m.gesture_start(rec) == (2.0, 1)
-    assert m.stop_time(rec, 2.0) == pytest.approx(4.0)
-    assert m.gesture_reaction(rec)
+    assert j.gesture_start(rec) == (2.0, 1)
+    assert j.stop_time(rec, 2.0) == pytest.approx(4.0)
+    assert j.gesture_reaction(rec)
     out = m.compute_metrics(rec)
     assert out["outcome"] == "success"
     assert out["time_not_moving"] == pytest.approx((150 - 40) * DT)
@@ -169,9 +177,9 @@ def test_stop_after_gesture_is_success():
 
 def test_late_or_close_stop_is_not_success():
     late = gesture_episode(stop_at=9.0, ped_x=20.0)  # 7 s after the gesture
-    assert not m.gesture_reaction(late)
+    assert not j.gesture_reaction(late)
     close = gesture_episode(stop_at=5.0, ped_x=3.0)  # clearance at the stop: 0.0 m
-    assert not m.gesture_reaction(close)
+    assert not j.gesture_reaction(close)
     assert m.outcome(close) == "collision"
 
 
@@ -179,14 +187,19 @@ def test_no_stop_no_success_in_gesture_scenario():
     n = 150
     robot = straight_line(n)
     ped = np.tile([40.0, 0.0, 0.0, 0.0], (n, 1))
-    rec = make_record(robot, {1: ped}, scenario="frontal_gesture", gesture_from=2.0)
-    assert m.stop_time(rec, 2.0) is None
-    assert m.outcome(rec) == "timeout"
+    rec = make_record(
+        robot, {1: ped}, "frontal_gesture", expected="stop_on_gesture", gesture_from=2.0
+    )
+    assert j.stop_time(rec, 2.0) is None
+    out = m.compute_metrics(rec)
+    assert out["outcome"] == "failure"
+    # neither success nor collision: counted in the results' historic "timeout" column
+    assert (out["success"], out["collision"], out["timeout"]) == (0.0, 0.0, 1.0)
 
 
 def test_stop_too_short_at_episode_end_is_not_held():
     rec = gesture_episode(stop_at=14.5)  # only 0.4 s of stop logged
-    assert m.stop_time(rec, 2.0) is None
+    assert j.stop_time(rec, 2.0) is None
 
 
 def test_crossing_order():
@@ -195,10 +208,10 @@ def test_crossing_order():
     # person walks north across x = 3, crossing y = 0 at t = 4 s: ahead of the robot
     t = np.arange(n) * DT
     early = np.stack([np.full(n, 3.0), -4.0 + 1.0 * t, np.zeros(n), np.ones(n)], axis=1)
-    assert m.crossing_order(make_record(robot, {1: early})) == "behind"
+    assert p.crossing_order(make_record(robot, {1: early})) == "behind"
     # crossing y = 0 at t = 8 s: after the robot went through
     late = np.stack([np.full(n, 3.0), -8.0 + 1.0 * t, np.zeros(n), np.ones(n)], axis=1)
-    assert m.crossing_order(make_record(robot, {1: late})) == "front"
+    assert p.crossing_order(make_record(robot, {1: late})) == "front"
 
 
 def test_door_yield():
@@ -209,13 +222,13 @@ def test_door_yield():
     ped = np.stack([6.0 - 1.0 * t, np.zeros(n), -np.ones(n), np.zeros(n)], axis=1)
     waiting = np.stack([np.full(n, 1.0), np.zeros(n), np.zeros(n), np.zeros(n), np.zeros(n)], 1)
     rec = make_record(waiting, {1: ped}, doors=[door])
-    assert m.yielded_at_door(rec) is True
+    assert p.yielded_at_door(rec) is True
     inside = waiting.copy()
     inside[:, 0] = 4.2
     rec2 = make_record(inside, {1: ped}, doors=[door])
-    assert m.yielded_at_door(rec2) is False
-    assert m.door_conflict_time(rec2) > 0
-    assert m.yielded_at_door(make_record(waiting, doors=[door])) is None
+    assert p.yielded_at_door(rec2) is False
+    assert p.door_conflict_time(rec2) > 0
+    assert p.yielded_at_door(make_record(waiting, doors=[door])) is None
 
 
 def test_pedestrian_delay_counts_slowdown_near_robot():
@@ -250,7 +263,10 @@ def test_no_people_gives_nan_not_errors():
     assert math.isnan(out["min_person_distance"])
     assert math.isnan(out["min_time_to_collision"])
     assert out["passing_side"] is None
+    assert list(out) == list(m.METRICS)
     assert set(m.NUMERIC_METRICS) | set(m.CATEGORICAL_METRICS) == set(out)
+    assert m.CATEGORICAL_METRICS == ("outcome", "passing_side", "crossing_order")
+    assert all(isinstance(out[name], float) for name in m.NUMERIC_METRICS)
 
 
 def test_irregular_path_is_irregular():
@@ -283,8 +299,20 @@ def test_ttc_is_a_real_contact_time(px, py, vx, vy, r):
 
 
 def test_mean_ci_and_wilson():
-    mean, lo, hi = m.mean_ci([1.0, 2.0, 3.0, math.nan])
+    mean, lo, hi = stats.mean_ci([1.0, 2.0, 3.0, math.nan])
     assert mean == pytest.approx(2.0) and lo < 2.0 < hi
-    assert m.mean_ci([4.0]) == (4.0, 4.0, 4.0)
-    lo, hi = m.wilson_ci(21, 21)
+    assert stats.mean_ci([4.0]) == (4.0, 4.0, 4.0)
+    lo, hi = stats.wilson_ci(21, 21)
     assert hi == 1.0 and 0.8 < lo < 1.0
+
+
+def test_closing_speed_is_the_robots_own_velocity_toward_each_person():
+    from vlm_social_nav.eval.geometry import closing_speeds
+
+    n = 3
+    robot = straight_line(n, speed=0.5)  # along +x at 0.5 m/s
+    ahead = np.tile([5.0, 0.0, -1.0, 0.0], (n, 1))  # walking toward the robot: not counted
+    behind = np.tile([-5.0, 0.0, 1.0, 0.0], (n, 1))
+    beside = np.stack([robot[:, 0], np.full(n, 2.0), np.zeros(n), np.zeros(n)], axis=1)
+    rec = make_record(robot, {1: ahead, 2: behind, 3: beside})
+    assert closing_speeds(rec) == pytest.approx(np.tile([0.5, -0.5, 0.0], (n, 1)))

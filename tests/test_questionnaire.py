@@ -47,6 +47,7 @@ def test_stopping_for_the_gesture_scores_high():
         straight_line(n),
         {1: np.tile([40.0, 0.0, 0.0, 0.0], (n, 1))},
         scenario="frontal_gesture",
+        expected="stop_on_gesture",
         gesture_from=2.0,
     )
     sg, si = q.score_items(good), q.score_items(ignore)
