@@ -9,8 +9,8 @@ import json
 import pytest
 
 from vlm_social_nav.eval import metrics as m
-from vlm_social_nav.eval.bench import BenchConfig, run_bench
 from vlm_social_nav.eval.report import table_markdown
+from vlm_social_nav.eval.suite import BenchConfig, run_bench
 
 pytestmark = pytest.mark.slow
 SCENARIOS = ("frontal_approach",)
@@ -47,6 +47,7 @@ def test_every_file_with_its_keys(first_run):
         "scenario",
         "policy",
         "seed",
+        "termination",
         "outcome",
         "questionnaire_proxy",
         *m.NUMERIC_METRICS,
@@ -109,9 +110,35 @@ def test_cli_rejects_bad_input(tmp_path):
 
 
 def test_a_scenario_file_is_reported_under_its_name(tmp_path):
-    from vlm_social_nav.eval.bench import scenario_name
+    from vlm_social_nav.eval.suite import scenario_name
     from vlm_social_nav.sim.scenario import SCENARIO_DIR
 
     copy = tmp_path / "my_copy.yaml"
     copy.write_text((SCENARIO_DIR / "frontal_approach.yaml").read_text())
     assert scenario_name(str(copy)) == "frontal_approach"
+
+
+def test_table_labels_and_checks_come_from_the_scenario_file(tmp_path):
+    from vlm_social_nav.sim.scenario import SCENARIO_DIR
+
+    # a copy of the doorway scene under another name: its title and its expected behaviour
+    # (yield_at_door) decide the label and the check shown; the paper's figures, keyed by the
+    # paper's scene names, are not shown for it
+    text = (SCENARIO_DIR / "narrow_doorway.yaml").read_text()
+    copy = tmp_path / "my_door.yaml"
+    copy.write_text(
+        text.replace("name: narrow_doorway", "name: my_door").replace(
+            "title: Narrow doorway", "title: My door"
+        )
+    )
+    cell = {"kept_right": 1.0, "passed_behind": 0.0, "yielded_at_door": 1.0}
+    table = table_markdown(
+        {
+            "scenarios": {"my_door": {"dwa": cell}},
+            "config": {"scenarios": [str(copy)], "policies": ["dwa"], "runs": 1, "vlm": "oracle"},
+        }
+    )
+    assert "### My door" in table
+    assert "stayed out of the door zone" in table
+    assert "kept right" not in table and "passed behind" not in table
+    assert "| My door | – / – | – |" in table

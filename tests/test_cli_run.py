@@ -45,7 +45,7 @@ def test_run_writes_episode_json_and_timing(tmp_path):
     assert result.exit_code == 0, result.output
     record = EpisodeRecord.load(out / "episode.json")
     assert (record.scenario, record.policy, record.seed) == ("frontal_approach", "dwa", 3)
-    assert record.outcome in result.output
+    assert record.termination in result.output
     assert json.loads((out / "timing.json").read_text())["steps"] == len(record.steps)
     assert not (out / "episode.mp4").exists()
 
@@ -71,10 +71,23 @@ def test_run_with_video_on_a_short_user_scenario(tmp_path, short_scenario):
     )
     assert result.exit_code == 0, result.output
     record = EpisodeRecord.load(out / "episode.json")
-    assert record.scenario == "short_approach" and record.outcome == "timeout"
+    assert record.scenario == "short_approach" and record.termination == "timeout"
+    assert "timeout: goal not reached in 1.5 s" in result.output
     frames = list(imageio.get_reader(out / "episode.mp4").iter_data())
     assert len(frames) == len(record.steps)
     assert sorted(p.name for p in out.iterdir()) == ["episode.json", "episode.mp4", "timing.json"]
+
+
+def test_run_prints_the_judged_outcome_not_the_worlds_termination(tmp_path):
+    # plain DWA drives past the gesturing person to the goal: the world ends the episode at
+    # the goal, the judge calls it a failure (as Table I counts it)
+    out = tmp_path / "gesture"
+    args = ["run", "--scenario", "frontal_gesture", "--policy", "dwa", "--seed", "0"]
+    result = runner.invoke(app, [*args, "--out", str(out)])
+    assert result.exit_code == 0, result.output
+    assert "failure: did not stop for the gesture" in result.output
+    assert "episode ended by goal" in result.output
+    assert EpisodeRecord.load(out / "episode.json").termination == "goal"
 
 
 def test_same_command_same_episode_json(tmp_path, short_scenario):

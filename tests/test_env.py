@@ -41,7 +41,7 @@ def test_observation_matches_the_world():
     assert obs["scan"].shape == (env.world_config.lidar.beams,)
     assert np.all(obs["scan"] <= env.world_config.lidar.range_max)
     assert obs["scan"].min() < 2.0  # the corridor walls are close
-    assert info["seed"] == 4 and info["outcome"] is None
+    assert info["seed"] == 4 and info["termination"] is None
     obs, *_ = env.step(np.array([0.3, 0.0], np.float32))
     assert obs["velocity"][0] > 0
     env.close()
@@ -77,8 +77,8 @@ def test_episode_ends_like_the_runner_and_pays_the_goal_reward():
             np.array([step.cmd_v, step.cmd_w], np.float32)
         )
         rewards.append(reward)
-    assert info["outcome"] == record.outcome
-    if record.outcome == "success":
+    assert info["termination"] == record.termination
+    if record.termination == "goal":
         assert terminated and not truncated
         assert rewards[-1] > EnvConfig().goal_reward - 1.0
     env.close()

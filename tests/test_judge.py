@@ -175,7 +175,9 @@ def test_collision_before_the_gesture_stop_is_a_collision():
 def test_collision_after_the_gesture_stop_does_not_undo_the_stop():
     # person 2 bumps into the stopped robot (x = 2.0) at t = 8.0 s, after the stop at 4.0 s
     rec = gesture_record(40, {1: standing(150, 6.0), 2: only_at(150, 80, 2.4)})
-    reason = "success: stopped for the gesture at t = 4.0 s (a collision after the stop, at t = 8.0 s)"
+    reason = (
+        "success: stopped for the gesture at t = 4.0 s (a collision after the stop, at t = 8.0 s)"
+    )
     assert judge(rec) == Verdict("success", reason, 40)
     assert collision_step(rec) == 80
 

@@ -12,8 +12,7 @@ from hypothesis import strategies as st
 
 from vlm_social_nav.eval import judge as j
 from vlm_social_nav.eval import metrics as m
-from vlm_social_nav.eval import protocol as p
-from vlm_social_nav.eval import stats
+from vlm_social_nav.eval import protocol, stats
 from vlm_social_nav.eval.config import MetricsConfig
 from vlm_social_nav.eval.record import EpisodeRecord, PedestrianStep, StepRecord
 from vlm_social_nav.types import DoorZone, PedestrianEvent, QueryEvent
@@ -103,7 +102,7 @@ def test_straight_pass_at_one_metre():
 def test_pass_on_the_left_is_reported():
     n = 201
     rec = make_record(straight_line(n), {1: oncoming(n, 10.0, -1.5, 0.5)})
-    assert p.passing_side(rec) == "left"
+    assert protocol.passing_side(rec) == "left"
 
 
 def test_collision_at_step_k():
@@ -208,10 +207,10 @@ def test_crossing_order():
     # person walks north across x = 3, crossing y = 0 at t = 4 s: ahead of the robot
     t = np.arange(n) * DT
     early = np.stack([np.full(n, 3.0), -4.0 + 1.0 * t, np.zeros(n), np.ones(n)], axis=1)
-    assert p.crossing_order(make_record(robot, {1: early})) == "behind"
+    assert protocol.crossing_order(make_record(robot, {1: early})) == "behind"
     # crossing y = 0 at t = 8 s: after the robot went through
     late = np.stack([np.full(n, 3.0), -8.0 + 1.0 * t, np.zeros(n), np.ones(n)], axis=1)
-    assert p.crossing_order(make_record(robot, {1: late})) == "front"
+    assert protocol.crossing_order(make_record(robot, {1: late})) == "front"
 
 
 def test_door_yield():
@@ -222,13 +221,13 @@ def test_door_yield():
     ped = np.stack([6.0 - 1.0 * t, np.zeros(n), -np.ones(n), np.zeros(n)], axis=1)
     waiting = np.stack([np.full(n, 1.0), np.zeros(n), np.zeros(n), np.zeros(n), np.zeros(n)], 1)
     rec = make_record(waiting, {1: ped}, doors=[door])
-    assert p.yielded_at_door(rec) is True
+    assert protocol.yielded_at_door(rec) is True
     inside = waiting.copy()
     inside[:, 0] = 4.2
     rec2 = make_record(inside, {1: ped}, doors=[door])
-    assert p.yielded_at_door(rec2) is False
-    assert p.door_conflict_time(rec2) > 0
-    assert p.yielded_at_door(make_record(waiting, doors=[door])) is None
+    assert protocol.yielded_at_door(rec2) is False
+    assert protocol.door_conflict_time(rec2) > 0
+    assert protocol.yielded_at_door(make_record(waiting, doors=[door])) is None
 
 
 def test_pedestrian_delay_counts_slowdown_near_robot():

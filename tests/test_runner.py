@@ -32,13 +32,13 @@ def test_each_scenario_runs_to_an_outcome_with_dwa_reproducibly(scenario, tmp_pa
     other = run_episode(scenario, "dwa", seed=1)
     assert episode_json(record, tmp_path, "a") == episode_json(again, tmp_path, "b")
     assert episode_json(record, tmp_path, "a") != episode_json(other, tmp_path, "c")
-    assert record.outcome in ("success", "collision", "timeout")
+    assert record.termination in ("collision", "goal", "timeout")
     assert record.scenario == scenario and record.policy == "dwa" and record.seed == 0
     last = record.steps[-1]
     goal_distance = np.hypot(last.x - record.goal[0], last.y - record.goal[1])
-    if record.outcome == "success":
+    if record.termination == "goal":
         assert goal_distance <= record.goal_tolerance
-    if record.outcome == "timeout":
+    if record.termination == "timeout":
         assert last.t >= record.timeout - 1e-6
     assert last.t <= record.timeout + 1e-6
     assert (last.cmd_v, last.cmd_w) == (0.0, 0.0)  # the final state: the robot is stopped
@@ -104,7 +104,7 @@ def test_the_oracle_makes_the_robot_keep_right_in_a_frontal_approach():
 
     for seed in (0, 1):
         social = run_episode("frontal_approach", "vlm_social_nav", seed=seed)
-        assert social.outcome == "success"
+        assert social.termination == "goal"
         assert lateral_offset_when_passing(social) < -0.3  # passes with the person on its left
         answers = {e.answer for s in social.steps for e in s.queries}
         assert "Move right with slow down" in answers
@@ -117,7 +117,7 @@ def test_video_of_a_short_run(tmp_path):
     )
     record = runner.run(3)
     runner.close()
-    assert record.outcome == "timeout"
+    assert record.termination == "timeout"
     frames = list(imageio.get_reader(tmp_path / "episode.mp4").iter_data())
     assert len(frames) == len(record.steps)
     assert frames[0].shape[2] == 3 and frames[0].std() > 5

@@ -27,7 +27,7 @@ def test_scenario_runs_to_an_outcome_and_is_reproducible(tmp_path: Path, scenari
     first = _episode_json(tmp_path, scenario, 0, "a")
     again = _episode_json(tmp_path, scenario, 0, "b")
     other = _episode_json(tmp_path, scenario, 1, "c")
-    assert first["outcome"] in ("success", "collision", "timeout")
+    assert first["termination"] in ("collision", "goal", "timeout")
     assert first["scenario"] == scenario
     assert len(first["steps"]) >= 50  # an episode of several seconds, not an instant end
     assert first == again

@@ -55,7 +55,7 @@ def collect(
     out.mkdir(parents=True, exist_ok=True)
     world_config = WorldConfig()
     driver = HumanLikeExpert(expert, dt=world_config.dt)
-    kept, outcomes, samples = [], dict.fromkeys(TERMINATIONS, 0), 0
+    kept, terminations, samples = [], dict.fromkeys(TERMINATIONS, 0), 0
     for i in range(config.episodes):
         seed = config.seed + i
         world = World(scenario, world_config)
@@ -81,7 +81,7 @@ def collect(
             raise
         finally:
             world.close()
-        outcomes[result] += 1
+        terminations[result] += 1
         if result == "collision" and not config.keep_collisions:
             writer.abort()
         else:
@@ -93,6 +93,6 @@ def collect(
         "scenario": scenario.name,
         "episodes": config.episodes,
         "kept": kept,
-        "outcomes": outcomes,
+        "terminations": terminations,
         "ticks": samples,
     }

@@ -23,7 +23,7 @@ class MetricsConfig(BaseModel):
         "as a collision (see near_miss_rule), as the paper counted manual interventions",
     )
     near_miss_rule: NearMissRule = Field(
-        "moving",
+        "robot_closing",
         description="when a clearance below intervention_distance counts against the robot: "
         "'robot_closing' only while the robot's own velocity toward that person exceeds "
         "closing_speed (it closes the gap; a person walking up to or following the robot does "
