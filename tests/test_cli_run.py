@@ -165,7 +165,7 @@ def test_rules_policy_and_world_config_files(tmp_path, short_scenario):
     assert result.exit_code == 0, result.output
     record = EpisodeRecord.load(out / "episode.json")
     assert record.dt == 0.2 and record.steps[1].t == pytest.approx(0.2)
-    answers = {e.get("answer") for s in record.steps for e in s.queries}
+    answers = {e.answer for s in record.steps for e in s.queries}
     assert "Move left with slow down" in answers  # the oracle keeps left too
 
 
