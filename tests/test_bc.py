@@ -169,3 +169,10 @@ def test_bad_weights_and_options(tmp_path):
         make_policy("bc", bc_weights=str(tmp_path / "junk.pt"))
     with pytest.raises(ValueError, match="allowed are"):
         make_policy("bc", weights="x")
+
+
+def test_collect_refuses_a_scene_that_expects_a_behaviour(tmp_path):
+    from vlm_social_nav.bc.collect import CollectConfig, collect
+
+    with pytest.raises(ValueError, match="expects 'pass_right'"):
+        collect(tmp_path, CollectConfig(scenario="frontal_approach", episodes=1))

@@ -65,7 +65,7 @@ def test_vlm_social_nav_waits_then_goes_through_the_door(seed: int) -> None:
     # seeds 0 and 1 timed out in front of the wall before the fix
     record = run_episode("narrow_doorway", "vlm_social_nav", seed=seed)
     assert record.termination == "goal"
-    answers = [e.get("answer") for s in record.steps for e in s.queries if e.get("answer")]
+    answers = [e.answer for s in record.steps for e in s.queries if e.answer]
     assert "Move straight with stop" in answers  # it waited for the person first
     turns = [a.split()[1] for a in answers if a.split()[1] in ("left", "right")]
     flips = sum(1 for a, b in itertools.pairwise(turns) if a != b)
