@@ -170,14 +170,19 @@ def _inner_model(annotation: Any) -> type[BaseModel] | None:
 
 
 def format_validation_error(
-    source: str, error: ValidationError, model: type[BaseModel] | None = None
+    source: str,
+    error: ValidationError,
+    model: type[BaseModel] | None = None,
+    sep: str = ".",
+    show_input: bool = False,
 ) -> str:
     """One line per problem: "SOURCE: field 'PATH': MESSAGE" (an unknown key lists the allowed
-    keys of `model`'s sub-model at that place; a missing one says so)."""
+    keys of `model`'s sub-model at that place; a missing one says so). `sep` joins the path
+    (ROS 1 parameters use "/"); `show_input` adds the offending value."""
     lines = []
     for item in error.errors():
         loc = tuple(p for p in item["loc"] if p not in ("function-after", "function-before"))
-        path = ".".join(str(p) for p in loc) or "<top level>"
+        path = sep.join(str(p) for p in loc) or "<top level>"
         message = item["msg"]
         if item["type"] == "extra_forbidden":
             parent = _model_at(model, loc[:-1])
@@ -185,6 +190,8 @@ def format_validation_error(
                 message += f"; allowed keys: {', '.join(parent.model_fields)}"
         elif item["type"] == "missing":
             message = "required field is missing"
+        elif show_input:
+            message += f" (got {item.get('input')!r})"
         lines.append(f"{source}: field '{path}': {one_line(message)}")
     return "\n".join(lines)
 

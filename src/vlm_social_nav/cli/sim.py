@@ -9,23 +9,17 @@ from typing import Annotated
 import typer
 
 from vlm_social_nav.cli.app import app, fail, one_line
+from vlm_social_nav.io import write_json_atomic
 
 
 def yaml_mapping(path: Path, option: str) -> dict:
     """A YAML file holding one mapping; a clear one-line error (and exit 2) otherwise."""
-    import yaml
+    from vlm_social_nav.io import InputError, load_yaml_mapping
 
     try:
-        data = yaml.safe_load(path.read_text())
-    except OSError as exc:
-        fail(f"{option} {str(path)!r}: cannot read it ({exc.strerror or exc})")
-    except yaml.YAMLError as exc:
-        fail(f"{option} {str(path)!r}: not valid YAML: {one_line(exc)}")
-    if data is None:
-        return {}
-    if not isinstance(data, dict):
-        fail(f"{option} {str(path)!r}: expected a mapping of option names to values")
-    return data
+        return load_yaml_mapping(path, f"{option} file")
+    except InputError as exc:
+        fail(f"{option}: {exc}")
 
 
 @app.command("run")
@@ -158,10 +152,7 @@ def run_command(
     finally:
         policy_obj.close()
     record.save(out / "episode.json")
-    timing = out / "timing.json"
-    tmp = timing.with_suffix(".json.tmp")
-    tmp.write_text(json.dumps(runner.timing, indent=1, sort_keys=True))
-    tmp.replace(timing)
+    write_json_atomic(out / "timing.json", runner.timing, newline=False)
 
     from vlm_social_nav.eval.judge import judge
 

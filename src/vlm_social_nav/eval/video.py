@@ -19,6 +19,7 @@ from pydantic import BaseModel, ConfigDict, Field
 
 from vlm_social_nav.eval.judge import judge
 from vlm_social_nav.eval.record import EpisodeRecord, StepRecord
+from vlm_social_nav.io import atomic_path
 from vlm_social_nav.types import DoorZone
 
 ROBOT_COLOR = "#d62728"  # red, as in the paper's figures
@@ -99,7 +100,8 @@ class EpisodeVideo:
 
         self.config = config or VideoConfig()
         self.path = Path(path)
-        self.tmp = self.path.with_name(f".{self.path.stem}.tmp{self.path.suffix or '.mp4'}")
+        self._atomic = atomic_path(self.path)
+        self.tmp = self._atomic.__enter__()
         self.robot_radius = robot_radius
         self.answer: str | None = None
         self.robot_xy: list[tuple[float, float]] = []
@@ -212,7 +214,7 @@ class EpisodeVideo:
         """Finish the file: renamed to `path` when `keep`, removed otherwise."""
         self.writer.close()
         if keep:
-            self.tmp.replace(self.path)
+            self._atomic.__exit__(None, None, None)
         else:
             self.tmp.unlink(missing_ok=True)
 

@@ -24,6 +24,7 @@ import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
 from vlm_social_nav.data.clouds import CloudConfig
+from vlm_social_nav.io import format_validation_error
 from vlm_social_nav.planner import DWAConfig
 from vlm_social_nav.policies.base import policy_options_model
 from vlm_social_nav.social.advisor import AdvisorConfig
@@ -201,11 +202,8 @@ def config_from_flat(
     try:
         return RosNodeConfig(**unflatten(values, sep))
     except ValidationError as exc:
-        problems = "; ".join(
-            f"{sep.join(str(p) for p in e['loc'])}: {e['msg']} (got {e.get('input')!r})"
-            for e in exc.errors()
-        )
-        raise ValueError(f"{source}: {problems}") from None
+        lines = format_validation_error(source, exc, RosNodeConfig, sep=sep, show_input=True)
+        raise ValueError("; ".join(lines.splitlines())) from None
 
 
 def _parse_json(name: str, text: str, kind: type, source: str) -> Any:
