@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 from pathlib import Path
 from typing import Annotated
 
@@ -56,6 +57,14 @@ def replay_bag_command(
     list_only: Annotated[
         bool, typer.Option("--list", help="only list the bag's topics and exit")
     ] = False,
+    rerun: Annotated[
+        Path | None,
+        typer.Option(
+            "--rerun",
+            help="also write a Rerun recording FILE.rrd of the replay: pose, path, goal, "
+            "lidar, looked-at frames with boxes, DWA candidates, VLM prompts and answers",
+        ),
+    ] = None,
 ) -> None:
     """Replay a teleoperated bag through perception, the VLM advisor and the DWA planner.
 
@@ -75,6 +84,10 @@ def replay_bag_command(
         for name, (msgtype, count) in sorted(listing.items()):
             typer.echo(f"{name:50s} {msgtype:35s} {count}")
         return
+    if rerun is not None:
+        from vlm_social_nav.cli.sim import check_rerun_path
+
+        check_rerun_path(rerun)
     if not vlm:
         fail("--vlm SPEC is required (for example openai:gpt-4o or replay:queries.jsonl)")
     if weights is None and pose_weights is None:
@@ -105,7 +118,15 @@ def replay_bag_command(
     except (MissingWeightsError, ValueError, ModuleNotFoundError) as exc:
         fail(exc)
     try:
-        ticks, summary = replay_bag(bag, policy, topic_map, config, max_ticks=max_ticks)
+        with contextlib.ExitStack() as recordings:
+            observer = None
+            if rerun is not None:
+                from vlm_social_nav.viz.rerun_log import RerunLog
+
+                observer = recordings.enter_context(RerunLog(rerun))
+            ticks, summary = replay_bag(
+                bag, policy, topic_map, config, max_ticks=max_ticks, observer=observer
+            )
     except ValueError as exc:
         fail(exc)
     finally:
@@ -130,4 +151,6 @@ def replay_bag_command(
         f"advice vs human ({advice['ticks']} ticks): direction "
         f"{_pct(advice['direction_agreement'])}, speed {_pct(advice['speed_class_agreement'])}"
     )
-    typer.echo(f"written: {out / 'ticks.jsonl'}, {out / 'summary.json'}")
+    typer.echo(
+        f"written: {out / 'ticks.jsonl'}, {out / 'summary.json'}" + (f", {rerun}" if rerun else "")
+    )

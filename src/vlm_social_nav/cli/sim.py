@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import json
 from pathlib import Path
 from typing import Annotated
@@ -87,6 +88,15 @@ def run_command(
             help="storage of the --bag rosbag2: mcap (ROS 2's default since Iron) or sqlite3",
         ),
     ] = "mcap",
+    rerun: Annotated[
+        Path | None,
+        typer.Option(
+            "--rerun",
+            help="also write a Rerun recording FILE.rrd: map, robot, people, lidar, camera "
+            "frames that were rendered, DWA candidates, VLM prompts and answers (the viz "
+            "extra; docs/run.md)",
+        ),
+    ] = None,
 ) -> None:
     """Run one episode and write DIR/episode.json (and DIR/episode.mp4 with --video).
 
@@ -110,6 +120,8 @@ def run_command(
             fail(f"{flag} applies to --policy {' or '.join(having)} only, not {policy!r}")
     if bag_format not in ("mcap", "sqlite3"):
         fail(f"--bag-format {bag_format!r}: allowed are 'mcap', 'sqlite3'")
+    if rerun is not None:
+        check_rerun_path(rerun)
     world = None
     if world_config is not None:
         from vlm_social_nav.sim.world import WorldConfig
@@ -149,14 +161,25 @@ def run_command(
             fail(f"--bag {bag}: {one_line(exc)}")
         runner.policy = policy_obj
     out.mkdir(parents=True, exist_ok=True)
-    try:
-        record = runner.run(seed)
-    except BaseException:
-        if bag is not None:
-            policy_obj.abort()  # no half-written bag
-        raise
-    finally:
-        policy_obj.close()
+    with contextlib.ExitStack() as recordings:
+        rerun_log = None
+        if rerun is not None:
+            from vlm_social_nav.viz.rerun_log import RerunLog
+
+            rerun_log = recordings.enter_context(RerunLog(rerun))
+            runner.observer = rerun_log
+        try:
+            record = runner.run(seed)
+        except BaseException:
+            if bag is not None:
+                policy_obj.abort()  # no half-written bag
+            raise
+        finally:
+            policy_obj.close()
+        if rerun_log is not None:
+            rerun_log.log_map(
+                record.walls, record.doors, record.start, record.goal, record.robot_radius
+            )
     record.save(out / "episode.json")
     timing = out / "timing.json"
     tmp = timing.with_suffix(".json.tmp")
@@ -172,7 +195,24 @@ def run_command(
         f"(episode ended by {record.termination} at t={last.t:.1f} s, {len(record.steps)} "
         f"steps, {runner.timing['steps_per_s']:.0f} steps/s) -> {out / 'episode.json'}"
         + (f", {video_path}" if video_path else "")
+        + (f", {rerun}" if rerun else "")
     )
+
+
+def check_rerun_path(path: Path) -> None:
+    """--rerun FILE.rrd: rerun-sdk importable and FILE a new or replaceable .rrd file; one
+    line and exit code 2 otherwise (before anything runs)."""
+    from vlm_social_nav.io import InputError
+    from vlm_social_nav.viz.rerun_log import import_rerun
+
+    try:
+        import_rerun()
+    except InputError as exc:
+        fail(exc)
+    if path.suffix != ".rrd":
+        fail(f"--rerun {str(path)!r}: a Rerun recording is a .rrd file (for example run.rrd)")
+    if path.is_dir():
+        fail(f"--rerun {str(path)!r} is a directory; give a .rrd file path")
 
 
 @app.command("scenarios")

@@ -35,10 +35,10 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 from rosbags.highlevel import AnyReader
 from rosbags.interfaces import Nodetype
-from rosbags.typesys import Stores, get_typestore
 
 from vlm_social_nav.data import messages
 from vlm_social_nav.data.clouds import CloudConfig, cloud_msg_to_scan
+from vlm_social_nav.data.msgdefs import ros1_typestore, ros2_typestore
 from vlm_social_nav.io import one_line, partial_path
 from vlm_social_nav.types import Command, LaserScan, RobotState
 
@@ -102,7 +102,7 @@ def _stamp(store: Any, t: float) -> Any:
 
 
 class _Builder:
-    """Message constructors for one type store (ROS 2 Humble or ROS 1 Noetic).
+    """Message constructors for one type store (ROS 2 Humble's definitions or ROS 1 Noetic).
 
     rosbags messages are built whole (its dataclasses take every field), not filled in place
     as the nodes' are; the numbers in them come from data.messages, as the nodes' do.
@@ -110,7 +110,7 @@ class _Builder:
 
     def __init__(self, version: BagVersion):
         self.version = version
-        self.store = get_typestore(Stores.ROS1_NOETIC if version == "ros1" else Stores.ROS2_HUMBLE)
+        self.store = ros1_typestore() if version == "ros1" else ros2_typestore()
         self.T = self.store.types
 
     def header(self, t: float, frame_id: str) -> Any:
@@ -413,19 +413,16 @@ def read_bag(
         if not p.exists():
             raise ValueError(f"bag {p} does not exist")
     try:
-        reader = AnyReader(bag_paths, default_typestore=get_typestore(Stores.ROS2_HUMBLE))
+        reader = AnyReader(bag_paths, default_typestore=ros2_typestore())
         reader.open()
     except Exception as exc:  # rosbags raises its own error types for unreadable bags
         raise ValueError(f"cannot read bag(s) {[str(p) for p in bag_paths]}: {exc}") from exc
     try:
-        selected = []
-        for conn in reader.connections:
-            kind = topics.kind_of(conn.topic)
-            if kind in wanted:
-                selected.append(conn)
+        kinds_of = {conn.topic: topics.kind_of(conn.topic) for conn in reader.connections}
+        selected = [conn for conn in reader.connections if kinds_of[conn.topic] in wanted]
         if not selected:  # rosbags reads every connection when given none
             return
-        reference = get_typestore(Stores.ROS2_HUMBLE)
+        reference = ros2_typestore()
         for conn in selected:
             check_definition(reader.typestore, reference, conn.msgtype, _bag_of(conn, bag_paths))
         messages_in = reader.messages(connections=selected)
@@ -435,7 +432,7 @@ def read_bag(
                 if item is None:
                     return
                 conn, stamp, raw = item
-                kind = topics.kind_of(conn.topic)
+                kind = kinds_of[conn.topic]
                 msg = reader.deserialize(raw, conn.msgtype)
                 data = _convert(kind, conn.msgtype, msg, cloud, lazy_images)
             except Exception as exc:  # rosbags and the decoders raise their own error types

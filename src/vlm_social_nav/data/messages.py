@@ -153,7 +153,14 @@ def image_from_msg(msg: Any) -> np.ndarray:
         )
     rows = raw[: height * step].reshape(height, step)[:, : width * channels]
     pixels = rows.reshape(height, width, channels)
-    return np.ascontiguousarray(pixels[:, :, list(order)])
+    if order == (0, 1, 2) and channels == 3:  # rgb8: the bytes are the frame, one copy
+        return pixels.copy()
+    # One channel at a time into a C-ordered frame: indexing with `order` gives a strided
+    # array whose copy to C order costs ten times as much (ms per VGA frame).
+    rgb = np.empty((height, width, 3), dtype=np.uint8)
+    for out_channel, in_channel in enumerate(order):
+        rgb[:, :, out_channel] = pixels[:, :, in_channel]
+    return rgb
 
 
 def decode_compressed(data: bytes | np.ndarray, image_format: str = "") -> np.ndarray:

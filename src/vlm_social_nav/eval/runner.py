@@ -23,6 +23,7 @@ writes it to timing.json), never into the record.
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -37,6 +38,9 @@ from vlm_social_nav.sim.world import World, WorldConfig
 from vlm_social_nav.types import Command, Observation, StepInfo
 
 STOP = Command(0.0, 0.0)
+# Called once per tick, after the step is recorded: (obs, command, policy, step). The final
+# state is a tick too (command STOP). A viewer's recording (viz.rerun_log.RerunLog) is one.
+Observer = Callable[[Observation, Command, Policy, StepRecord], None]
 
 
 def make_step(
@@ -65,7 +69,9 @@ class EpisodeRunner:
 
     `render_video` with `video_path`: the camera is rendered at every step (after the policy
     acted, so the policy sees exactly what it would without a video) and the Fig. 4 style
-    video is streamed to `video_path`.
+    video is streamed to `video_path`. `observer` is called once per tick (see `Observer`),
+    after the video frame: it sees the camera frame only where the policy or the video
+    rendered one.
     """
 
     def __init__(
@@ -76,6 +82,7 @@ class EpisodeRunner:
         render_video: bool = False,
         video_path: str | Path | None = None,
         video_config: VideoConfig | None = None,
+        observer: Observer | None = None,
     ) -> None:
         if render_video and video_path is None:
             raise ValueError("render_video=True needs a video_path (where the MP4 is written)")
@@ -93,6 +100,7 @@ class EpisodeRunner:
         self.render_video = render_video
         self.video_path = Path(video_path) if video_path is not None else None
         self.video_config = video_config
+        self.observer = observer
         self.timing: dict[str, Any] = {}
 
     def run(self, seed: int) -> EpisodeRecord:
@@ -132,6 +140,8 @@ class EpisodeRunner:
                     steps.append(make_step(obs, STOP, world.pedestrians, StepInfo()))
                     if video is not None:
                         video.add(steps[-1], obs.image())
+                    if self.observer is not None:
+                        self.observer(obs, STOP, self.policy, steps[-1])
                     break
                 tick = time.perf_counter()
                 command = self.policy.act(obs)
@@ -139,6 +149,8 @@ class EpisodeRunner:
                 steps.append(make_step(obs, command, world.pedestrians, self.policy.step_info()))
                 if video is not None:
                     video.add(steps[-1], obs.image())
+                if self.observer is not None:
+                    self.observer(obs, command, self.policy, steps[-1])
                 obs = world.step(command)
         except BaseException:
             if video is not None:

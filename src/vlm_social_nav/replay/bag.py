@@ -110,6 +110,10 @@ class ReplayTick:
     queries: list[dict[str, Any]] = field(default_factory=list)
 
 
+# Called once per replay tick: (obs, command, policy, tick), as the episode runner's observer.
+ReplayObserver = Callable[[Observation, Command, Policy, ReplayTick], None]
+
+
 # -- agreement (pure functions) ---------------------------------------------------------------
 
 
@@ -233,8 +237,13 @@ def replay_bag(
     topics: TopicMap | None = None,
     config: BagReplayConfig | None = None,
     max_ticks: int | None = None,
+    observer: ReplayObserver | None = None,
 ) -> tuple[list[ReplayTick], dict[str, Any]]:
-    """Run `policy` on every tick of the bag; return the ticks and the agreement summary."""
+    """Run `policy` on every tick of the bag; return the ticks and the agreement summary.
+
+    `observer` is called once per tick with (obs, command, policy, tick), as
+    `eval.runner.EpisodeRunner` calls its observer (`vsn replay-bag --rerun`).
+    """
     p = Path(path)
     if not p.exists():
         raise ValueError(f"bag {p} does not exist")
@@ -261,7 +270,8 @@ def replay_bag(
 
     def run_tick() -> None:
         if "odom" in latest:  # no pose yet: nothing to plan from
-            ticks.append(_tick(t_next, t_bag0, latest, policy, c, odom_times, odom_states))
+            tick = _tick(t_next, t_bag0, latest, policy, c, odom_times, odom_states, observer)
+            ticks.append(tick)
 
     for msg in messages:
         if math.isnan(t_bag0):
@@ -298,6 +308,7 @@ def _tick(
     c: BagReplayConfig,
     odom_times: np.ndarray,
     odom_states: list[RobotState],
+    observer: ReplayObserver | None = None,
 ) -> ReplayTick:
     state: RobotState = latest["odom"][1]
     goal = pose_at(odom_times, odom_states, t + c.goal_lookahead_s)
@@ -309,7 +320,7 @@ def _tick(
     command: Command = policy.act(obs)
     human: Command | None = _fresh(latest, "cmd_vel", t, c.max_staleness_s)
     info = policy.step_info()
-    return ReplayTick(
+    tick = ReplayTick(
         t=round(t - t_bag0, 6), x=state.x, y=state.y, theta=state.theta, v=state.v, w=state.w,
         goal=goal, plan_v=float(command.v), plan_w=float(command.w),
         human_v=None if human is None else human.v, human_w=None if human is None else human.w,
@@ -318,6 +329,9 @@ def _tick(
         advice=None if info.advice is None else info.advice.to_dict(),
         queries=[q.to_dict() for q in info.queries],
     )  # fmt: skip
+    if observer is not None:
+        observer(obs, command, policy, tick)
+    return tick
 
 
 def save_replay(ticks: Sequence[ReplayTick], summary: dict[str, Any], out_dir: str | Path) -> None:
