@@ -5,18 +5,38 @@ flattened to a scan, a 640x480 camera frame decoded when the VLM asks for it) an
 tick of `PolicyAdapter` driving the `vlm_social_nav` policy (default planner, a person in
 view, a VLM answering at once on the advisor's worker thread) including the marker lines.
 Messages are `rosbags` ROS 2 dataclasses, read by attribute exactly as rospy/rclpy messages.
+
+The control tick over each middleware, in the same run (`control_tick`): ROS 2 (rclpy, Fast
+DDS, localhost discovery; run with the ROS 2 virtualenv's python, $VSN_ROS2_PYTHON or
+.venv-ros2/bin/python, in subprocesses) beside ROS 1 (rospy, a roscore started here on
+127.0.0.1). benchmarks/ros_tick.py says exactly what is timed: a robot process publishes
+odometry, a 360-beam scan and a 320x240 rgb8 frame and times until the cmd_vel arrives; the
+controller process converts them with the nodes' conversions, ticks the PolicyAdapter with
+the vlm_social_nav policy (oracle VLM, ground_truth detector with no truth relayed: no
+detections, no VLM query) and publishes cmd_vel and the advice. A middleware that is not
+installed is reported as skipped.
+
 Prints one JSON object (median and p90 in milliseconds, and the machine).
 
-    .venv/bin/python benchmarks/ros.py [--repeat 200]
+    .venv/bin/python benchmarks/ros.py [--repeat 200] [--ticks 100]
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
+import re
+import shutil
+import signal
+import socket
 import struct
+import subprocess
+import sys
+import tempfile
 import time
 from collections.abc import Callable
+from pathlib import Path
 from types import SimpleNamespace
 
 import numpy as np
@@ -54,9 +74,79 @@ class OnePerson:
         return [Detection("person", (100.0, 40.0, 160.0, 190.0), 0.9)]
 
 
+HERE = Path(__file__).resolve().parent
+RUN_S = 300.0  # bound on one middleware's control-tick run [s]
+
+
+def ros2_python() -> Path | None:
+    """The ROS 2 virtualenv's python ($VSN_ROS2_PYTHON, else .venv-ros2), None if absent."""
+    given = os.environ.get("VSN_ROS2_PYTHON")
+    path = Path(given) if given else HERE.parent / ".venv-ros2" / "bin" / "python"
+    return path if path.exists() else None
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+def _start_roscore(tmp: Path) -> tuple[subprocess.Popen, dict[str, str]]:
+    """A roscore on 127.0.0.1 without rosout (as tests/test_ros1_node.py starts it)."""
+    etc = tmp / "etc"
+    shutil.copytree("/etc/ros", etc)
+    core_xml = (etc / "roscore.xml").read_text()
+    (etc / "roscore.xml").write_text(re.sub(r"\s*<node pkg=\"rosout\"[^>]*/>", "", core_xml))
+    port = _free_port()
+    env = {"ROS_MASTER_URI": f"http://127.0.0.1:{port}", "ROS_IP": "127.0.0.1",
+           "ROS_HOME": str(tmp / "home"), "ROS_LOG_DIR": str(tmp / "log"),
+           "ROS_ETC_DIR": str(etc)}  # fmt: skip
+    log = open(tmp / "roscore.log", "w")  # noqa: SIM115 (the process holds it)
+    core = subprocess.Popen(["roscore", "-p", str(port)], stdout=log, stderr=subprocess.STDOUT,
+                            start_new_session=True, env={**os.environ, **env})  # fmt: skip
+    return core, env
+
+
+def control_tick(middleware: str, ticks: int) -> dict[str, object]:
+    """Robot and controller processes of benchmarks/ros_tick.py over `middleware`."""
+    python = Path(sys.executable) if middleware == "ros1" else ros2_python()
+    if python is None:
+        return {"skipped": "no ROS 2 python: set $VSN_ROS2_PYTHON or run `make test`"}
+    if middleware == "ros1" and shutil.which("roscore") is None:
+        return {"skipped": "no roscore: `make system-deps` installs Debian's ros-core"}
+    src = str(HERE.parent / "src")
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([src, os.environ.get("PYTHONPATH", "")])}
+    core = None
+    with tempfile.TemporaryDirectory() as tmp:
+        if middleware == "ros1":
+            core, ros_env = _start_roscore(Path(tmp))
+            env.update(ros_env)
+        else:
+            env.update(ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
+                       ROS_DOMAIN_ID=str(100 + os.getpid() % 100))  # fmt: skip
+        script = [str(python), str(HERE / "ros_tick.py")]
+        try:
+            ctl = subprocess.Popen([*script, "controller", middleware, "--ticks", str(ticks)],
+                                   env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+                                   text=True)  # fmt: skip
+            robot = subprocess.run([*script, "robot", middleware, "--ticks", str(ticks)],
+                                   env=env, capture_output=True, text=True, timeout=RUN_S,
+                                   check=False)  # fmt: skip
+            _, ctl_err = ctl.communicate(timeout=RUN_S)
+        finally:
+            if core is not None:
+                os.killpg(core.pid, signal.SIGINT)
+                core.wait(timeout=10)
+    if robot.returncode != 0:
+        return {"error": (robot.stderr or robot.stdout).strip().splitlines()[-1:]}
+    controller = json.loads(ctl_err.strip().splitlines()[-1])
+    return {**json.loads(robot.stdout.strip().splitlines()[-1]), "controller": controller}
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeat", type=int, default=200, help="timed repetitions")
+    parser.add_argument("--ticks", type=int, default=100, help="timed control ticks per ROS")
     args = parser.parse_args()
     rng = np.random.default_rng(0)
 
@@ -103,6 +193,7 @@ def main() -> None:
         "adapter_tick_vlm_social_nav": timed(tick, args.repeat),
     }
     policy.close()
+    results["control_tick"] = {m: control_tick(m, args.ticks) for m in ("ros2", "ros1")}
     print(
         json.dumps(
             {
@@ -116,6 +207,7 @@ def main() -> None:
                 },
                 "results": results,
                 "advice_active": bool(adapter.last and adapter.last.advice.get("active")),
+                "load_average_1min": os.getloadavg()[0],
             },
             indent=1,
         )

@@ -257,3 +257,30 @@ def test_bad_bags_give_one_line_and_exit_2(tmp_path, make_bag, command):
     lines = result.output.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("error:") and str(bag) in lines[0]
     assert not (tmp_path / "out").exists()  # nothing half-written
+
+
+def test_the_slim_type_store_is_humbles_for_every_type_it_holds(tmp_path):
+    """data.msgdefs builds its store from 16 .msg texts instead of importing rosbags' Humble
+    store (0.3 s): the field definitions, the message definitions written into a bag and the
+    ROS 2 type hashes must be Humble's, type by type."""
+    from rosbags.highlevel import AnyReader
+    from rosbags.typesys import Stores, get_typestore
+
+    from vlm_social_nav.data.msgdefs import ROS2_MSG_DEFINITIONS, ros2_typestore
+
+    humble, slim = get_typestore(Stores.ROS2_HUMBLE), ros2_typestore()
+    assert len(ROS2_MSG_DEFINITIONS) == 16
+    for msgtype in ROS2_MSG_DEFINITIONS:
+        assert slim.fielddefs[msgtype] == humble.fielddefs[msgtype], msgtype
+        assert slim.generate_msgdef(msgtype, ros_version=2) == humble.generate_msgdef(
+            msgtype, ros_version=2
+        )
+        assert slim.hash_rihs01(msgtype) == humble.hash_rihs01(msgtype)
+    path = tmp_path / "ep_mcap"
+    with BagWriter(path, storage="mcap") as w:
+        _write_episode(w, n=2)
+        w.write_image(0.0, np.zeros((2, 2, 3), np.uint8))
+    with AnyReader([path]) as reader:
+        for conn in reader.connections:
+            assert conn.msgdef.data == humble.generate_msgdef(conn.msgtype, ros_version=2)[0]
+            assert conn.digest == humble.hash_rihs01(conn.msgtype)

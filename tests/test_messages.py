@@ -211,6 +211,8 @@ def test_each_image_encoding_on_a_2x2_frame(encoding: str, version: str) -> None
     got = messages.image_from_msg(_wire(msg))
     assert got.dtype == np.uint8 and got.shape == (2, 2, 3)
     np.testing.assert_array_equal(got, want)
+    # a frame of its own, C-ordered and writable, whatever the message's buffer was
+    assert got.flags.c_contiguous and got.flags.writeable and got.flags.owndata
 
 
 def test_image_round_trip_rgb8_both_wire_formats() -> None:
