@@ -132,13 +132,18 @@ def control_tick(middleware: str, ticks: int) -> dict[str, object]:
             robot = subprocess.run([*script, "robot", middleware, "--ticks", str(ticks)],
                                    env=env, capture_output=True, text=True, timeout=RUN_S,
                                    check=False)  # fmt: skip
-            _, ctl_err = ctl.communicate(timeout=RUN_S)
+            try:
+                _, ctl_err = ctl.communicate(timeout=RUN_S if robot.returncode == 0 else 5.0)
+            except subprocess.TimeoutExpired:  # the robot gave up: the controller waits on
+                ctl.kill()
+                _, ctl_err = ctl.communicate()
         finally:
             if core is not None:
                 os.killpg(core.pid, signal.SIGINT)
                 core.wait(timeout=10)
     if robot.returncode != 0:
-        return {"error": (robot.stderr or robot.stdout).strip().splitlines()[-1:]}
+        return {"error": (robot.stderr or robot.stdout).strip().splitlines()[-1:],
+                "controller": ctl_err.strip().splitlines()[-1:]}  # fmt: skip
     controller = json.loads(ctl_err.strip().splitlines()[-1])
     return {**json.loads(robot.stdout.strip().splitlines()[-1]), "controller": controller}
 

@@ -17,7 +17,7 @@ BENCHMARKS = Path(__file__).resolve().parent.parent / "benchmarks"
     [
         ("advisor.py", ["--seconds", "0.5", "--latency", "0.2"], "tick_p99_us"),
         ("planner.py", ["--runs", "1", "--states", "1", "--repeats", "1"], "default_360_points"),
-        ("ros.py", ["--repeat", "2"], "results"),
+        ("ros.py", ["--repeat", "2", "--ticks", "2"], "results"),
         ("sim.py", ["--steps", "10", "--frames", "2"], "world_step_ms_p50"),
     ],
 )

@@ -18,17 +18,19 @@ import pytest
 import yaml
 from typer.testing import CliRunner
 
-rr = pytest.importorskip("rerun")  # the viz extra; `make test` installs it
-from rerun.chunk import RrdReader  # noqa: E402
+try:  # the viz extra: `make test` installs it (in .[all]); these tests are never skipped
+    from rerun.chunk import RrdReader
+except ModuleNotFoundError as exc:
+    raise ImportError("tests/test_rerun.py needs rerun-sdk: pip install -e '.[viz]'") from exc
 
-from vlm_social_nav.cli import app  # noqa: E402
-from vlm_social_nav.data.bags import BagWriter  # noqa: E402
-from vlm_social_nav.eval.runner import EpisodeRunner  # noqa: E402
-from vlm_social_nav.perception.base import register_detector  # noqa: E402
-from vlm_social_nav.policies.base import make_policy  # noqa: E402
-from vlm_social_nav.replay.bag import BagReplayConfig, replay_bag  # noqa: E402
-from vlm_social_nav.sim.scenario import load_scenario  # noqa: E402
-from vlm_social_nav.types import (  # noqa: E402
+from vlm_social_nav.cli import app
+from vlm_social_nav.data.bags import BagWriter
+from vlm_social_nav.eval.runner import EpisodeRunner
+from vlm_social_nav.perception.base import register_detector
+from vlm_social_nav.policies.base import make_policy
+from vlm_social_nav.replay.bag import BagReplayConfig, replay_bag
+from vlm_social_nav.sim.scenario import load_scenario
+from vlm_social_nav.types import (
     Command,
     Detection,
     DoorZone,
@@ -36,8 +38,8 @@ from vlm_social_nav.types import (  # noqa: E402
     Observation,
     RobotState,
 )
-from vlm_social_nav.viz.rerun_log import RERUN_MISSING, RerunLog, cost_colors  # noqa: E402
-from vlm_social_nav.vlm.base import VLMReply, VLMRequest, register_backend  # noqa: E402
+from vlm_social_nav.viz.rerun_log import RERUN_MISSING, RerunLog, cost_colors
+from vlm_social_nav.vlm.base import VLMReply, VLMRequest, register_backend
 
 K_DEFAULT = 21 * 41  # the default planner's candidates (v_samples x w_samples)
 
@@ -148,8 +150,8 @@ def test_an_episode_recording_has_every_tick(tmp_path):
     candidates = cells[("/world/plan/candidates", "LineStrips2D:strips")]
     assert all(len(c) == K_DEFAULT and all(len(s) == 6 for s in c) for c in candidates)
     first = np.array(candidates[0])
-    np.testing.assert_allclose(first[:, 0], [[record.steps[0].x, record.steps[0].y]] * K_DEFAULT,
-                               atol=1e-5)  # fmt: skip: every rollout starts at the robot
+    start = [[record.steps[0].x, record.steps[0].y]] * K_DEFAULT
+    np.testing.assert_allclose(first[:, 0], start, atol=1e-5)  # every rollout starts at the robot
     texts = [t[0] for t in cells[("/vlm/events", "TextLog:text")]]
     prompts = [t for t in texts if t.startswith("query started")]
     assert len(prompts) == len(started)
@@ -267,3 +269,22 @@ def test_cli_refuses_rerun_without_the_extra_or_a_bad_path(tmp_path, monkeypatch
         assert result.output.strip().splitlines() == [f"error: {RERUN_MISSING}"]
         assert "Traceback" not in result.output
     assert not (tmp_path / "o").exists() and not (tmp_path / "x.rrd").exists()
+
+
+def test_cli_replay_bag_writes_the_recording(tmp_path, tiny_yolo_weights):
+    bag, rrd = tmp_path / "bag", tmp_path / "replay.rrd"
+    write_replay_bag(bag)
+    log = tmp_path / "queries.jsonl"
+    log.write_text('{"key": "k", "answer": "Move right with slow down", "latency_s": 0.5}\n')
+    args = ["replay-bag", str(bag), "--vlm", f"replay:{log}",
+            "--pose-weights", str(tiny_yolo_weights["pose"]), "--imgsz", "320",
+            "--device", "cpu", "--max-ticks", "5", "--out", str(tmp_path / "out"),
+            "--rerun", str(rrd)]  # fmt: skip
+    result = CliRunner().invoke(app, args)
+    assert result.exit_code == 0, result.output
+    temporal, _, _ = read_rrd(rrd)
+    assert temporal[("/world/robot", "Points2D:positions")] == 5
+    assert temporal[("/world/plan/candidates", "LineStrips2D:strips")] == 5
+    # YOLO looks at every fresh frame: ticks 0.1 ... 0.4 s (the first frame is at 0.02 s)
+    assert temporal[("/camera/image", "EncodedImage:blob")] == 4
+    assert str(rrd) in result.output
