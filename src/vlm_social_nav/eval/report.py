@@ -196,54 +196,221 @@ def write_table(results: dict[str, Any], path: str | Path) -> None:
     write_text_atomic(path, table_markdown(results))
 
 
-def plot_trajectories(
-    label: str, paths: dict[str, Sequence[dict[str, Any]]], out: str | Path
-) -> None:
-    """Every method's robot paths over the map (one colour per method), people in gray;
-    `label` names the scenario in the title."""
+# -- the trajectory plots --------------------------------------------------------------------
+
+FIGURE_WIDTH_IN = 10.0  # [in] every trajectory figure; its height follows the map's aspect
+FIGURE_DPI = 110  # [dots per in]: 1100 px wide
+PANEL_TITLE_IN = 0.35  # [in] above each panel for its title
+LEGEND_IN = 0.55  # [in] below the panels for the figure's legend
+LEGEND_COLUMNS = 6  # entries in one legend row; more entries take two rows
+SUPTITLE_IN = 0.45  # [in] above the panels for the scenario's title
+AXIS_LABELS_IN = 0.45  # [in] beside / below a panel for its tick and axis labels
+WIDE_MAP = 1.6  # a map at least this much wider than deep stacks its panels (one per row)
+MAP_MARGIN_M = 0.3  # [m] around walls, paths, start and goal
+# the first collision of an episode (eval/judge.py first_collision), by kind: marker, label
+COLLISION_MARKERS = {
+    "person": ("X", "touched a person"),
+    "wall": ("s", "touched a wall"),
+    "simulator": ("X", "touched a person"),  # the simulator's contact report
+    "near_miss": ("^", "near miss (< intervention distance, closing in)"),
+}
+Z_MAP, Z_PEOPLE, Z_ROBOT, Z_ENDPOINTS, Z_COLLISIONS = 1, 2, 3, 4, 5  # draw order, bottom up
+
+
+def map_bounds(paths: dict[str, Sequence[dict[str, Any]]]) -> tuple[float, float, float, float]:
+    """(x_min, x_max, y_min, y_max) [m] of the walls, doors, start, goal and every path, with
+    MAP_MARGIN_M around them."""
+    xs: list[float] = []
+    ys: list[float] = []
+    for episodes in paths.values():
+        for ep in episodes:
+            for x1, y1, x2, y2 in ep["walls"]:
+                xs += [x1, x2]
+                ys += [y1, y2]
+            for door in ep["doors"]:
+                for x, y in door.polygon():
+                    xs.append(x)
+                    ys.append(y)
+            for x, y in [ep["start"], ep["goal"], *ep["robot"]]:
+                xs.append(x)
+                ys.append(y)
+            for person in ep["people"]:
+                for x, y in person:
+                    xs.append(x)
+                    ys.append(y)
+    if not xs:
+        return -1.0, 1.0, -1.0, 1.0
+    m = MAP_MARGIN_M
+    return min(xs) - m, max(xs) + m, min(ys) - m, max(ys) + m
+
+
+def collision_counts(episodes: Sequence[dict[str, Any]]) -> dict[str, int]:
+    """Episodes with a collision (the Table I count: a contact or a counted near miss), and of
+    those, how many were a near miss."""
+    hits = [ep for ep in episodes if ep.get("collision_at") is not None]
+    near = sum(1 for ep in hits if ep.get("collision_kind") == "near_miss")
+    return {"episodes": len(episodes), "collisions": len(hits), "near_misses": near}
+
+
+def panel_title(policy: str, episodes: Sequence[dict[str, Any]]) -> str:
+    """E.g. "DWA: 5 collisions / 21 (2 near misses), 15 successes"."""
+    c = collision_counts(episodes)
+    plural = "" if c["collisions"] == 1 else "s"
+    title = f"{_policy_label(policy)}: {c['collisions']} collision{plural} / {c['episodes']}"
+    if c["near_misses"]:
+        title += f" ({c['near_misses']} near miss{'' if c['near_misses'] == 1 else 'es'})"
+    successes = sum(1 for ep in episodes if ep.get("outcome") == "success")
+    return title + f", {successes} success{'' if successes == 1 else 'es'}"
+
+
+def _draw_map(ax: Any, ep: dict[str, Any]) -> None:
+    for x1, y1, x2, y2 in ep["walls"]:
+        ax.plot([x1, x2], [y1, y2], color="black", lw=2.5, solid_capstyle="butt", zorder=Z_MAP)
+    for door in ep["doors"]:
+        outline = door.polygon()
+        xs, ys = zip(*[*outline, outline[0]], strict=True)
+        ax.fill(xs, ys, color="#ffbf00", alpha=0.25, lw=0, zorder=Z_MAP, label="door zone")
+
+
+def _draw_policy(ax: Any, policy: str, episodes: Sequence[dict[str, Any]]) -> None:
+    """One policy's panel: people faint, robot paths, then collisions on top."""
+    color = POLICY_COLORS.get(policy, "#7f7f7f")
+    for ep in episodes:
+        for person in ep["people"]:
+            xs, ys = zip(*person, strict=True)
+            ax.plot(xs, ys, color="0.55", lw=0.7, alpha=0.3, zorder=Z_PEOPLE, gid="person")
+            ax.plot(xs[0], ys[0], ".", color="0.55", alpha=0.6, zorder=Z_PEOPLE)
+    for ep in episodes:
+        if ep["robot"]:
+            xs, ys = zip(*ep["robot"], strict=True)
+            ax.plot(xs, ys, color=color, lw=1.2, alpha=0.6, zorder=Z_ROBOT, gid=f"robot:{policy}")
+    for ep in episodes:
+        k, kind = ep.get("collision_at"), ep.get("collision_kind") or "person"
+        if k is None or not ep["robot"]:
+            continue
+        x, y = ep["robot"][min(k, len(ep["robot"]) - 1)]
+        marker, _ = COLLISION_MARKERS.get(kind, COLLISION_MARKERS["person"])
+        ax.plot(
+            x,
+            y,
+            marker,
+            ms=9,
+            mfc="black" if kind != "near_miss" else "white",
+            mec="black",
+            mew=1.4,
+            zorder=Z_COLLISIONS,
+            gid=f"collision:{kind}",
+        )
+    if episodes:
+        ax.plot(*episodes[0]["start"], "o", color="black", ms=6, zorder=Z_ENDPOINTS, gid="start")
+        ax.plot(*episodes[0]["goal"], "*", color="black", ms=13, zorder=Z_ENDPOINTS, gid="goal")
+
+
+def _legend_handles(paths: dict[str, Sequence[dict[str, Any]]]) -> list[Any]:
+    """The figure legend: each policy's colour, people, start, goal, the collision kinds that
+    occur and the door zone when there is one."""
+    from matplotlib.lines import Line2D
+    from matplotlib.patches import Patch
+
+    handles: list[Any] = [
+        Line2D([], [], color=POLICY_COLORS.get(p, "#7f7f7f"), lw=2, label=_policy_label(p))
+        for p in paths
+    ]
+    handles.append(
+        Line2D([], [], color="0.55", lw=1, marker=".", alpha=0.6, label="people (dot: start)")
+    )
+    handles.append(Line2D([], [], ls="", marker="o", color="black", label="start"))
+    handles.append(Line2D([], [], ls="", marker="*", ms=11, color="black", label="goal"))
+    kinds = {
+        ep.get("collision_kind") or "person"
+        for episodes in paths.values()
+        for ep in episodes
+        if ep.get("collision_at") is not None
+    }
+    shown = set()
+    for kind, (marker, text) in COLLISION_MARKERS.items():
+        if kind in kinds and text not in shown:
+            shown.add(text)
+            face = "white" if kind == "near_miss" else "black"
+            handles.append(
+                Line2D(
+                    [],
+                    [],
+                    ls="",
+                    marker=marker,
+                    ms=9,
+                    mfc=face,
+                    mec="black",
+                    label=f"first collision: {text}",
+                )
+            )
+    if any(ep["doors"] for episodes in paths.values() for ep in episodes[:1]):
+        handles.append(Patch(color="#ffbf00", alpha=0.25, label="door zone"))
+    return handles
+
+
+def trajectory_figure(label: str, paths: dict[str, Sequence[dict[str, Any]]]) -> Any:
+    """The trajectory figure: one panel per policy (their paths share start and goal, so
+    overlaid they hide each other), sharing axes; the figure's aspect follows the map's (a
+    corridor's panels are stacked, a square map's side by side); people faint, each episode's
+    first collision on top of the paths and counted in the panel's title; the legend below
+    the map. Returned unsaved, so tests can read its artists."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    first = next((p[0] for p in paths.values() if p), None)
-    fig, ax = plt.subplots(figsize=(8, 5), dpi=110)
-    if first is not None:
-        for x1, y1, x2, y2 in first["walls"]:
-            ax.plot([x1, x2], [y1, y2], color="black", lw=2, solid_capstyle="butt")
-        for door in first["doors"]:
-            outline = door.polygon()
-            xs, ys = zip(*[*outline, outline[0]], strict=True)
-            ax.fill(xs, ys, color="#ffbf00", alpha=0.15, lw=0)
-    for policy, episodes in paths.items():
-        color = POLICY_COLORS.get(policy)
-        for k, ep in enumerate(episodes):
-            for person in ep["people"]:
-                xs, ys = zip(*person, strict=True)
-                ax.plot(xs, ys, color="0.6", lw=0.6, alpha=0.35)
-            if ep["robot"]:
-                xs, ys = zip(*ep["robot"], strict=True)
-                ax.plot(
-                    xs,
-                    ys,
-                    color=color,
-                    lw=1.0,
-                    alpha=0.55,
-                    label=_policy_label(policy) if k == 0 else None,
-                )
-                k = ep.get("collision_at")
-                if k is not None and k < len(xs):
-                    ax.plot(xs[k], ys[k], "x", color=color, ms=6, mew=1.5)
-    if first is not None:
-        ax.plot(*first["start"], "ko", ms=5)
-        ax.plot(*first["goal"], "k*", ms=11)
-    ax.plot([], [], color="0.6", lw=1, label="people")
-    ax.set_aspect("equal")
-    ax.set_xlabel("x [m]")
-    ax.set_ylabel("y [m]")
-    ax.set_title(f"{label}: robot paths (x: first collision), simulation")
-    ax.legend(loc="best", fontsize=8)
-    fig.tight_layout()
+    policies = list(paths) or ["none"]
+    x0, x1, y0, y1 = map_bounds(paths)
+    aspect = (x1 - x0) / (y1 - y0)
+    stacked = aspect >= WIDE_MAP
+    rows, cols = (len(policies), 1) if stacked else (1, len(policies))
+    panel_w = (FIGURE_WIDTH_IN - AXIS_LABELS_IN) / cols
+    panel_h = panel_w / aspect
+    height = rows * (panel_h + PANEL_TITLE_IN) + AXIS_LABELS_IN + SUPTITLE_IN + LEGEND_IN
+    fig, axes = plt.subplots(
+        rows,
+        cols,
+        figsize=(FIGURE_WIDTH_IN, height),
+        dpi=FIGURE_DPI,
+        sharex=True,
+        sharey=True,
+        squeeze=False,
+        layout="constrained",
+    )
+    for ax, policy in zip(axes.flat, policies, strict=True):
+        episodes = paths.get(policy, [])
+        if episodes:
+            _draw_map(ax, episodes[0])
+        _draw_policy(ax, policy, episodes)
+        ax.set_title(panel_title(policy, episodes), fontsize=10, loc="left")
+        ax.set_xlim(x0, x1)
+        ax.set_ylim(y0, y1)
+        ax.set_aspect("equal")
+        ax.grid(alpha=0.2, lw=0.5)
+    for ax in axes[-1, :]:
+        ax.set_xlabel("x [m]")
+    for ax in axes[:, 0]:
+        ax.set_ylabel("y [m]")
+    fig.suptitle(f"{label}: robot paths per policy (simulation)", fontsize=11)
+    handles = _legend_handles(paths)
+    fig.legend(
+        handles=handles,
+        loc="outside lower center",
+        ncol=len(handles) if len(handles) <= LEGEND_COLUMNS else math.ceil(len(handles) / 2),
+        fontsize=9,
+        frameon=False,
+    )
+    return fig
+
+
+def plot_trajectories(
+    label: str, paths: dict[str, Sequence[dict[str, Any]]], out: str | Path
+) -> None:
+    """trajectories_<scenario>.png (see `trajectory_figure`), atomically."""
+    import matplotlib.pyplot as plt
+
+    fig = trajectory_figure(label, paths)
     with atomic_path(out) as tmp:
         fig.savefig(tmp)
     plt.close(fig)

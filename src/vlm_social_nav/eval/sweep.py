@@ -147,29 +147,102 @@ def sweep_markdown(result: dict[str, Any]) -> str:
     return "\n".join(lines) + "\n"
 
 
-def plot_sweep(result: dict[str, Any], path: str | Path) -> None:
-    """Success and collision rate versus latency, one line per wrong-answer rate."""
+SWEEP_PANEL_IN = (3.2, 2.6)  # [in] width, height of one scenario's panel
+SWEEP_DODGE = 0.03  # x offset between wrong-answer rates, as a fraction of the latency span
+
+
+def _count(cell: dict[str, Any], key: str) -> int:
+    """Episodes behind a cell's rate [%] (rates are rounded to 6 significant digits)."""
+    return round(cell[key] * cell["n"] / 100) if cell["n"] and cell[key] is not None else 0
+
+
+def sweep_figure(result: dict[str, Any]) -> Any:
+    """sweep.png's figure: one column per scenario (then all pooled), success rate on top and
+    collision rate below (its own axis, scaled to its values and intervals), against latency,
+    one line per wrong-answer rate; shaded bands / error bars are 95 % Wilson intervals, n per
+    point in each title. Returned unsaved, so tests can read its artists."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, axes = plt.subplots(1, 2, figsize=(9, 3.6), dpi=110)
-    pooled = [c for c in result["cells"] if c["scenario"] == "all"]
+    from vlm_social_nav.eval.stats import wilson_ci
+
+    names = sorted({c["scenario"] for c in result["cells"]} - {"all"})
+    columns = names + (["all"] if len(names) != 1 else [])
+    cols = len(columns)
+    fig, axes = plt.subplots(
+        2,
+        cols,
+        figsize=(SWEEP_PANEL_IN[0] * cols + 0.6, SWEEP_PANEL_IN[1] * 2 + 1.1),
+        dpi=110,
+        sharex=True,
+        sharey="row",
+        squeeze=False,
+        layout="constrained",
+    )
     prefix = "wrong" if result["wrong_answer_kind"] == "wrong_rate" else "nonsense"
-    for rate in result["wrong_rates"]:
-        sel = sorted((c for c in pooled if c["wrong_rate"] == rate), key=lambda c: c["latency_s"])
-        xs = [c["latency_s"] for c in sel]
-        axes[0].plot(xs, [c["success_rate"] for c in sel], "o-", label=f"{prefix} {rate:.0%}")
-        axes[1].plot(xs, [c["collision_rate"] for c in sel], "o-", label=f"{prefix} {rate:.0%}")
-    for ax, name in zip(axes, ("success rate [%]", "collision rate [%]"), strict=True):
+    latencies = sorted(result["latencies"])
+    span = (latencies[-1] - latencies[0]) or 1.0
+    rates = list(result["wrong_rates"])
+    collision_top = 5.0  # [%] at least, so a row of zeros still has an axis
+    for col, name in enumerate(columns):
+        ns = set()
+        for j, rate in enumerate(rates):
+            sel = sorted(
+                (c for c in result["cells"] if c["scenario"] == name and c["wrong_rate"] == rate),
+                key=lambda c: c["latency_s"],
+            )
+            if not sel:
+                continue
+            ns |= {c["n"] for c in sel}
+            dodge = (j - (len(rates) - 1) / 2) * SWEEP_DODGE * span
+            xs = [c["latency_s"] + dodge for c in sel]
+            color = f"C{j}"
+            label = f"{prefix} {rate:.0%}"
+            for row, key in enumerate(("success_rate", "collision_rate")):
+                ax = axes[row, col]
+                ys = [c[key] for c in sel]
+                ci = [wilson_ci(_count(c, key), c["n"]) for c in sel]
+                lo = [100 * a for a, _ in ci]
+                hi = [100 * b for _, b in ci]
+                ax.plot(xs, ys, "o-", color=color, ms=4, label=label, gid=f"{key}:{rate:g}")
+                if row == 0:
+                    ax.fill_between(xs, lo, hi, color=color, alpha=0.15, lw=0, gid="ci95")
+                else:
+                    # max(0, ...): the interval holds its rate up to rounding
+                    err = [[max(0.0, y - a) for y, a in zip(ys, lo, strict=True)]]
+                    err.append([max(0.0, b - y) for y, b in zip(ys, hi, strict=True)])
+                    ax.errorbar(xs, ys, yerr=err, fmt="none", ecolor=color, capsize=3, lw=1)
+                    collision_top = max(collision_top, *hi)
+        n_text = "/".join(str(n) for n in sorted(ns)) or "0"
+        title = "all scenarios pooled" if name == "all" else name.replace("_", " ")
+        axes[0, col].set_title(f"{title}\n(n = {n_text} per point)", fontsize=10)
+    for ax in axes[0, :]:
+        ax.set_ylim(-3, 103)
+    for ax in axes[1, :]:
+        ax.set_ylim(0, collision_top * 1.08)
         ax.set_xlabel("VLM latency [s] (simulated)")
-        ax.set_ylabel(name)
-        ax.set_ylim(-5, 105)
+    axes[0, 0].set_ylabel("success rate [%]")
+    axes[1, 0].set_ylabel("collision rate [%]")
+    for ax in axes.flat:
         ax.grid(alpha=0.3)
-    axes[0].legend(fontsize=8)
-    fig.suptitle("vlm_social_nav, all scenarios pooled (fault-injected oracle)", fontsize=10)
-    fig.tight_layout()
+        ax.set_xticks(latencies)
+    handles, labels = axes[0, 0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="outside lower center", ncol=len(rates), fontsize=9)
+    fig.suptitle(
+        f"vlm_social_nav under a fault-injected `{result['inner']}`: rate and 95 % Wilson "
+        f"interval, {result['runs']} seeds per scenario",
+        fontsize=11,
+    )
+    return fig
+
+
+def plot_sweep(result: dict[str, Any], path: str | Path) -> None:
+    """sweep.png (see `sweep_figure`), atomically."""
+    import matplotlib.pyplot as plt
+
+    fig = sweep_figure(result)
     with atomic_path(path) as tmp:
         fig.savefig(tmp)
     plt.close(fig)
