@@ -19,7 +19,7 @@ export HF_HUB_OFFLINE := 1
 export TRANSFORMERS_OFFLINE := 1
 RUN_OUT ?= out/bench
 
-.PHONY: run test lint bench clean system-deps
+.PHONY: run test lint bench clean system-deps docs-check
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -57,6 +57,12 @@ test: system-deps $(VENV)/.all $(VENV_ROS2)/.ros2
 	@mkdir -p $(MESA_SHADER_CACHE_DIR)
 	$(BIN)/ruff check src tests benchmarks examples
 	$(BIN)/python -m pytest -q
+
+# The command examples of README.md and docs/*.md still run (tests/test_docs.py says which run
+# as written, which with a reduced workload, which as --help); `make test` runs them too.
+docs-check: $(VENV)/.all
+	@mkdir -p $(MESA_SHADER_CACHE_DIR)
+	$(BIN)/python -m pytest -q tests/test_docs.py
 
 lint: $(VENV)/.all
 	$(BIN)/ruff check src tests benchmarks examples

@@ -278,21 +278,25 @@ def test_sweep_has_a_panel_per_scenario_and_collisions_on_their_own_axis() -> No
     ]
     # Wilson 95 % for 0/3: upper z^2 / (n + z^2) = 3.8415 / 6.8415 = 56.15 %; for 1/3 the
     # upper bound is 79.2 %; the collision row is scaled to the largest upper bound + 8 %
-    top = axes[1, 0].get_ylim()[1]
+    bottom, top = axes[1, 0].get_ylim()
     assert top == pytest.approx(79.23 * 1.08, abs=0.05)
+    assert bottom == pytest.approx(-0.04 * 79.23, abs=0.01)
     assert axes[0, 0].get_ylim() == pytest.approx((-3, 103))
     # one line per wrong rate in every panel, success values by construction
     lines = by_gid(axes[0, 0], "success_rate:")
     assert [ln.get_gid() for ln in lines] == ["success_rate:0", "success_rate:0.3"]
     assert list(lines[0].get_ydata()) == pytest.approx([100.0, 200 / 3])
-    # the 95 % band from 3/3 (Wilson 43.85-100 %) to 2/3: centre (2/3 + z^2/6) / (1 + z^2/3)
-    # = 57.31 %, half-width z sqrt(2/27 + z^2/36) / (1 + z^2/3) = 36.54 %: lower 20.77 %
-    band = next(c for c in axes[0, 0].collections if c.get_gid() == "ci95")
-    ys = band.get_paths()[0].vertices[:, 1]
-    assert ys.min() == pytest.approx(20.77, abs=0.01)
-    assert ys.max() == pytest.approx(100.0)
+    # the 95 % error bars: 3/3 gives Wilson n / (n + z^2) = 3 / 6.8415 = 43.85 % to 100 %;
+    # 2/3: centre (2/3 + z^2/6) / (1 + z^2/3) = 57.31 %, half-width
+    # z sqrt(2/27 + z^2/36) / (1 + z^2/3) = 36.54 %: 20.77 % to 93.85 %
+    bars = next(c for c in axes[0, 0].collections if c.get_gid() == "ci95:success_rate:0")
+    spans = [(seg[0][1], seg[1][1]) for seg in bars.get_segments()]
+    assert spans == [
+        pytest.approx((43.85, 100.0), abs=0.01),
+        pytest.approx((20.77, 93.85), abs=0.01),
+    ]
     labels = [t.get_text() for t in fig.legends[0].get_texts()]
-    assert labels == ["wrong 0%", "wrong 30%"]
+    assert labels == ["wrong answers: 0%", "wrong answers: 30%"]
     plt.close(fig)
 
 

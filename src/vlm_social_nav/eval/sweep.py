@@ -159,8 +159,8 @@ def _count(cell: dict[str, Any], key: str) -> int:
 def sweep_figure(result: dict[str, Any]) -> Any:
     """sweep.png's figure: one column per scenario (then all pooled), success rate on top and
     collision rate below (its own axis, scaled to its values and intervals), against latency,
-    one line per wrong-answer rate; shaded bands / error bars are 95 % Wilson intervals, n per
-    point in each title. Returned unsaved, so tests can read its artists."""
+    one line per wrong-answer rate; error bars are 95 % Wilson intervals (bands of several
+    lines over few latencies blur into one wash), n per point in each title. Returned unsaved, so tests can read its artists."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -199,7 +199,7 @@ def sweep_figure(result: dict[str, Any]) -> Any:
             dodge = (j - (len(rates) - 1) / 2) * SWEEP_DODGE * span
             xs = [c["latency_s"] + dodge for c in sel]
             color = f"C{j}"
-            label = f"{prefix} {rate:.0%}"
+            label = f"{prefix} answers: {rate:.0%}"
             for row, key in enumerate(("success_rate", "collision_rate")):
                 ax = axes[row, col]
                 ys = [c[key] for c in sel]
@@ -207,13 +207,12 @@ def sweep_figure(result: dict[str, Any]) -> Any:
                 lo = [100 * a for a, _ in ci]
                 hi = [100 * b for _, b in ci]
                 ax.plot(xs, ys, "o-", color=color, ms=4, label=label, gid=f"{key}:{rate:g}")
-                if row == 0:
-                    ax.fill_between(xs, lo, hi, color=color, alpha=0.15, lw=0, gid="ci95")
-                else:
-                    # max(0, ...): the interval holds its rate up to rounding
-                    err = [[max(0.0, y - a) for y, a in zip(ys, lo, strict=True)]]
-                    err.append([max(0.0, b - y) for y, b in zip(ys, hi, strict=True)])
-                    ax.errorbar(xs, ys, yerr=err, fmt="none", ecolor=color, capsize=3, lw=1)
+                # max(0, ...): the interval holds its rate up to rounding
+                err = [[max(0.0, y - a) for y, a in zip(ys, lo, strict=True)]]
+                err.append([max(0.0, b - y) for y, b in zip(ys, hi, strict=True)])
+                bars = ax.errorbar(xs, ys, yerr=err, fmt="none", ecolor=color, capsize=3, lw=1)
+                bars.lines[2][0].set_gid(f"ci95:{key}:{rate:g}")
+                if row == 1:
                     collision_top = max(collision_top, *hi)
         n_text = "/".join(str(n) for n in sorted(ns)) or "0"
         title = "all scenarios pooled" if name == "all" else name.replace("_", " ")
@@ -221,7 +220,7 @@ def sweep_figure(result: dict[str, Any]) -> Any:
     for ax in axes[0, :]:
         ax.set_ylim(-3, 103)
     for ax in axes[1, :]:
-        ax.set_ylim(0, collision_top * 1.08)
+        ax.set_ylim(-0.04 * collision_top, collision_top * 1.08)  # a row of zeros stays visible
         ax.set_xlabel("VLM latency [s] (simulated)")
     axes[0, 0].set_ylabel("success rate [%]")
     axes[1, 0].set_ylabel("collision rate [%]")
