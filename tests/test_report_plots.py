@@ -123,13 +123,14 @@ def test_legend_is_outside_the_map_and_names_the_collision_kinds() -> None:
     (legend,) = fig.legends
     labels = [t.get_text() for t in legend.get_texts()]
     assert labels[:3] == ["DWA", "BC", "VLM-Social-Nav"]
-    assert "first collision: touched a person" in labels
-    assert "first collision: touched a wall" in labels
-    assert "first collision: near miss (< intervention distance, closing in)" in labels
+    assert "collision: touched a person" in labels
+    assert "collision: touched a wall" in labels
+    assert "collision: near miss" in labels
     fig.canvas.draw()
     box = legend.get_window_extent()
     for ax in fig.get_axes():
         assert box.y1 <= ax.get_window_extent().y0  # below every panel, overlapping none
+    assert box.x0 >= 0 and box.x1 <= fig.bbox.width  # and not clipped at the sides
     plt.close(fig)
 
 

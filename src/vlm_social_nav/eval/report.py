@@ -212,7 +212,7 @@ COLLISION_MARKERS = {
     "person": ("X", "touched a person"),
     "wall": ("s", "touched a wall"),
     "simulator": ("X", "touched a person"),  # the simulator's contact report
-    "near_miss": ("^", "near miss (< intervention distance, closing in)"),
+    "near_miss": ("^", "near miss"),  # closer than the intervention distance, closing in
 }
 Z_MAP, Z_PEOPLE, Z_ROBOT, Z_ENDPOINTS, Z_COLLISIONS = 1, 2, 3, 4, 5  # draw order, bottom up
 
@@ -220,26 +220,19 @@ Z_MAP, Z_PEOPLE, Z_ROBOT, Z_ENDPOINTS, Z_COLLISIONS = 1, 2, 3, 4, 5  # draw orde
 def map_bounds(paths: dict[str, Sequence[dict[str, Any]]]) -> tuple[float, float, float, float]:
     """(x_min, x_max, y_min, y_max) [m] of the walls, doors, start, goal and every path, with
     MAP_MARGIN_M around them."""
-    xs: list[float] = []
-    ys: list[float] = []
+    points: list[Sequence[float]] = []
     for episodes in paths.values():
         for ep in episodes:
             for x1, y1, x2, y2 in ep["walls"]:
-                xs += [x1, x2]
-                ys += [y1, y2]
+                points += [(x1, y1), (x2, y2)]
             for door in ep["doors"]:
-                for x, y in door.polygon():
-                    xs.append(x)
-                    ys.append(y)
-            for x, y in [ep["start"], ep["goal"], *ep["robot"]]:
-                xs.append(x)
-                ys.append(y)
+                points += door.polygon()
+            points += [ep["start"], ep["goal"], *ep["robot"]]
             for person in ep["people"]:
-                for x, y in person:
-                    xs.append(x)
-                    ys.append(y)
-    if not xs:
+                points += person
+    if not points:
         return -1.0, 1.0, -1.0, 1.0
+    xs, ys = [p[0] for p in points], [p[1] for p in points]
     m = MAP_MARGIN_M
     return min(xs) - m, max(xs) + m, min(ys) - m, max(ys) + m
 
@@ -341,7 +334,7 @@ def _legend_handles(paths: dict[str, Sequence[dict[str, Any]]]) -> list[Any]:
                     ms=9,
                     mfc=face,
                     mec="black",
-                    label=f"first collision: {text}",
+                    label=f"collision: {text}",
                 )
             )
     if any(ep["doors"] for episodes in paths.values() for ep in episodes[:1]):

@@ -115,13 +115,9 @@ def episode_row(record: Any, config: MetricsConfig) -> dict[str, Any]:
 
 def trajectory(record: Any, config: MetricsConfig | None = None) -> dict[str, Any]:
     """What the trajectory plot needs: the robot's path and the people's, the map, and the
-    judge's marks: the outcome, the first collision (step and kind: "person", "near_miss",
-    "wall" or "simulator") and the steps where a counted near miss begins (a run of steps
-    with a person closer than the intervention distance while the robot closes in)."""
-    import numpy as np
-
+    judge's marks: the outcome and the first collision (its step and kind: "person",
+    "near_miss", "wall" or "simulator"; eval/judge.py first_collision)."""
     from vlm_social_nav.eval import judge
-    from vlm_social_nav.eval.geometry import clearances
 
     config = config or MetricsConfig()
     people: dict[int, list[list[float]]] = {}
@@ -129,9 +125,6 @@ def trajectory(record: Any, config: MetricsConfig | None = None) -> dict[str, An
         for p in s.pedestrians:
             people.setdefault(p.id, []).append([p.x, p.y])
     hit = judge.first_collision(record, config)
-    close = np.nan_to_num(clearances(record), nan=np.inf) < config.intervention_distance
-    near = (close & judge.near_miss_counts(record, config)).any(axis=1)
-    starts = np.flatnonzero(np.diff(np.concatenate(([0], near.astype(int)))) == 1)
     return {
         "robot": [[s.x, s.y] for s in record.steps],
         "people": list(people.values()),
@@ -142,7 +135,6 @@ def trajectory(record: Any, config: MetricsConfig | None = None) -> dict[str, An
         "outcome": judge.judge(record, config).outcome,
         "collision_at": None if hit is None else hit.step,
         "collision_kind": None if hit is None else hit.kind,
-        "near_miss_starts": [int(k) for k in starts],
     }
 
 

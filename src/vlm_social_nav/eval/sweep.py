@@ -160,7 +160,8 @@ def sweep_figure(result: dict[str, Any]) -> Any:
     """sweep.png's figure: one column per scenario (then all pooled), success rate on top and
     collision rate below (its own axis, scaled to its values and intervals), against latency,
     one line per wrong-answer rate; error bars are 95 % Wilson intervals (bands of several
-    lines over few latencies blur into one wash), n per point in each title. Returned unsaved, so tests can read its artists."""
+    lines over few latencies blur into one wash), n per point in each title. Returned unsaved,
+    so tests can read its artists."""
     import matplotlib
 
     matplotlib.use("Agg")
