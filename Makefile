@@ -59,10 +59,11 @@ test: system-deps $(VENV)/.all $(VENV_ROS2)/.ros2
 	$(BIN)/python -m pytest -q
 
 # The command examples of README.md and docs/*.md still run (tests/test_docs.py says which run
-# as written, which with a reduced workload, which as --help); `make test` runs them too.
+# as written, which with a reduced workload, which as --help): a few minutes. `make test` runs
+# the same file, with the examples that run episodes reduced to --help.
 docs-check: $(VENV)/.all
 	@mkdir -p $(MESA_SHADER_CACHE_DIR)
-	$(BIN)/python -m pytest -q tests/test_docs.py
+	DOCS_CHECK_FULL=1 $(BIN)/python -m pytest -q tests/test_docs.py
 
 lint: $(VENV)/.all
 	$(BIN)/ruff check src tests benchmarks examples

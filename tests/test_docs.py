@@ -9,7 +9,9 @@ earlier one wrote (demos, then a model trained on them).
 The rule, by what an example needs (`plan`):
 - `vsn ...` that needs no API key, robot, GPU or model weights runs with a reduced workload
   (REDUCED: `vsn bench` one frontal-approach seed per policy, no video; `vsn sweep` one cell;
-  fewer BC episodes and epochs) and must exit 0;
+  fewer BC episodes and epochs) and must exit 0. That takes minutes (about 4 min of CPU), so
+  it runs in `make docs-check` (DOCS_CHECK_FULL=1); inside `make test` the examples that run
+  episodes (SIMULATING, `python examples/`) run as `--help` instead;
 - `vsn ...` that needs one (an `openai:` or `hf:` VLM, an API key or server in its
   environment, YOLO weights, an input file the example does not create: your image, video,
   bag or config) runs as `vsn COMMAND --help`, so the command and its options still exist;
@@ -57,6 +59,9 @@ SKIPPED = {
     "export": "sets an API key",
 }
 SHELL = {"echo", "mkdir"}
+# the vsn commands that run episodes: `--help` only, unless DOCS_CHECK_FULL=1
+SIMULATING = {("bench",), ("sweep",), ("run",), ("bc", "collect"), ("bc", "train")}
+FULL = os.environ.get("DOCS_CHECK_FULL") == "1"
 # an example needs an external resource when its text has one of these
 EXTERNAL = re.compile(r"openai:|hf:|OPENAI_|--weights|--pose-weights|--base-url")
 # options whose value is written, not read
@@ -152,8 +157,9 @@ def _missing_input(tokens: list[str], cwd: Path) -> str | None:
     return None
 
 
-def plan(example: Example, cwd: Path) -> tuple[list[str] | str, Path] | str:
-    """What to run for an example: (argv, or a shell line, and the directory), or why not."""
+def plan(example: Example, cwd: Path, full: bool = False) -> tuple[list[str] | str, Path] | str:
+    """What to run for an example: (argv, or a shell line, and the directory), or why not;
+    `full` (or DOCS_CHECK_FULL=1) runs the simulating examples with their reduced workload."""
     tokens = shlex.split(example.command)
     while re.fullmatch(r"[A-Z_][A-Z0-9_]*=.*", tokens[0]):  # VAR=value before the program
         tokens = tokens[1:]
@@ -167,13 +173,15 @@ def plan(example: Example, cwd: Path) -> tuple[list[str] | str, Path] | str:
     if program == "python":
         script = ROOT / tokens[1]
         argv = [sys.executable, str(script), *tokens[2:]]
-        if tokens[1].startswith("benchmarks/") or _missing_input(tokens[2:], cwd):
+        slow = tokens[1].startswith("benchmarks/") or not (full or FULL)
+        if slow or _missing_input(tokens[2:], cwd):
             argv = [sys.executable, str(script), "--help"]
         return argv, cwd
     if program == "vsn":
         vsn = str(Path(sys.executable).with_name("vsn"))
         sub = _subcommand(tokens)
-        if EXTERNAL.search(example.command) or _missing_input(tokens[1:], cwd):
+        slow = sub in SIMULATING and not (full or FULL)
+        if slow or EXTERNAL.search(example.command) or _missing_input(tokens[1:], cwd):
             return [vsn, *sub, "--help"], cwd
         return [vsn, *tokens[1:], *REDUCED.get(sub, [])], cwd
     pytest.fail(f"{example.where()}\nunknown program {program!r}: add it to the docs-check rule")
@@ -258,7 +266,7 @@ def test_extract_reads_blocks_tables_and_continuations(tmp_path: Path) -> None:
 
 def test_plan_follows_the_rule(tmp_path: Path) -> None:
     def run(command: str) -> object:
-        what = plan(Example(ROOT / "README.md", 1, command), tmp_path)
+        what = plan(Example(ROOT / "README.md", 1, command), tmp_path, full=True)
         return what if isinstance(what, str) else what[0]
 
     vsn = str(Path(sys.executable).with_name("vsn"))
@@ -275,3 +283,6 @@ def test_plan_follows_the_rule(tmp_path: Path) -> None:
     assert run("vsn run --scenario s --out o --bag out/b")[:2] == [vsn, "run"]
     assert run("make run") == ["make", "-n", "run"]
     assert run("roscore &") == "not run: needs ROS 1"
+    quick = plan(Example(ROOT / "README.md", 1, "vsn bench --out o"), tmp_path, full=False)
+    if not FULL:
+        assert quick == ([vsn, "bench", "--help"], tmp_path)
