@@ -113,12 +113,18 @@ def episode_row(record: Any, config: MetricsConfig) -> dict[str, Any]:
     return row
 
 
-def trajectory(record: Any) -> dict[str, Any]:
-    """What the trajectory plot needs: the robot's path and the people's, plus the map."""
+def trajectory(record: Any, config: MetricsConfig | None = None) -> dict[str, Any]:
+    """What the trajectory plot needs: the robot's path and the people's, the map, and the
+    judge's marks: the outcome and the first collision (its step and kind: "person",
+    "near_miss", "wall" or "simulator"; eval/judge.py first_collision)."""
+    from vlm_social_nav.eval import judge
+
+    config = config or MetricsConfig()
     people: dict[int, list[list[float]]] = {}
     for s in record.steps:
         for p in s.pedestrians:
             people.setdefault(p.id, []).append([p.x, p.y])
+    hit = judge.first_collision(record, config)
     return {
         "robot": [[s.x, s.y] for s in record.steps],
         "people": list(people.values()),
@@ -126,7 +132,9 @@ def trajectory(record: Any) -> dict[str, Any]:
         "doors": record.doors,
         "start": list(record.start),
         "goal": list(record.goal),
-        "outcome": None,
+        "outcome": judge.judge(record, config).outcome,
+        "collision_at": None if hit is None else hit.step,
+        "collision_kind": None if hit is None else hit.kind,
     }
 
 
