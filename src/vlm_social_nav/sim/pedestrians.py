@@ -21,9 +21,13 @@ following someone keep about 0.36 m + 1.06 s x v: 0.68-1.1 m (Seyfried et al. 20
 single-file fundamental diagram). `robot_margin` moves the
 robot's potential outwards by that distance, V(b - robot_margin) (the form of Helbing,
 Farkas & Vicsek 2000, which measure from the body's surface); with ORCA it is added to the
-robot's radius as a neighbour. Between pedestrians nothing changes. The default, 0.3 m,
-keeps a follower 0.95-1.2 m behind a robot driving 0.3-0.7 m/s (benchmarks/overtaking.py;
-docs/sim.md has the table); 0 restores the plain neighbour.
+robot's radius as a neighbour. Between pedestrians nothing changes. 0.3 m keeps a follower
+0.95-1.2 m behind a robot driving 0.3-0.7 m/s (benchmarks/overtaking.py; docs/sim.md has the
+table), but the default is 0 (the plain neighbour): the margin multiplies the robot's force by
+exp(margin / v_r) (2.7 at 0.3 m) while the walls' repulsion stays as it is, and in the 2.8 m
+corridor of the frontal approach people stepping round the robot were then pushed through the
+walls (|y| up to 2.5 m with walls at 1.4 m). At 0 a follower settles 0.65-0.91 m behind the
+robot, within 0.2 m of Seyfried's headway, never at 0.1 m.
 """
 
 from __future__ import annotations
@@ -65,7 +69,7 @@ class PedestrianConfig(BaseModel):
     )
     see_robot: bool = Field(True, description="the robot is a neighbour pedestrians avoid")
     robot_margin: float = Field(
-        0.3, ge=0.0, description="extra distance people keep from the robot [m]: SocialForce "
+        0.0, ge=0.0, description="extra distance people keep from the robot [m]: SocialForce "
         "feels the robot as V(b - robot_margin), ORCA as a disc this much wider (see the "
         "module docstring; 0: the robot is a plain Helbing-Molnar neighbour)"
     )
