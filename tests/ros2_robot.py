@@ -303,11 +303,17 @@ def run_stream(args: argparse.Namespace) -> dict[str, Any]:
 
 # -- failing-node: the node with a policy that always raises --------------------------------
 def run_failing_node(argv: list[str]) -> None:
+    from pydantic import BaseModel, ConfigDict
+
     from vlm_social_nav.policies.base import register_policy
     from vlm_social_nav.ros import ros2_node
 
+    class FailingOptions(BaseModel):
+        model_config = ConfigDict(extra="forbid")
+
     class Failing:
         name = "test_failing"
+        planner_config = None
 
         def reset(self, seed: int | None = None) -> None:
             pass
@@ -318,10 +324,13 @@ def run_failing_node(argv: list[str]) -> None:
         def step_info(self) -> Any:
             raise AssertionError("unreachable")
 
+        def stats(self) -> dict[str, Any]:
+            return {}
+
         def close(self) -> None:
             pass
 
-    register_policy("test_failing")(lambda **options: Failing())
+    register_policy("test_failing", options=FailingOptions)(lambda options: Failing())
     ros2_node.main(argv)
 
 
