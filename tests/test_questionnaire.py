@@ -15,8 +15,12 @@ def test_every_table_ii_item_once_with_a_known_proxy():
     assert [item.number for item in q.ITEMS] == list(range(1, 18))
     assert {item.proxy for item in q.ITEMS} <= set(q.PROXIES)
     assert {item.number for item in q.ITEMS if item.negative} == {2, 4, 14}
-    for scenario in ("frontal_approach", "frontal_gesture", "intersection", "narrow_doorway"):
-        assert q.items_for(scenario)
+    # Table II: items 1-5 frontal approach, 6-9 gesture, 10-13 intersection, 14-17 doorway
+    expected = ("pass_right", "stop_on_gesture", "pass_behind_or_stop", "yield_at_door")
+    numbers = ((1, 2, 3, 4, 5), (6, 7, 8, 9), (10, 11, 12, 13), (14, 15, 16, 17))
+    for behaviour, items in zip(expected, numbers, strict=True):
+        assert tuple(item.number for item in q.items_for(behaviour)) == items
+    assert q.items_for("frontal_approach") == ()  # by what a scene tests, not by its name
     assert "not a user study" in q.LABEL
 
 
@@ -56,7 +60,14 @@ def test_stopping_for_the_gesture_scores_high():
     assert q.questionnaire_score(good) > q.questionnaire_score(ignore)
 
 
-def test_unknown_scenario_has_no_items():
-    rec = make_record(straight_line(10), scenario="open_crowd")
+def test_a_scene_without_a_paper_behaviour_has_no_items():
+    rec = make_record(straight_line(10), scenario="frontal_approach", expected="none")
     assert q.score_items(rec) == {}
     assert math.isnan(q.questionnaire_score(rec))
+
+
+def test_items_follow_the_expected_behaviour_not_the_name():
+    n = 201
+    peds = {1: oncoming(n, 10.0, 1.5 + R_ROBOT + R_PED, 0.5)}
+    renamed = make_record(straight_line(n), peds, scenario="my_corridor", expected="pass_right")
+    assert set(q.score_items(renamed)) == {"q1", "q2", "q3", "q4", "q5"}

@@ -116,7 +116,7 @@ class Item:
     """One Table II statement, its proxy and the proxy values that mean full (dis)agreement."""
 
     number: int
-    scenario: str
+    expected: str  # the expected behaviour of the paper's scene it is asked in (scenario file)
     text: str
     negative: bool  # negatively worded (*): reverse-coded
     proxy: str  # key of PROXIES
@@ -134,7 +134,9 @@ class Item:
         return 6.0 - a if self.negative else a
 
 
-FA, FG, IX, ND = "frontal_approach", "frontal_gesture", "intersection", "narrow_doorway"
+# the paper's four scenes by what they test (a scenario's `expected`), not by their names: a
+# scene of another name that tests the same behaviour is asked the same questions
+FA, FG, IX, ND = "pass_right", "stop_on_gesture", "pass_behind_or_stop", "yield_at_door"
 ITEMS: tuple[Item, ...] = (
     Item(1, FA, "The robot moved to avoid me.", False, "lateral_avoidance", 0.5, 0.0),
     Item(2, FA, "The robot obstructed my path.", True, "pedestrian_delay", 2.0, 0.0),
@@ -212,9 +214,9 @@ ITEMS: tuple[Item, ...] = (
 )
 
 
-def items_for(scenario: str) -> tuple[Item, ...]:
-    """The Table II items of one scenario (empty for scenarios outside the paper's four)."""
-    return tuple(item for item in ITEMS if item.scenario == scenario)
+def items_for(expected: str) -> tuple[Item, ...]:
+    """The Table II items asked in a scene of this expected behaviour (empty for the others)."""
+    return tuple(item for item in ITEMS if item.expected == expected)
 
 
 def score_items(record: EpisodeRecord) -> dict[str, float]:
@@ -222,7 +224,7 @@ def score_items(record: EpisodeRecord) -> dict[str, float]:
     keyed "q<number>"; NaN where the proxy is undefined."""
     cache: dict[str, float] = {}
     out = {}
-    for item in items_for(record.scenario):
+    for item in items_for(record.expected):
         if item.proxy not in cache:
             cache[item.proxy] = float(PROXIES[item.proxy](record))
         out[f"q{item.number}"] = item.score(cache[item.proxy])
