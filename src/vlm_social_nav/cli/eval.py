@@ -7,7 +7,7 @@ from typing import Annotated, Any
 
 import typer
 
-from vlm_social_nav.cli.app import app, fail
+from vlm_social_nav.cli.app import app, err_console, fail
 
 
 def _split(value: str, option: str) -> tuple[str, ...]:
@@ -41,9 +41,21 @@ def _check_names(scenarios: tuple[str, ...], policies: tuple[str, ...] | None) -
 
 
 class _Progress:
-    """A rich progress bar fed by the bench's per-episode callback."""
+    """The bench's per-episode callback: rich's progress bar on a terminal; plain lines
+    otherwise (output redirected to a file or a pipe), one per finished episode, or one per
+    `every` episodes when there are many (PLAIN_LINES lines in all)."""
 
-    def __init__(self, label: str):
+    PLAIN_LINES = 100  # at most about this many progress lines when stdout is not a terminal
+
+    def __init__(self, label: str, plain: bool | None = None):
+        import sys
+
+        self.label = label
+        self.plain = not sys.stdout.isatty() if plain is None else plain
+        self.bar: Any = None
+        self.task = None
+        if self.plain:
+            return
         from rich.progress import (
             BarColumn,
             MofNCompleteColumn,
@@ -61,24 +73,73 @@ class _Progress:
             TimeRemainingColumn(),
             TextColumn("{task.description}"),
         )
-        self.task = None
 
     def __enter__(self) -> _Progress:
-        self.bar.__enter__()
+        import time
+
+        self.start = time.monotonic()
+        if self.bar is not None:
+            self.bar.__enter__()
         return self
 
     def __exit__(self, *exc: Any) -> None:
-        self.bar.__exit__(*exc)
+        if self.bar is not None:
+            self.bar.__exit__(*exc)
 
     def __call__(self, done: int, total: int, result: dict[str, Any]) -> None:
+        import time
+
+        row = result["row"]
+        what = f"{row['scenario']} {row['policy']} seed {row['seed']}: {row['outcome']}"
+        if result.get("video"):
+            what += " (video)"
+        if self.plain:
+            every = max(1, total // self.PLAIN_LINES)
+            if done % every == 0 or done == total:
+                elapsed = time.monotonic() - self.start
+                typer.echo(f"{self.label} {done}/{total} {elapsed:.0f} s  {what}")
+            return
         if self.task is None:
             self.task = self.bar.add_task("", total=total)
-        row = result["row"]
-        self.bar.update(
-            self.task,
-            completed=done,
-            description=f"{row['scenario']} {row['policy']} seed {row['seed']}: {row['outcome']}",
+        self.bar.update(self.task, completed=done, description=what)
+
+
+def _resume_command() -> str:
+    """The command line that was run, with --resume: what finishes an interrupted run."""
+    import shlex
+    import sys
+
+    args = [a for a in sys.argv[1:] if a != "--resume"]
+    return "vsn " + " ".join(shlex.quote(a) for a in args) + " --resume"
+
+
+def _run_survivably(run: Any, label: str) -> None:
+    """Run a bench or sweep (`run(progress)`); an interrupt or a dying worker is one line on
+    stderr naming what was kept and how to resume (exit 130 for SIGINT, 143 for SIGTERM, 2
+    for a dead worker); a bad configuration is one line and exit 2."""
+    from vlm_social_nav.eval.episodes import Interrupted, WorkerDied
+
+    try:
+        with _Progress(label) as progress:
+            run(progress)
+    except Interrupted as stop:
+        err_console.print(
+            f"interrupted ({stop.signal_name}): {stop.finished} of {stop.total} episodes "
+            f"finished, kept in {stop.folder}; no results written. Resume with: "
+            f"{_resume_command()}",
+            highlight=False,
+            soft_wrap=True,
+            markup=False,
         )
+        raise typer.Exit(143 if stop.signal_name == "SIGTERM" else 130) from None
+    except WorkerDied as dead:
+        fail(
+            f"{dead} (killed, or out of memory); {dead.finished} of {dead.total} episodes "
+            f"finished, kept in {dead.folder}; no results written. Resume with: "
+            f"{_resume_command()}"
+        )
+    except ValueError as exc:
+        fail(exc)
 
 
 @app.command("bench")
@@ -101,6 +162,14 @@ def bench_command(
         bool, typer.Option("--video/--no-video", help="one vlm_social_nav video per scenario")
     ] = True,
     show: Annotated[bool, typer.Option("--print/--no-print", help="print table.md")] = True,
+    resume: Annotated[
+        bool,
+        typer.Option(
+            "--resume",
+            help="keep the episodes already in OUT/episodes (same configuration) and run the "
+            "rest: finishes an interrupted bench",
+        ),
+    ] = False,
 ) -> None:
     """Run every scenario x policy x seed and write results.json, episodes.csv, table.md,
     trajectories_<scenario>.png and video_<scenario>.mp4 into OUT (timing in timing.json)."""
@@ -119,11 +188,7 @@ def bench_command(
         bc_weights=str(bc_weights) if bc_weights else None,
         video=video,
     )
-    try:
-        with _Progress("bench") as progress:
-            run_bench(config, out, progress)
-    except ValueError as exc:
-        fail(exc)
+    _run_survivably(lambda progress: run_bench(config, out, progress, resume=resume), "bench")
     if show:
         typer.echo((out / "table.md").read_text())
     typer.echo(
@@ -147,6 +212,14 @@ def sweep_command(
     runs: Annotated[int, typer.Option("--runs", min=1, help="seeds per cell and scenario")] = 10,
     vlm: Annotated[str, typer.Option("--vlm", help="the VLM spec the faults wrap")] = "oracle",
     jobs: Annotated[int, typer.Option("--jobs", min=0, help="processes; 0 = CPU cores")] = 0,
+    resume: Annotated[
+        bool,
+        typer.Option(
+            "--resume",
+            help="keep the episodes already in OUT/episodes (same configuration) and run the "
+            "rest: finishes an interrupted sweep",
+        ),
+    ] = False,
 ) -> None:
     """vlm_social_nav's success and collision versus VLM latency and wrong-answer rate:
     OUT/sweep.json, sweep.csv, sweep.md, sweep.png."""
@@ -162,10 +235,6 @@ def sweep_command(
     config = SweepConfig(
         scenarios=sc, latencies=lat, wrong_rates=rates, runs=runs, inner=vlm, jobs=jobs
     )
-    try:
-        with _Progress("sweep") as progress:
-            run_sweep(config, out, progress)
-    except ValueError as exc:
-        fail(exc)
+    _run_survivably(lambda progress: run_sweep(config, out, progress, resume=resume), "sweep")
     typer.echo((out / "sweep.md").read_text())
     typer.echo(f"wrote {out}/sweep.json, sweep.csv, sweep.md, sweep.png")

@@ -123,6 +123,7 @@ def run_command(
         options["vlm"] = vlm
     if rules is not None:
         options["prompt"] = {**dict(options.get("prompt") or {}), "rules": rules}
+    query_log = _default_query_log(policy, options, scenario_obj.name, seed, out)
     try:
         policy_obj = make_policy(policy, **options)
     except (TypeError, ValueError) as exc:
@@ -167,12 +168,44 @@ def run_command(
 
     last = record.steps[-1]
     verdict = judge(record)
+    if query_log is not None:
+        typer.echo(f"queries of the non-deterministic VLM logged to {query_log} (replay:{out})")
     typer.echo(
         f"{record.scenario} policy={record.policy} seed={record.seed}: {verdict.reason} "
         f"(episode ended by {record.termination} at t={last.t:.1f} s, {len(record.steps)} "
         f"steps, {runner.timing['steps_per_s']:.0f} steps/s) -> {out / 'episode.json'}"
         + (f", {video_path}" if video_path else "")
     )
+
+
+def _default_query_log(
+    policy: str, options: dict, scenario: str, seed: int, out: Path
+) -> Path | None:
+    """A run with a VLM that is not deterministic (`vlm.base.is_deterministic`: a real one)
+    logs its queries to OUT/queries.jsonl unless the advisor options name a log: `--vlm
+    replay:OUT` then reproduces the run exactly. `replay:DIR` becomes the episode's log in DIR.
+    Sets the options in place; returns the log written by default, or None."""
+    from vlm_social_nav.policies.base import policy_options_model
+    from vlm_social_nav.vlm.base import is_deterministic
+    from vlm_social_nav.vlm.replay import episode_log_name, resolve_replay_spec
+
+    fields = policy_options_model(policy).model_fields
+    if "vlm" not in fields:
+        return None
+    spec = options.get("vlm", fields["vlm"].default)
+    try:
+        options["vlm"] = resolve_replay_spec(spec, episode_log_name(scenario, policy, seed))
+        if is_deterministic(options["vlm"]) or "advisor" not in fields:
+            return None
+    except ValueError as exc:
+        fail(f"--vlm {spec!r}: {one_line(exc)}")
+    advisor = dict(options.get("advisor") or {})
+    if advisor.get("log_path"):
+        return None
+    log = out / "queries.jsonl"
+    log.unlink(missing_ok=True)  # the log appends: a new run starts a new one
+    options["advisor"] = {**advisor, "log_path": str(log)}
+    return log
 
 
 @app.command("scenarios")

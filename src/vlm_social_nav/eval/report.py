@@ -49,22 +49,17 @@ KEY_METRICS: tuple[tuple[str, str, str, int], ...] = (
     ("path_length_ratio", "path length ratio", "", 2),
     ("questionnaire_proxy", "questionnaire PROXY score (1-5)", "", 2),
 )
-PROTOCOL = (
-    ("kept_right", "kept right when passing", "%"),
-    ("passed_behind", "passed behind the crossing person", "%"),
-    ("yielded_at_door", "stayed out of the door zone while the person used it", "%"),
-    ("vlm_queries", "VLM queries per episode", ""),
-    ("advice_latency", "advice latency", "s"),
+# (results.json key, label, unit, digits) of the protocol checks and VLM figures, shown where
+# the cell has them (results.json holds a check only where the scenario's `expected` asks for
+# it, suite.PROTOCOL_METRICS); rates are already percentages
+PROTOCOL: tuple[tuple[str, str, str, int], ...] = (
+    ("kept_right_rate", "kept right when passing", "%", 1),
+    ("passed_behind_rate", "passed behind the crossing person", "%", 1),
+    ("yielded_at_door_rate", "stayed out of the door zone while the person used it", "%", 1),
+    ("door_conflict_time", "time in the door zone while the person used it", "s", 2),
+    ("vlm_queries", "VLM queries per episode", "", 2),
+    ("advice_latency", "advice latency", "s", 2),
 )
-# the protocol check a scenario's `expected` behaviour asks for; a scenario expecting "none"
-# (or one whose file no longer loads) shows every check that has a value
-PROTOCOL_CHECK = {
-    "pass_right": "kept_right",
-    "stop_on_gesture": "kept_right",  # the stop is the verdict; the pass after it is checked
-    "pass_behind_or_stop": "passed_behind",
-    "yield_at_door": "yielded_at_door",
-}
-CHECKS = set(PROTOCOL_CHECK.values())
 
 
 def _fmt(value: float | None, digits: int = 1) -> str:
@@ -155,8 +150,6 @@ def table_markdown(results: dict[str, Any]) -> str:
     ]
     header = ["scenario", "metric"] + [_policy_label(p) for p in policies]
     for sc, cells in scenarios.items():
-        expected = files[sc].expected if sc in files else None
-        check = PROTOCOL_CHECK.get(expected) if expected is not None else None
         lines += [
             f"### {labels[sc]}",
             "",
@@ -177,14 +170,11 @@ def table_markdown(results: dict[str, Any]) -> str:
         lines.append(
             f"| {labels[sc]} | paper's user study score (real robot) | " + " | ".join(paper) + " |"
         )
-        for key, label, unit in PROTOCOL:
-            if key in CHECKS and check is not None and check != key:
-                continue
+        for key, label, unit, digits in PROTOCOL:
             values = [cells.get(p, {}).get(key) for p in policies]
             if all(v is None for v in values):
                 continue
-            scale = 100.0 if unit == "%" else 1.0
-            row = [_fmt(None if v is None else v * scale, 1 if unit == "%" else 2) for v in values]
+            row = [_fmt(v, digits) for v in values]
             name = f"{label} [{unit}]" if unit else label
             lines.append(f"| {labels[sc]} | {name} | " + " | ".join(row) + " |")
         lines.append("")

@@ -6,6 +6,11 @@ processes.
         row = the judge's verdict, metrics + questionnaire proxy of the record
     results.json, episodes.csv, table.md, trajectories_<scenario>.png, video_<scenario>.mp4
 
+Each finished episode is kept at once in OUT/episodes/ (`eval/episodes.py`: `--resume`, a
+clean stop on Ctrl-C, a dying worker named); with a VLM that is not deterministic
+(`vlm.base.is_deterministic`) each episode's queries go to OUT/queries/NAME.jsonl, which
+`--vlm replay:OUT` replays. results.json's layout and units are `eval/results_schema.py`'s.
+
 Each episode gets a freshly built policy, so an episode is a pure function of (scenario,
 policy options, seed) whatever the number of worker processes or the order they run in, and
 a rerun gives the same results.json byte for byte. Wall-clock timing goes to timing.json.
@@ -26,6 +31,7 @@ from typing import Any
 
 from pydantic import BaseModel, ConfigDict, Field
 
+from vlm_social_nav.eval import episodes as ep
 from vlm_social_nav.eval import metrics as m
 from vlm_social_nav.eval import questionnaire as q
 from vlm_social_nav.eval.config import MetricsConfig
@@ -66,6 +72,45 @@ class BenchConfig(BaseModel):
     metrics: MetricsConfig = Field(default_factory=MetricsConfig)
 
 
+# The metrics that hold only for some expected behaviours (the scenario file's `expected`):
+# reported there and left out (None in episodes.csv, absent from results.json) elsewhere.
+PROTOCOL_METRICS: dict[str, tuple[str, ...]] = {
+    "passing_side": ("pass_right", "stop_on_gesture"),
+    "kept_right": ("pass_right", "stop_on_gesture"),
+    "crossing_order": ("pass_behind_or_stop",),
+    "passed_behind": ("pass_behind_or_stop",),
+    "yielded_at_door": ("yield_at_door",),
+    "door_conflict_time": ("yield_at_door",),
+}
+# Yes/no metrics (0/1 per episode): summarized as `<name>_rate` in % with a Wilson interval.
+RATE_METRICS = ("success", "collision", "timeout", "kept_right", "passed_behind", "yielded_at_door")
+# episodes.csv's columns, grouped; a column in no group (a new metric) comes last
+COLUMN_GROUPS: dict[str, tuple[str, ...]] = {
+    "identifiers": ("scenario", "policy", "seed"),
+    "outcome": ("outcome", "success", "collision", "timeout", "termination", "steps"),
+    "safety": ("min_person_distance", "min_time_to_collision", "intimate_space_percent"),
+    "efficiency": (
+        "time_to_goal",
+        "path_length",
+        "path_length_ratio",
+        "path_irregularity",
+        "cumulative_heading_change",
+        "jerk",
+        "time_not_moving",
+    ),
+    "social": ("avg_person_distance", "personal_space_percent", "pedestrian_delay"),
+    "protocol": tuple(PROTOCOL_METRICS),
+    "vlm": ("vlm_queries", "advice_latency"),
+    "questionnaire": (*(f"q{item.number}" for item in q.ITEMS), "questionnaire_proxy"),
+}
+
+
+def defined_for(name: str, expected: str | None) -> bool:
+    """Whether metric `name` is reported for a scenario expecting `expected` (None: unknown,
+    every metric)."""
+    return expected is None or name not in PROTOCOL_METRICS or expected in PROTOCOL_METRICS[name]
+
+
 def scenario_name(scenario: str) -> str:
     """The name the records carry: the scenario file's `name`, not its file name."""
     from vlm_social_nav.sim.scenario import load_scenario
@@ -91,6 +136,7 @@ def policy_options(policy: str, vlm: str, bc_weights: str | None) -> dict[str, A
 
 
 def _init_worker() -> None:
+    ep.install_worker_signals()
     for key, value in RENDER_ENV.items():
         os.environ.setdefault(key, value)
     os.environ.setdefault("OMP_NUM_THREADS", "1")
@@ -99,7 +145,8 @@ def _init_worker() -> None:
 
 def episode_row(record: Any, config: MetricsConfig) -> dict[str, Any]:
     """The CSV row of one episode: identifiers, the world's termination, every metric (the
-    judged outcome first), the questionnaire proxy."""
+    judged outcome first; a protocol check the scenario does not ask for is None), the
+    questionnaire proxy."""
     row: dict[str, Any] = {
         "scenario": record.scenario,
         "policy": record.policy,
@@ -107,7 +154,8 @@ def episode_row(record: Any, config: MetricsConfig) -> dict[str, Any]:
         "termination": record.termination,
         "steps": len(record.steps),
     }
-    row.update(m.compute_metrics(record, config))
+    for name, value in m.compute_metrics(record, config).items():
+        row[name] = value if defined_for(name, record.expected) else None
     row.update(q.score_items(record))
     row["questionnaire_proxy"] = q.questionnaire_score(record)
     return row
@@ -137,6 +185,7 @@ def run_task(task: dict[str, Any]) -> dict[str, Any]:
     from vlm_social_nav.eval.video import VideoConfig
     from vlm_social_nav.policies.base import make_policy
 
+    ep.mark_started(task)
     tick = time.perf_counter()
     policy = make_policy(task["policy"], **task["options"])
     video = task.get("video")
@@ -157,7 +206,9 @@ def run_task(task: dict[str, Any]) -> dict[str, Any]:
     path = trajectory(record)
     path["outcome"] = row["outcome"]
     path["collision_at"] = collision_step(record, config)
+    ep.mark_finished(task)
     return {
+        "key": task.get("key"),
         "row": row,
         "trajectory": path,
         "wall_s": time.perf_counter() - tick,
@@ -176,19 +227,31 @@ def _clean(value: Any) -> Any:
     return value
 
 
-def summarize(rows: Sequence[dict[str, Any]]) -> dict[str, Any]:
-    """One scenario x policy cell of results.json: n, rates in %, every metric's mean."""
+def _defined(value: Any) -> bool:
+    return value is not None and not (isinstance(value, float) and math.isnan(value))
+
+
+def summarize(rows: Sequence[dict[str, Any]], expected: str | None = None) -> dict[str, Any]:
+    """One scenario x policy cell of results.json (`eval/results_schema.py`): n; each yes/no
+    metric (RATE_METRICS) as `<name>_rate` in % of the episodes where it is defined, with its
+    Wilson 95% interval (and `<name>_n` for the protocol checks, defined in fewer episodes);
+    every other numeric metric's mean with its Student-t 95% interval. A protocol metric the
+    scenario's `expected` behaviour does not ask for is left out."""
     n = len(rows)
     out: dict[str, Any] = {"n": n}
-    for label in ("success", "collision", "timeout"):
-        k = sum(int(r[label]) for r in rows)
-        lo, hi = wilson_ci(k, n)
-        out[f"{label}_rate"] = _clean(100.0 * k / n if n else math.nan)
-        out[f"{label}_rate_ci95"] = [_clean(100 * lo), _clean(100 * hi)]
     for name in (*m.NUMERIC_METRICS, "questionnaire_proxy"):
-        if name in ("success", "collision", "timeout"):
+        if not defined_for(name, expected):
             continue
-        mean, lo, hi = mean_ci([r[name] for r in rows])
+        if name in RATE_METRICS:
+            values = [r.get(name) for r in rows if _defined(r.get(name))]
+            k = sum(int(v) for v in values)
+            lo, hi = wilson_ci(k, len(values))
+            out[f"{name}_rate"] = _clean(100.0 * k / len(values) if values else math.nan)
+            out[f"{name}_rate_ci95"] = [_clean(100 * lo), _clean(100 * hi)]
+            if name in PROTOCOL_METRICS:
+                out[f"{name}_n"] = len(values)
+            continue
+        mean, lo, hi = mean_ci([math.nan if r.get(name) is None else r[name] for r in rows])
         out[name] = _clean(mean)
         out[f"{name}_ci95"] = [_clean(lo), _clean(hi)]
     return out
@@ -196,14 +259,17 @@ def summarize(rows: Sequence[dict[str, Any]]) -> dict[str, Any]:
 
 def aggregate(rows: Sequence[dict[str, Any]], config: BenchConfig) -> dict[str, Any]:
     """results.json: {"scenarios": {SCENARIO: {POLICY: summary}}, "config": ...}."""
+    from vlm_social_nav.sim.scenario import load_scenario
+
     scenarios: dict[str, dict[str, Any]] = {}
     for sc in config.scenarios:
-        name = scenario_name(sc)
+        scenario = load_scenario(sc)
+        name = scenario.name
         scenarios[name] = {}
         for pol in config.policies:
             cell = [r for r in rows if r["scenario"] == name and r["policy"] == pol]
             cell.sort(key=lambda r: r["seed"])
-            scenarios[name][pol] = summarize(cell)
+            scenarios[name][pol] = summarize(cell, scenario.expected)
     return {
         "scenarios": scenarios,
         "config": {
@@ -219,12 +285,24 @@ def aggregate(rows: Sequence[dict[str, Any]], config: BenchConfig) -> dict[str, 
     }
 
 
-def write_csv(rows: Sequence[dict[str, Any]], path: Path) -> None:
-    """episodes.csv, one row per episode in (scenario, policy, seed) order, atomically."""
-    keys: list[str] = []
+def csv_columns(rows: Sequence[dict[str, Any]], identifiers: Sequence[str] = ()) -> list[str]:
+    """The columns of `rows` in COLUMN_GROUPS order, `identifiers` (a sweep's cell) first,
+    then any column in no group, in the order first seen."""
+    present = {k for r in rows for k in r}
+    grouped = [*identifiers, *(k for group in COLUMN_GROUPS.values() for k in group)]
+    keys = [k for k in dict.fromkeys(grouped) if k in present]
     for r in rows:
         keys += [k for k in r if k not in keys]
-    order = sorted(rows, key=lambda r: (r["scenario"], r["policy"], r["seed"]))
+    return keys
+
+
+def write_csv(rows: Sequence[dict[str, Any]], path: Path, identifiers: Sequence[str] = ()) -> None:
+    """episodes.csv, one row per episode in (identifiers, scenario, policy, seed) order, the
+    columns grouped (`csv_columns`), atomically; undefined values are empty."""
+    keys = csv_columns(rows, identifiers)
+    order = sorted(
+        rows, key=lambda r: (*(r[k] for k in identifiers), r["scenario"], r["policy"], r["seed"])
+    )
     text = io.StringIO(newline="")
     writer = csv.DictWriter(text, fieldnames=keys)
     writer.writeheader()
@@ -241,34 +319,71 @@ def write_json(data: Any, path: Path) -> None:
 # -- the driver -------------------------------------------------------------------------------
 
 
+def episode_options(
+    options: dict[str, Any], name: str, out: Path
+) -> tuple[dict[str, Any], str | None]:
+    """A policy's options for episode `name`, and its query log (None: none is written).
+
+    `replay:DIR` becomes the episode's own log in DIR (`vlm.replay.resolve_replay_spec`); a
+    VLM that is not deterministic (`vlm.base.is_deterministic`: a real one) gets the advisor's
+    query log OUT/queries/NAME.jsonl, so the paid run can be replayed exactly.
+    """
+    from vlm_social_nav.vlm.base import is_deterministic
+    from vlm_social_nav.vlm.replay import resolve_replay_spec
+
+    spec = options.get("vlm")
+    if spec is None:
+        return options, None
+    options = {**options, "vlm": resolve_replay_spec(spec, name)}
+    if is_deterministic(options["vlm"]):
+        return options, None
+    log = out / ep.QUERIES_DIR / f"{name}.jsonl"
+    options["advisor"] = {**dict(options.get("advisor") or {}), "log_path": str(log)}
+    return options, str(log)
+
+
 def make_tasks(config: BenchConfig, out: Path) -> list[dict[str, Any]]:
-    """One task per episode, plus (config.video) one video episode per scenario."""
+    """One task per episode, plus (config.video) one video episode per scenario. Each task's
+    "key" names its files: SCENARIO__POLICY__SEED (video_SCENARIO for a video)."""
     tasks = []
     for sc in config.scenarios:
+        name = scenario_name(sc)
         for pol in config.policies:
             opts = policy_options(pol, config.vlm, config.bc_weights)
             for seed in range(config.runs):
+                key = f"{name}__{pol}__{seed}"
+                options, log = episode_options(opts, key, out)
                 tasks.append(
                     {
+                        "key": key,
                         "scenario": sc,
                         "policy": pol,
                         "seed": seed,
-                        "options": opts,
+                        "options": options,
                         "metrics": config.metrics.model_dump(),
+                        "query_log": log,
                     }
                 )
     if config.video and config.video_policy in config.policies:
         for sc in config.scenarios:
             name = scenario_name(sc)
+            opts = policy_options(config.video_policy, config.vlm, None)
+            key = f"video_{name}"
+            options, log = episode_options(opts, f"{name}__{config.video_policy}__0", out)
+            if log is not None:  # the filmed run asks the VLM again: a log of its own
+                log = str(out / ep.QUERIES_DIR / f"{key}.jsonl")
+                options["advisor"]["log_path"] = log
             tasks.append(
                 {
+                    "key": key,
                     "scenario": sc,
                     "policy": config.video_policy,
                     "seed": 0,
-                    "options": policy_options(config.video_policy, config.vlm, None),
+                    "options": options,
                     "metrics": config.metrics.model_dump(),
                     "video": str(out / f"video_{name}.mp4"),
                     "video_size": list(config.video_size),
+                    "query_log": log,
                 }
             )
     return tasks
@@ -301,45 +416,60 @@ def run_tasks(
     return results  # type: ignore[return-value]
 
 
+BENCH_OUTPUTS = ("results.json", "episodes.csv", "table.md", "timing.json")
+
+
 def run_bench(
     config: BenchConfig,
     out: str | Path,
     progress: Callable[[int, int, dict[str, Any]], None] | None = None,
+    resume: bool = False,
 ) -> dict[str, Any]:
-    """Run the benchmark and write every output file into `out`; returns results.json's data."""
+    """Run the benchmark and write every output file into `out`; returns results.json's data.
+
+    Episodes are kept in OUT/episodes/ as they finish; `resume` skips those already there
+    (same configuration). The files of BENCH_OUTPUTS are removed first and written only at
+    the end. Raises episodes.Interrupted (SIGINT/SIGTERM), episodes.WorkerDied, and
+    ValueError for a bad configuration or a resume over another one.
+    """
     from vlm_social_nav.eval import report
 
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     jobs = config.jobs or os.cpu_count() or 1
     tasks = make_tasks(config, out)
+    plots = tuple(f"trajectories_{scenario_name(sc)}.png" for sc in config.scenarios)
+    session = ep.EpisodeSession(tasks, out, (*BENCH_OUTPUTS, *plots), resume=resume)
     wall = time.perf_counter()
-    done = run_tasks(tasks, jobs, progress)
-    episodes = [d for d, t in zip(done, tasks, strict=True) if t.get("video") is None]
-    rows = [d["row"] for d in episodes]
-    results = aggregate(rows, config)
-    write_json(results, out / "results.json")
-    write_csv(rows, out / "episodes.csv")
-    report.write_table(results, out / "table.md")
-    files = report.scenario_files(results)
-    for sc in results["scenarios"]:
-        paths = {
-            pol: [
-                d["trajectory"]
-                for d in episodes
-                if d["row"]["scenario"] == sc and d["row"]["policy"] == pol
-            ]
-            for pol in config.policies
+    session.run(run_tasks, jobs, progress)
+    done = session.all_results()
+    with session.finishing():
+        episodes = [d for d, t in zip(done, tasks, strict=True) if t.get("video") is None]
+        rows = [d["row"] for d in episodes]
+        results = aggregate(rows, config)
+        write_csv(rows, out / "episodes.csv")
+        report.write_table(results, out / "table.md")
+        files = report.scenario_files(results)
+        for sc in results["scenarios"]:
+            paths = {
+                pol: [
+                    d["trajectory"]
+                    for d in episodes
+                    if d["row"]["scenario"] == sc and d["row"]["policy"] == pol
+                ]
+                for pol in config.policies
+            }
+            label = report.scenario_label(sc, files.get(sc))
+            report.plot_trajectories(label, paths, out / f"trajectories_{sc}.png")
+        timing = {
+            "wall_s": round(time.perf_counter() - wall, 2),
+            "jobs": jobs,
+            "episodes": len(episodes),
+            "resumed": session.resumed,
+            "videos": len(tasks) - len(episodes),
+            "episode_wall_s_sum": round(sum(d["wall_s"] for d in episodes), 2),
+            "cpu_count": os.cpu_count(),
         }
-        label = report.scenario_label(sc, files.get(sc))
-        report.plot_trajectories(label, paths, out / f"trajectories_{sc}.png")
-    timing = {
-        "wall_s": round(time.perf_counter() - wall, 2),
-        "jobs": jobs,
-        "episodes": len(episodes),
-        "videos": len(tasks) - len(episodes),
-        "episode_wall_s_sum": round(sum(d["wall_s"] for d in episodes), 2),
-        "cpu_count": os.cpu_count(),
-    }
-    write_json(timing, out / "timing.json")
+        write_json(timing, out / "timing.json")
+        write_json(results, out / "results.json")  # last: its presence means complete
     return results

@@ -6,6 +6,12 @@ For each VLM latency L and wrong-answer rate R, every scenario runs `runs` seeds
 simulated time (nothing sleeps), so the sweep is fast and reproducible. The rate field is the
 wrapper's `wrong_rate` (a valid but wrong "Move ..." answer) when it has one, else its
 `nonsense_rate` (an unparseable answer, which the advisor drops): the output names which.
+
+Episodes are kept in OUT/episodes/ as they finish (`--resume`, `eval/episodes.py`), named
+latency_L__wrong_R__SCENARIO__vlm_social_nav__SEED. With an inner VLM that is not
+deterministic each episode's queries go to OUT/queries/NAME.jsonl; `--vlm replay:OUT` then
+replays each episode's log as it is (the log holds the answers after the faults, with their
+latencies, so nothing is injected again).
 """
 
 from __future__ import annotations
@@ -18,7 +24,7 @@ from typing import Any
 
 from pydantic import BaseModel, ConfigDict, Field
 
-from vlm_social_nav.eval import suite
+from vlm_social_nav.eval import episodes, suite
 from vlm_social_nav.eval.config import MetricsConfig
 from vlm_social_nav.eval.stats import mean_ci
 from vlm_social_nav.io import atomic_path, write_text_atomic
@@ -51,29 +57,68 @@ def run_sweep(
     config: SweepConfig,
     out: str | Path,
     progress: Callable[[int, int, dict[str, Any]], None] | None = None,
+    resume: bool = False,
 ) -> dict[str, Any]:
-    """Run the sweep; writes sweep.json, sweep.csv, sweep.md and sweep.png into `out`."""
+    """Run the sweep; writes sweep.json, sweep.csv, sweep.md and sweep.png into `out` (only
+    at the end; each episode is kept in OUT/episodes/ as it finishes, `resume` skips those).
+    Raises episodes.Interrupted, episodes.WorkerDied, ValueError (see suite.run_bench)."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
+    tasks = make_tasks(config, out)
+    session = episodes.EpisodeSession(tasks, out, SWEEP_OUTPUTS, resume=resume)
+    wall = time.perf_counter()
+    session.run(suite.run_tasks, config.jobs or os.cpu_count() or 1, progress)
+    with session.finishing():
+        return _write(config, out, tasks, session.all_results(), wall, session.resumed)
+
+
+SWEEP_OUTPUTS = ("sweep.json", "sweep.csv", "sweep.md", "sweep.png", "sweep_timing.json")
+
+
+def make_tasks(config: SweepConfig, out: Path) -> list[dict[str, Any]]:
+    """One task per (latency, rate, scenario, seed), keyed by its cell and episode."""
+    from vlm_social_nav.vlm.replay import resolve_replay_spec
+
     field = rate_field()
     tasks = []
     for lat in config.latencies:
         for rate in config.wrong_rates:
             for sc in config.scenarios:
+                name = suite.scenario_name(sc)
                 for seed in range(config.runs):
+                    key = f"latency_{lat:g}__wrong_{rate:g}__{name}__vlm_social_nav__{seed}"
+                    replayed = resolve_replay_spec(config.inner, key)
+                    if replayed != config.inner:  # a sweep's own logs: replayed as they are
+                        options, log = {"vlm": replayed}, None
+                    else:
+                        spec = faulty_spec(config.inner, lat, rate, seed, field)
+                        options, log = suite.episode_options({"vlm": spec}, key, out)
                     tasks.append(
                         {
+                            "key": key,
                             "scenario": sc,
                             "policy": "vlm_social_nav",
                             "seed": seed,
-                            "options": {"vlm": faulty_spec(config.inner, lat, rate, seed, field)},
+                            "options": options,
                             "metrics": config.metrics.model_dump(),
                             "latency_s": lat,
                             "wrong_rate": rate,
+                            "query_log": log,
                         }
                     )
-    wall = time.perf_counter()
-    done = suite.run_tasks(tasks, config.jobs or os.cpu_count() or 1, progress)
+    return tasks
+
+
+def _write(
+    config: SweepConfig,
+    out: Path,
+    tasks: list[dict[str, Any]],
+    done: list[dict[str, Any]],
+    wall: float,
+    resumed: int,
+) -> dict[str, Any]:
+    """sweep.json, sweep.csv, sweep.md, sweep.png, sweep_timing.json from the episodes."""
+    field = rate_field()
     rows = []
     for task, result in zip(tasks, done, strict=True):
         row = dict(result["row"])
@@ -99,15 +144,18 @@ def run_sweep(
         "wrong_rates": list(config.wrong_rates),
         "scenarios": list(config.scenarios),
     }
-    suite.write_json(result, out / "sweep.json")
-    rows.sort(key=lambda r: (r["latency_s"], r["wrong_rate"], r["scenario"], r["seed"]))
-    suite.write_csv(rows, out / "sweep.csv")
+    suite.write_csv(rows, out / "sweep.csv", identifiers=("latency_s", "wrong_rate"))
     write_text_atomic(out / "sweep.md", sweep_markdown(result))
     plot_sweep(result, out / "sweep.png")
     suite.write_json(
-        {"wall_s": round(time.perf_counter() - wall, 2), "episodes": len(rows)},
+        {
+            "wall_s": round(time.perf_counter() - wall, 2),
+            "episodes": len(rows),
+            "resumed": resumed,
+        },
         out / "sweep_timing.json",
     )
+    suite.write_json(result, out / "sweep.json")  # last: its presence means complete
     return result
 
 

@@ -5,6 +5,12 @@ A backend is chosen by a spec string `SCHEME[:ARG]` (`openai:gpt-4o`, `hf:/model
 `@register_backend("scheme")` (optionally with the pydantic model of its options);
 `make_backend(spec)` builds one. A backend is one file in this package: the registry imports
 the package's modules on the first look-up, and a scheme registered twice is an error.
+
+A backend also declares whether it is deterministic (`register_backend(..., deterministic=)`):
+the same questions get the same answers with the same reported latency (oracle, replay,
+fault injection over either). A real VLM is not: its answers vary and its measured latency
+feeds the simulated clock, so the bench and `vsn run` log its queries by default
+(`is_deterministic`), for `replay:` to reproduce the run exactly.
 """
 
 from __future__ import annotations
@@ -70,25 +76,53 @@ class VLMBackend(Protocol):
 BackendFactory = Callable[..., VLMBackend]
 BACKENDS: Registry[BackendFactory] = Registry("VLM backend scheme", package="vlm_social_nav.vlm")
 BACKEND_OPTIONS: Registry[type[BaseModel]] = Registry("VLM backend options model")
+# scheme -> f(arg) -> bool: does the backend of "scheme:arg" answer deterministically?
+BACKEND_DETERMINISM: Registry[Callable[[str], bool]] = Registry("VLM backend determinism")
 
 
 def register_backend(
-    scheme: str, options: type[BaseModel] | None = None
+    scheme: str,
+    options: type[BaseModel] | None = None,
+    deterministic: bool | Callable[[str], bool] = False,
 ) -> Callable[[BackendFactory], BackendFactory]:
     """Register a factory `f(arg: str, **options) -> VLMBackend` under `scheme`.
 
     `options`: the pydantic model of the factory's keyword options, when it has one; callers
     ask it what the backend accepts (the policy gives a backend with a `rules` option the
-    advisor's rule set) instead of checking the scheme's name. A taken scheme is an error.
+    advisor's rule set) instead of checking the scheme's name. `deterministic`: True when the
+    same questions always get the same answers and reported latencies, or a function of the
+    spec's argument (a wrapper is as deterministic as what it wraps); default False, the safe
+    side (a real VLM: its queries are logged). A taken scheme is an error.
     """
 
     def decorate(factory: BackendFactory) -> BackendFactory:
         BACKENDS.add(scheme, factory)
         if options is not None:
             BACKEND_OPTIONS.add(scheme, options)
+        if callable(deterministic):
+            BACKEND_DETERMINISM.add(scheme, deterministic)
+        else:
+            BACKEND_DETERMINISM.add(scheme, _constant(bool(deterministic)))
         return factory
 
     return decorate
+
+
+def _constant(value: bool) -> Callable[[str], bool]:
+    def answer(arg: str) -> bool:
+        return value
+
+    return answer
+
+
+def is_deterministic(spec: str) -> bool:
+    """True when the backend of `spec` answers the same questions with the same text and the
+    same reported latency every time (so a simulated episode with it is reproducible from
+    its seed); False for a real VLM, or a backend that declared nothing."""
+    scheme = _scheme(spec)
+    if scheme not in BACKEND_DETERMINISM:
+        return False
+    return BACKEND_DETERMINISM.get(scheme)(spec.partition(":")[2])
 
 
 def backend_schemes() -> list[str]:

@@ -31,6 +31,7 @@ from vlm_social_nav.vlm.base import (
     VLMReply,
     VLMRequest,
     VLMTimeout,
+    is_deterministic,
     make_backend,
     register_backend,
 )
@@ -150,7 +151,16 @@ def _parse_value(text: str) -> Any:
     return text
 
 
-@register_backend("faulty", options=FaultConfig)
+def _inner_spec(arg: str) -> str:
+    return arg.rpartition("?")[0] if "?" in arg else arg
+
+
+def _deterministic(arg: str) -> bool:
+    """The faults are drawn from a seeded generator: as deterministic as the inner backend."""
+    return is_deterministic(_inner_spec(arg))
+
+
+@register_backend("faulty", options=FaultConfig, deterministic=_deterministic)
 def make_faulty(arg: str, **options: Any) -> FaultyVLM:
     """`faulty:INNER_SPEC?key=value&...`; keyword options override the query string."""
     inner_spec, _, query = arg.rpartition("?") if "?" in arg else (arg, "", "")

@@ -274,7 +274,7 @@ class OracleBackend:
         return VLMReply(text=behavior.as_text(), latency_s=self.config.latency_s)
 
 
-@register_backend("oracle", options=OracleConfig)
+@register_backend("oracle", options=OracleConfig, deterministic=True)
 def make_oracle(arg: str = "", **options: object) -> OracleBackend:
     """`oracle` or `oracle:left-hand`; options are OracleConfig fields (or `config=`)."""
     config = options.pop("config", None)

@@ -27,6 +27,10 @@ order, whatever the question (for re-runs whose frames differ in the last bit, e
 on another GPU). Each answer comes back with its logged latency: reported, not slept, on
 simulated time; slept only with `realtime=True` on a real clock. A logged failure without an
 answer is raised again as the same kind of `VLMError`.
+
+`replay:DIR` names a folder of logs, one per episode: `vsn bench` and `vsn sweep` write
+OUT/queries/SCENARIO__POLICY__SEED.jsonl for a non-deterministic VLM, and given `--vlm
+replay:OUT` (or `replay:OUT/queries`) each episode replays its own (`episode_log`).
 """
 
 from __future__ import annotations
@@ -210,11 +214,47 @@ class ReplayVLM:
         return VLMReply(text=str(record["answer"]), latency_s=latency)
 
 
-@register_backend("replay")
+def episode_log_name(scenario: str, policy: str, seed: int) -> str:
+    """The file name of one episode's query log in a bench's OUT/queries folder."""
+    return f"{scenario}__{policy}__{seed}.jsonl"
+
+
+def episode_log(folder: str | os.PathLike[str], name: str) -> Path:
+    """The query log of episode `name` (`episode_log_name`, without its suffix or with) in a
+    replay folder: FOLDER/NAME.jsonl, else FOLDER/queries/NAME.jsonl (FOLDER is then a bench's
+    OUT), else FOLDER/queries.jsonl (a `vsn run` OUT). ValueError naming what was looked for
+    when none exists."""
+    folder = Path(folder)
+    stem = name.removesuffix(".jsonl")
+    candidates = [folder / f"{stem}.jsonl", folder / "queries" / f"{stem}.jsonl"]
+    candidates.append(folder / "queries.jsonl")
+    for path in candidates:
+        if path.is_file():
+            return path
+    raise ValueError(
+        f"replay:{folder}: no query log for episode {stem} "
+        f"(looked for {', '.join(str(c) for c in candidates)})"
+    )
+
+
+def resolve_replay_spec(spec: str, name: str) -> str:
+    """`replay:DIR` -> `replay:DIR/<the episode's log>` (`episode_log`); any other spec as is."""
+    scheme, _, arg = spec.partition(":")
+    if scheme != "replay" or not arg or not Path(arg).is_dir():
+        return spec
+    return f"replay:{episode_log(arg, name)}"
+
+
+@register_backend("replay", deterministic=True)
 def make_replay(arg: str, match: str = "key", realtime: bool = False) -> ReplayVLM:
     """`replay:FILE.jsonl`: a query log written by the advisor."""
     if not arg:
         raise ValueError("VLM spec 'replay:FILE.jsonl' needs the path of a query log")
+    if Path(arg).is_dir():
+        raise ValueError(
+            f"replay:{arg} is a folder: `vsn bench`, `vsn sweep` and `vsn run` pick each "
+            "episode's log in it (SCENARIO__POLICY__SEED.jsonl); elsewhere give one log file"
+        )
     if not Path(arg).is_file():
         raise ValueError(f"replay log {arg!r} not found")
     return ReplayVLM(arg, match=match, realtime=realtime)
