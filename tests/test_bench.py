@@ -10,11 +10,26 @@ import pytest
 
 from vlm_social_nav.eval import metrics as m
 from vlm_social_nav.eval.report import table_markdown
-from vlm_social_nav.eval.suite import BenchConfig, run_bench
+from vlm_social_nav.eval.results_schema import SCHEMA_FILE, Results, schema_text
+from vlm_social_nav.eval.suite import (
+    COLUMN_GROUPS,
+    PROTOCOL_METRICS,
+    RATE_METRICS,
+    BenchConfig,
+    csv_columns,
+    run_bench,
+    summarize,
+)
 
 pytestmark = pytest.mark.slow
 SCENARIOS = ("frontal_approach",)
 POLICIES = ("dwa", "bc", "vlm_social_nav")
+
+
+def _has_jsonschema() -> bool:
+    import importlib.util
+
+    return importlib.util.find_spec("jsonschema") is not None
 
 
 @pytest.fixture(scope="module")
@@ -37,12 +52,42 @@ def test_every_file_with_its_keys(first_run):
             for key in ("success_rate", "collision_rate", "timeout_rate"):
                 assert cell[key] in (0.0, 50.0, 100.0)
             for name in m.NUMERIC_METRICS:
-                if name not in ("success", "collision", "timeout"):
+                if name in RATE_METRICS:
+                    continue
+                if name == "door_conflict_time":  # the frontal approach has no door
+                    assert name not in cell
+                else:
                     assert name in cell and f"{name}_ci95" in cell
+            # the protocol check of the frontal approach (pass_right), in %, and no other
+            assert cell["kept_right_n"] <= 2 and 0 <= (cell["kept_right_rate"] or 0) <= 100
+            assert not {"passed_behind_rate", "yielded_at_door_rate"} & set(cell)
             assert "questionnaire_proxy" in cell
+    Results.model_validate(results)  # the documented schema (eval/results_schema.py)
+    if _has_jsonschema():  # the test extra installs it: the JSON Schema file itself holds
+        import jsonschema
+
+        jsonschema.validate(results, json.loads(SCHEMA_FILE.read_text()))
     with (out / "episodes.csv").open() as f:
+        header = next(csv.reader(f))
+        f.seek(0)
         rows = list(csv.DictReader(f))
     assert len(rows) == len(SCENARIOS) * len(POLICIES) * 2
+    # grouped: identifiers, outcome, safety, ..., questionnaire items then the proxy
+    assert header[:10] == [
+        "scenario",
+        "policy",
+        "seed",
+        "outcome",
+        "success",
+        "collision",
+        "timeout",
+        "termination",
+        "steps",
+        "min_person_distance",
+    ]
+    assert header[-6:] == ["q1", "q2", "q3", "q4", "q5", "questionnaire_proxy"]
+    assert header.index("vlm_queries") < header.index("q1")
+    assert all(r["passed_behind"] == "" and r["yielded_at_door"] == "" for r in rows)
     assert {
         "scenario",
         "policy",
@@ -140,7 +185,7 @@ def test_table_labels_and_checks_come_from_the_scenario_file(tmp_path):
             "title: Narrow doorway", "title: My door"
         )
     )
-    cell = {"kept_right": 1.0, "passed_behind": 0.0, "yielded_at_door": 1.0}
+    cell = {"yielded_at_door_rate": 100.0, "yielded_at_door_n": 1}
     table = table_markdown(
         {
             "scenarios": {"my_door": {"dwa": cell}},
@@ -151,3 +196,50 @@ def test_table_labels_and_checks_come_from_the_scenario_file(tmp_path):
     assert "stayed out of the door zone" in table
     assert "kept right" not in table and "passed behind" not in table
     assert "| My door | – / – | – |" in table
+
+
+def _row(seed, **values):
+    row = {"scenario": "s", "policy": "p", "seed": seed, "success": 1.0, "collision": 0.0}
+    row["timeout"] = 0.0
+    return {**row, **values}
+
+
+def test_a_cell_by_hand():
+    nan = float("nan")
+    rows = [
+        _row(0, kept_right=1.0, passed_behind=1.0, min_person_distance=0.5),
+        _row(1, kept_right=0.0, passed_behind=1.0, min_person_distance=1.0, success=0.0),
+        _row(2, kept_right=nan, passed_behind=None, min_person_distance=nan, timeout=1.0),
+    ]
+    cell = summarize(rows, expected="pass_right")
+    assert cell["n"] == 3
+    assert cell["success_rate"] == 66.6667  # 2 of 3, in %, 6 significant digits
+    assert cell["timeout_rate"] == 33.3333
+    # kept right: defined in 2 episodes, 1 of them; Wilson 95%: centre 0.5, half-width
+    # 1.96 * sqrt(0.25 / 2 + 1.96^2 / 16) / (1 + 1.96^2 / 2) = 0.405468
+    assert cell["kept_right_rate"] == 50.0 and cell["kept_right_n"] == 2
+    assert cell["kept_right_rate_ci95"] == [9.45312, 90.5469]
+    assert "passed_behind_rate" not in cell  # the frontal approach asks for no crossing
+    assert cell["min_person_distance"] == 0.75  # mean of the defined values
+    crossing = summarize(rows, expected="pass_behind_or_stop")
+    assert crossing["passed_behind_rate"] == 100.0 and crossing["passed_behind_n"] == 2
+    assert "kept_right_rate" not in crossing and "door_conflict_time" not in crossing
+
+
+def test_every_metric_has_a_column_group_a_unit_and_a_place():
+    from vlm_social_nav.eval.results_schema import UNITS
+
+    grouped = {k for group in COLUMN_GROUPS.values() for k in group}
+    assert set(m.METRICS) <= grouped
+    assert set(m.NUMERIC_METRICS) | {"questionnaire_proxy"} == set(UNITS)
+    assert set(PROTOCOL_METRICS) <= set(m.METRICS)
+    rows = [{"q2": 1, "scenario": "s", "new_metric": 1, "seed": 0, "policy": "p", "q10": 2}]
+    assert csv_columns(rows) == ["scenario", "policy", "seed", "q2", "q10", "new_metric"]
+    assert csv_columns([{"seed": 0, "latency_s": 1}], ("latency_s",)) == ["latency_s", "seed"]
+
+
+def test_the_checked_in_schema_is_current():
+    assert SCHEMA_FILE.read_text() == schema_text()
+    schema = json.loads(SCHEMA_FILE.read_text())
+    cell = schema["$defs"]["Cell"]["properties"]
+    assert cell["kept_right_rate"]["unit"] == "%" and cell["min_person_distance"]["unit"] == "m"

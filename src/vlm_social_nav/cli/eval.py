@@ -172,7 +172,11 @@ def bench_command(
     ] = False,
 ) -> None:
     """Run every scenario x policy x seed and write results.json, episodes.csv, table.md,
-    trajectories_<scenario>.png and video_<scenario>.mp4 into OUT (timing in timing.json)."""
+    trajectories_<scenario>.png and video_<scenario>.mp4 into OUT (timing in timing.json).
+
+    Each episode is kept in OUT/episodes/ as it finishes (--resume finishes an interrupted
+    bench); with a VLM that is not deterministic each episode's queries go to OUT/queries/,
+    which --vlm replay:OUT replays."""
     from vlm_social_nav.eval.suite import BenchConfig, run_bench
 
     sc, pol = _split(scenarios, "--scenarios"), _split(policies, "--policies")
