@@ -333,6 +333,9 @@ class EpisodeSession:
             dead = self._running()
             self._abandon()
             raise WorkerDied(dead, self.episodes_finished, self.episodes, self.folder) from None
+        except BaseException:  # an error in an episode: no markers or temp files left
+            self._clean()
+            raise
         for result in returned:  # an executor that skipped the callback for some
             if self.results[self._index[result["key"]]] is None:
                 self.save(result)
