@@ -182,3 +182,24 @@ def test_plain_progress_lines_when_not_a_terminal(capsys):
     assert len(lines) == 125
     assert lines[0].startswith("bench 2/250 ") and lines[-1].startswith("bench 250/250 ")
     assert lines[-1].endswith("s p seed 0: success")
+
+
+def test_a_resumed_sweep_gives_identical_results(tmp_path):
+    from vlm_social_nav.eval.sweep import SweepConfig, run_sweep
+
+    config = SweepConfig(
+        scenarios=("frontal_gesture",), latencies=(0.0, 2.0), wrong_rates=(0.0,), runs=1, jobs=1
+    )
+    full, resumed = tmp_path / "full", tmp_path / "resumed"
+    run_sweep(config, full)
+    names = sorted(p.name for p in (full / "episodes").iterdir())
+    assert names == [
+        "latency_0__wrong_0__frontal_gesture__vlm_social_nav__0.json",
+        "latency_2__wrong_0__frontal_gesture__vlm_social_nav__0.json",
+    ]
+    shutil.copytree(full, resumed)
+    (resumed / "episodes" / names[1]).unlink()
+    run_sweep(config, resumed, resume=True)
+    for name in ("sweep.json", "sweep.csv"):
+        assert (resumed / name).read_bytes() == (full / name).read_bytes(), name
+    assert json.loads((resumed / "sweep_timing.json").read_text())["resumed"] == 1

@@ -38,6 +38,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from pydantic import BaseModel
 
 from vlm_social_nav.io import InputError, write_json_atomic
 from vlm_social_nav.types import DoorZone
@@ -95,41 +96,49 @@ def episode_label(name: str) -> str:
     return name
 
 
-def task_identity(task: dict[str, Any]) -> dict[str, Any]:
-    """Everything that decides a task's result: the task without its output paths, with the
-    scenario's content in place of its name or path (an edited scenario file is another
-    episode)."""
+def scenario_content(spec: str) -> dict[str, Any]:
+    """The scenario a name or YAML path stands for, as JSON data."""
     from vlm_social_nav.sim.scenario import load_scenario
 
+    return load_scenario(spec).model_dump(mode="json")
+
+
+def task_identity(
+    task: dict[str, Any], scenarios: dict[str, dict[str, Any]] | None = None
+) -> dict[str, Any]:
+    """Everything that decides a task's result: the task without its output paths, with the
+    scenario's content in place of its name or path (an edited scenario file is another
+    episode). `scenarios`: spec -> `scenario_content`, already loaded (30 ms a load)."""
     identity = {k: v for k, v in task.items() if k not in _WHERE_KEYS}
-    options = dict(identity.get("options") or {})
-    advisor = options.get("advisor")
-    if isinstance(advisor, dict) and "log_path" in advisor:
-        advisor = {k: v for k, v in advisor.items() if k != "log_path"}
-        options["advisor"] = advisor or None
-        if options["advisor"] is None:
-            del options["advisor"]
+    options = to_jsonable(dict(identity.get("options") or {}))
+    advisor = {k: v for k, v in (options.pop("advisor", None) or {}).items() if k != "log_path"}
+    if advisor:  # where the query log goes is no part of the episode
+        options["advisor"] = advisor
     identity["options"] = options
-    identity["scenario"] = load_scenario(task["scenario"]).model_dump(mode="json")
+    spec = task["scenario"]
+    identity["scenario"] = scenarios[spec] if scenarios else scenario_content(spec)
     identity["filmed"] = task.get("video") is not None
     return identity
 
 
-def task_hash(task: dict[str, Any]) -> str:
+def task_hash(task: dict[str, Any], scenarios: dict[str, dict[str, Any]] | None = None) -> str:
     """sha256 (first 16 hex digits) of the task's canonical JSON identity."""
-    text = json.dumps(to_jsonable(task_identity(task)), sort_keys=True, allow_nan=True)
+    identity = task_identity(task, scenarios)
+    text = json.dumps(to_jsonable(identity), sort_keys=True, allow_nan=True)
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
 def to_jsonable(value: Any) -> Any:
-    """numpy scalars -> Python numbers, DoorZones -> dicts, tuples -> lists (exactly: a float
-    goes through JSON unchanged, NaN and infinities included)."""
+    """numpy scalars -> Python numbers, DoorZones and pydantic models -> dicts, tuples ->
+    lists (exactly: a float goes through JSON unchanged, NaN and infinities included)."""
     if isinstance(value, dict):
         return {str(k): to_jsonable(v) for k, v in value.items()}
     if isinstance(value, list | tuple):
         return [to_jsonable(v) for v in value]
     if isinstance(value, DoorZone):
         return value.to_dict()
+    if isinstance(value, BaseModel):
+        return value.model_dump(mode="json")
     if isinstance(value, np.generic):
         return value.item()
     if isinstance(value, np.ndarray):
@@ -261,7 +270,8 @@ class EpisodeSession:
         self.tasks = [
             {**t, "marker": str(self.folder / f".{t['key']}{MARKER_SUFFIX}")} for t in tasks
         ]
-        self.hashes = [task_hash(t) for t in self.tasks]
+        scenarios = {spec: scenario_content(spec) for spec in {t["scenario"] for t in tasks}}
+        self.hashes = [task_hash(t, scenarios) for t in self.tasks]
         self.results: list[dict[str, Any] | None] = [None] * len(self.tasks)
         self._index: dict[str, int] = {}
         self._clean()
