@@ -133,6 +133,7 @@ def test_a_signal_stops_the_bench_and_resume_finishes_it(reference, tmp_path, na
     out = tmp_path / "bench"
     bench = _start(out)
     _wait_for(out, "*.json")
+    time.sleep(0.5)  # the progress line follows the episode's file
     sent = time.monotonic()
     if to_group:  # Ctrl-C in a terminal reaches the whole foreground process group
         os.killpg(bench.pid, getattr(signal, name))
