@@ -40,6 +40,43 @@ def _check_names(scenarios: tuple[str, ...], policies: tuple[str, ...] | None) -
                 fail(f"--policies: unknown policy {p!r}; allowed are {allowed}")
 
 
+PolicyConfigOption = Annotated[
+    list[str] | None,
+    typer.Option(
+        "--policy-config",
+        help="POLICY=FILE: a YAML mapping of that policy's options (repeatable; see docs/eval.md)",
+    ),
+]
+WorldConfigOption = Annotated[
+    Path | None,
+    typer.Option("--world-config", help="YAML mapping of WorldConfig fields (dt, camera, ...)"),
+]
+SetOption = Annotated[
+    list[str] | None,
+    typer.Option(
+        "--set",
+        help="KEY=VALUE override (repeatable): POLICY.FIELD... into a policy's options, e.g. "
+        "vlm_social_nav.planner.gamma=0, or world.FIELD..., e.g. world.dt=0.1",
+    ),
+]
+
+
+def settings(
+    policies: tuple[str, ...],
+    policy_config: list[str] | None,
+    world_config: Path | None,
+    assignments: list[str] | None,
+) -> tuple[dict[str, dict[str, Any]], dict[str, Any]]:
+    """(policy options, world config) from --policy-config, --world-config and --set; a
+    one-line error (exit 2) naming the file or --set, the field and the allowed fields."""
+    from vlm_social_nav.eval.overrides import load_settings
+
+    try:
+        return load_settings(policies, policy_config or (), world_config, assignments or ())
+    except ValueError as exc:
+        fail(exc)
+
+
 class _Progress:
     """A rich progress bar fed by the bench's per-episode callback."""
 
@@ -101,6 +138,9 @@ def bench_command(
         bool, typer.Option("--video/--no-video", help="one vlm_social_nav video per scenario")
     ] = True,
     show: Annotated[bool, typer.Option("--print/--no-print", help="print table.md")] = True,
+    policy_config: PolicyConfigOption = None,
+    world_config: WorldConfigOption = None,
+    assignments: SetOption = None,
 ) -> None:
     """Run every scenario x policy x seed and write results.json, episodes.csv, table.md,
     trajectories_<scenario>.png and video_<scenario>.mp4 into OUT (timing in timing.json)."""
@@ -110,6 +150,7 @@ def bench_command(
     _check_names(sc, pol)
     if bc_weights is not None and not bc_weights.is_file():
         fail(f"--bc-weights {bc_weights}: no such file")
+    options, world = settings(pol, policy_config, world_config, assignments)
     config = BenchConfig(
         scenarios=sc,
         policies=pol,
@@ -118,6 +159,8 @@ def bench_command(
         jobs=jobs,
         bc_weights=str(bc_weights) if bc_weights else None,
         video=video,
+        policy_options=options,
+        world_config=world,
     )
     try:
         with _Progress("bench") as progress:
@@ -147,6 +190,9 @@ def sweep_command(
     runs: Annotated[int, typer.Option("--runs", min=1, help="seeds per cell and scenario")] = 10,
     vlm: Annotated[str, typer.Option("--vlm", help="the VLM spec the faults wrap")] = "oracle",
     jobs: Annotated[int, typer.Option("--jobs", min=0, help="processes; 0 = CPU cores")] = 0,
+    policy_config: PolicyConfigOption = None,
+    world_config: WorldConfigOption = None,
+    assignments: SetOption = None,
 ) -> None:
     """vlm_social_nav's success and collision versus VLM latency and wrong-answer rate:
     OUT/sweep.json, sweep.csv, sweep.md, sweep.png."""
@@ -159,8 +205,16 @@ def sweep_command(
         fail(f"--latencies={latencies!r}: latencies must be >= 0")
     if any(not 0 <= r <= 1 for r in rates):
         fail(f"--wrong-rates={wrong_rates!r}: rates must be in [0, 1]")
+    options, world = settings(("vlm_social_nav",), policy_config, world_config, assignments)
     config = SweepConfig(
-        scenarios=sc, latencies=lat, wrong_rates=rates, runs=runs, inner=vlm, jobs=jobs
+        scenarios=sc,
+        latencies=lat,
+        wrong_rates=rates,
+        runs=runs,
+        inner=vlm,
+        jobs=jobs,
+        policy_options=options,
+        world_config=world,
     )
     try:
         with _Progress("sweep") as progress:

@@ -89,6 +89,9 @@ class EpisodeRecord:
     events: list[PedestrianEvent] = field(default_factory=list)  # e.g. gesture start times
     steps: list[StepRecord] = field(default_factory=list)
     info: dict[str, Any] = field(default_factory=dict)  # policy statistics, timing, vlm spec
+    # what produced it (vlm_social_nav.provenance): version, commit, command, config hash,
+    # machine; {} in a record written before it was kept
+    provenance: dict[str, Any] = field(default_factory=dict)
 
     # -- arrays for the metrics -------------------------------------------------------------
     def times(self) -> np.ndarray:
@@ -113,6 +116,7 @@ class EpisodeRecord:
         data["events"] = [e.to_dict() for e in self.events]
         data["steps"] = [s.to_dict() for s in self.steps]
         data["info"] = dict(self.info)
+        data["provenance"] = dict(self.provenance)
         return data
 
     @classmethod

@@ -17,7 +17,9 @@ last StepRecord is that final state, with a zero command (the robot is stopped t
 Reproducibility: with the advisor in mode "simulated" an episode is a pure function of
 (scenario, policy config, seed); the record holds no wall-clock value, so the same inputs give
 the same episode.json byte for byte. Wall-clock timing goes to `EpisodeRunner.timing` (the CLI
-writes it to timing.json), never into the record.
+writes it to timing.json), never into the record. The record's `provenance`
+(vlm_social_nav.provenance: version, commit, command, machine and the hash of the scenario,
+world config, policy and its options, seed) holds no wall-clock value either.
 """
 
 from __future__ import annotations
@@ -31,6 +33,7 @@ import numpy as np
 from vlm_social_nav.eval.record import EpisodeRecord, PedestrianStep, StepRecord
 from vlm_social_nav.eval.video import EpisodeVideo, VideoConfig
 from vlm_social_nav.policies.base import Policy, make_policy
+from vlm_social_nav.provenance import provenance
 from vlm_social_nav.sim.scenario import Scenario, load_scenario
 from vlm_social_nav.sim.termination import termination
 from vlm_social_nav.sim.world import World, WorldConfig
@@ -65,7 +68,8 @@ class EpisodeRunner:
 
     `render_video` with `video_path`: the camera is rendered at every step (after the policy
     acted, so the policy sees exactly what it would without a video) and the Fig. 4 style
-    video is streamed to `video_path`.
+    video is streamed to `video_path`. `policy_options`: the options the policy was built
+    from (make_policy), hashed into the record's provenance; None when not known.
     """
 
     def __init__(
@@ -76,6 +80,7 @@ class EpisodeRunner:
         render_video: bool = False,
         video_path: str | Path | None = None,
         video_config: VideoConfig | None = None,
+        policy_options: dict[str, Any] | None = None,
     ) -> None:
         if render_video and video_path is None:
             raise ValueError("render_video=True needs a video_path (where the MP4 is written)")
@@ -93,6 +98,7 @@ class EpisodeRunner:
         self.render_video = render_video
         self.video_path = Path(video_path) if video_path is not None else None
         self.video_config = video_config
+        self.policy_options = policy_options
         self.timing: dict[str, Any] = {}
 
     def run(self, seed: int) -> EpisodeRecord:
@@ -174,7 +180,18 @@ class EpisodeRunner:
             events=list(world.events),
             steps=steps,
             info={"policy": stats},
+            provenance=provenance(self.identity(seed)),
         )
+
+    def identity(self, seed: int) -> dict[str, Any]:
+        """What decides the episode, hashed into its provenance."""
+        return {
+            "scenario": self.scenario.model_dump(mode="json"),
+            "world_config": self.world_config.model_dump(mode="json"),
+            "policy": self.policy.name,
+            "policy_options": self.policy_options,
+            "seed": seed,
+        }
 
 
 def run_episode(

@@ -64,6 +64,17 @@ class BenchConfig(BaseModel):
         (640, 272), description="video width, height [px] (multiples of 16; smaller is faster)"
     )
     metrics: MetricsConfig = Field(default_factory=MetricsConfig)
+    policy_options: dict[str, dict[str, Any]] = Field(
+        default_factory=dict,
+        description="per policy, options merged over the bench's (`vlm`, `bc_weights`; a key "
+        "given here wins): POLICY -> a mapping of its options model's fields, e.g. "
+        "{vlm_social_nav: {planner: {gamma: 0}}} (--policy-config, --set); default {} (none)",
+    )
+    world_config: dict[str, Any] = Field(
+        default_factory=dict,
+        description="WorldConfig fields of every episode, e.g. {dt: 0.1} (--world-config, "
+        "--set world.*); default {} (WorldConfig())",
+    )
 
 
 def scenario_name(scenario: str) -> str:
@@ -84,6 +95,18 @@ def policy_options(policy: str, vlm: str, bc_weights: str | None) -> dict[str, A
         options["vlm"] = vlm
     if "bc_weights" in fields and bc_weights is not None:
         options["bc_weights"] = bc_weights
+    return options
+
+
+def task_options(config: BenchConfig, policy: str, bc_weights: str | None) -> dict[str, Any]:
+    """The make_policy options of `policy`'s episodes: the bench's (policy_options()) with the
+    config's `policy_options[policy]` merged over them; ValueError, one line, when the
+    policy's options model rejects them (before any episode runs)."""
+    from vlm_social_nav.eval.overrides import check_policy_options
+
+    options = {**policy_options(policy, config.vlm, bc_weights)}
+    options.update(config.policy_options.get(policy, {}))
+    check_policy_options(policy, options, f"policy_options of {policy}")
     return options
 
 
@@ -136,6 +159,7 @@ def run_task(task: dict[str, Any]) -> dict[str, Any]:
     from vlm_social_nav.eval.runner import EpisodeRunner
     from vlm_social_nav.eval.video import VideoConfig
     from vlm_social_nav.policies.base import make_policy
+    from vlm_social_nav.sim.world import WorldConfig
 
     tick = time.perf_counter()
     policy = make_policy(task["policy"], **task["options"])
@@ -145,6 +169,8 @@ def run_task(task: dict[str, Any]) -> dict[str, Any]:
         runner = EpisodeRunner(
             task["scenario"],
             policy,
+            world_config=WorldConfig(**task.get("world", {})),
+            policy_options=task["options"],
             render_video=video is not None,
             video_path=video,
             video_config=VideoConfig(width=width, height=height),
@@ -194,8 +220,21 @@ def summarize(rows: Sequence[dict[str, Any]]) -> dict[str, Any]:
     return out
 
 
+def config_identity(config: BenchConfig) -> dict[str, Any]:
+    """What decides a bench's results, hashed into its provenance: the config (less `jobs`,
+    which changes only the speed) and each policy's resolved options."""
+    return {
+        "config": config.model_dump(mode="json", exclude={"jobs"}),
+        "policy_options": {p: task_options(config, p, config.bc_weights) for p in config.policies},
+    }
+
+
 def aggregate(rows: Sequence[dict[str, Any]], config: BenchConfig) -> dict[str, Any]:
-    """results.json: {"scenarios": {SCENARIO: {POLICY: summary}}, "config": ...}."""
+    """results.json: {"scenarios": {SCENARIO: {POLICY: summary}}, "config": ...,
+    "provenance": ...} (vlm_social_nav.provenance: no wall-clock value, so a rerun gives the
+    same bytes)."""
+    from vlm_social_nav.provenance import provenance
+
     scenarios: dict[str, dict[str, Any]] = {}
     for sc in config.scenarios:
         name = scenario_name(sc)
@@ -214,8 +253,11 @@ def aggregate(rows: Sequence[dict[str, Any]], config: BenchConfig) -> dict[str, 
             "vlm": config.vlm,
             "bc_weights": config.bc_weights or "shipped default",
             "metrics": config.metrics.model_dump(),
+            "policy_options": config.policy_options,
+            "world_config": config.world_config,
         },
         "questionnaire": q.LABEL,
+        "provenance": provenance(config_identity(config)),
     }
 
 
@@ -242,11 +284,16 @@ def write_json(data: Any, path: Path) -> None:
 
 
 def make_tasks(config: BenchConfig, out: Path) -> list[dict[str, Any]]:
-    """One task per episode, plus (config.video) one video episode per scenario."""
+    """One task per episode, plus (config.video) one video episode per scenario; each with
+    its policy's options (task_options) and the world config. ValueError, one line, for
+    options or a world config their models reject."""
+    from vlm_social_nav.eval.overrides import check_world_config
+
+    check_world_config(config.world_config, "world_config")
     tasks = []
     for sc in config.scenarios:
         for pol in config.policies:
-            opts = policy_options(pol, config.vlm, config.bc_weights)
+            opts = task_options(config, pol, config.bc_weights)
             for seed in range(config.runs):
                 tasks.append(
                     {
@@ -254,6 +301,7 @@ def make_tasks(config: BenchConfig, out: Path) -> list[dict[str, Any]]:
                         "policy": pol,
                         "seed": seed,
                         "options": opts,
+                        "world": dict(config.world_config),
                         "metrics": config.metrics.model_dump(),
                     }
                 )
@@ -265,7 +313,8 @@ def make_tasks(config: BenchConfig, out: Path) -> list[dict[str, Any]]:
                     "scenario": sc,
                     "policy": config.video_policy,
                     "seed": 0,
-                    "options": policy_options(config.video_policy, config.vlm, None),
+                    "options": task_options(config, config.video_policy, None),
+                    "world": dict(config.world_config),
                     "metrics": config.metrics.model_dump(),
                     "video": str(out / f"video_{name}.mp4"),
                     "video_size": list(config.video_size),
@@ -334,6 +383,7 @@ def run_bench(
         label = report.scenario_label(sc, files.get(sc))
         report.plot_trajectories(label, paths, out / f"trajectories_{sc}.png")
     timing = {
+        "date": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
         "wall_s": round(time.perf_counter() - wall, 2),
         "jobs": jobs,
         "episodes": len(episodes),

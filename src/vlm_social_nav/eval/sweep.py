@@ -34,6 +34,17 @@ class SweepConfig(BaseModel):
     inner: str = Field("oracle", description="the VLM spec the faults wrap")
     jobs: int = Field(0, ge=0, description="worker processes; 0 = one per CPU core")
     metrics: MetricsConfig = Field(default_factory=MetricsConfig)
+    policy_options: dict[str, dict[str, Any]] = Field(
+        default_factory=dict,
+        description="options of vlm_social_nav merged over the sweep's, as "
+        "{vlm_social_nav: {...}} (--policy-config, --set; BenchConfig.policy_options); its "
+        "`vlm` is replaced by each cell's faulty spec around `inner`; default {} (none)",
+    )
+    world_config: dict[str, Any] = Field(
+        default_factory=dict,
+        description="WorldConfig fields of every episode (--world-config, --set world.*); "
+        "default {} (WorldConfig())",
+    )
 
 
 def rate_field() -> str:
@@ -47,31 +58,55 @@ def faulty_spec(inner: str, latency: float, rate: float, seed: int, field: str) 
     return f"faulty:{inner}?latency_s={latency:g}&{field}={rate:g}&seed={seed}"
 
 
-def run_sweep(
-    config: SweepConfig,
-    out: str | Path,
-    progress: Callable[[int, int, dict[str, Any]], None] | None = None,
-) -> dict[str, Any]:
-    """Run the sweep; writes sweep.json, sweep.csv, sweep.md and sweep.png into `out`."""
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
+POLICY = "vlm_social_nav"  # the policy a sweep runs
+
+
+def make_tasks(config: SweepConfig) -> list[dict[str, Any]]:
+    """One task per latency x rate x scenario x seed: vlm_social_nav with the config's
+    options (policy_options) and the cell's faulty VLM spec, in the config's world.
+    ValueError, one line, for options or a world config their models reject."""
+    from vlm_social_nav.eval.overrides import check_policy_options, check_world_config
+
+    check_world_config(config.world_config, "world_config")
+    unknown = sorted(set(config.policy_options) - {POLICY})
+    if unknown:
+        raise ValueError(f"policy_options: a sweep runs {POLICY} only, not {unknown}")
+    options = dict(config.policy_options.get(POLICY, {}))
+    check_policy_options(POLICY, options, f"policy_options of {POLICY}")
     field = rate_field()
     tasks = []
     for lat in config.latencies:
         for rate in config.wrong_rates:
             for sc in config.scenarios:
                 for seed in range(config.runs):
+                    vlm = faulty_spec(config.inner, lat, rate, seed, field)
                     tasks.append(
                         {
                             "scenario": sc,
-                            "policy": "vlm_social_nav",
+                            "policy": POLICY,
                             "seed": seed,
-                            "options": {"vlm": faulty_spec(config.inner, lat, rate, seed, field)},
+                            "options": {**options, "vlm": vlm},
+                            "world": dict(config.world_config),
                             "metrics": config.metrics.model_dump(),
                             "latency_s": lat,
                             "wrong_rate": rate,
                         }
                     )
+    return tasks
+
+
+def run_sweep(
+    config: SweepConfig,
+    out: str | Path,
+    progress: Callable[[int, int, dict[str, Any]], None] | None = None,
+) -> dict[str, Any]:
+    """Run the sweep; writes sweep.json, sweep.csv, sweep.md and sweep.png into `out`."""
+    from vlm_social_nav.provenance import provenance
+
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    field = rate_field()
+    tasks = make_tasks(config)
     wall = time.perf_counter()
     done = suite.run_tasks(tasks, config.jobs or os.cpu_count() or 1, progress)
     rows = []
@@ -98,6 +133,11 @@ def run_sweep(
         "latencies": list(config.latencies),
         "wrong_rates": list(config.wrong_rates),
         "scenarios": list(config.scenarios),
+        "policy_options": config.policy_options,
+        "world_config": config.world_config,
+        "provenance": provenance(
+            {"config": config.model_dump(mode="json", exclude={"jobs"}), "rate_field": field}
+        ),
     }
     suite.write_json(result, out / "sweep.json")
     rows.sort(key=lambda r: (r["latency_s"], r["wrong_rate"], r["scenario"], r["seed"]))
@@ -105,7 +145,11 @@ def run_sweep(
     write_text_atomic(out / "sweep.md", sweep_markdown(result))
     plot_sweep(result, out / "sweep.png")
     suite.write_json(
-        {"wall_s": round(time.perf_counter() - wall, 2), "episodes": len(rows)},
+        {
+            "date": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
+            "wall_s": round(time.perf_counter() - wall, 2),
+            "episodes": len(rows),
+        },
         out / "sweep_timing.json",
     )
     return result
