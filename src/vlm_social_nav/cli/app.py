@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import NoReturn
+from typing import Annotated, NoReturn
 
 import typer
 from rich.console import Console
@@ -29,3 +29,26 @@ def fail(message: str | BaseException, code: int = 2) -> NoReturn:
     text = escape(one_line(message))
     err_console.print(f"[bold red]error:[/] {text}", highlight=False, soft_wrap=True)
     raise typer.Exit(code)
+
+
+def _print_version(value: bool) -> None:
+    if value:
+        from vlm_social_nav.provenance import version_text
+
+        typer.echo(version_text())
+        raise typer.Exit()
+
+
+@app.callback()
+def _main(
+    version: Annotated[
+        bool,
+        typer.Option(
+            "--version",
+            callback=_print_version,
+            is_eager=True,
+            help="print the version (and git commit), Python and platform, and exit",
+        ),
+    ] = False,
+) -> None:
+    """vlm-social-nav: socially aware navigation with a VLM's advice inside a DWA planner."""

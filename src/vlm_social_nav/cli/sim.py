@@ -134,7 +134,12 @@ def run_command(
     video_path = out / "episode.mp4" if video else None
     try:
         runner = EpisodeRunner(
-            scenario_obj, policy_obj, world, render_video=video, video_path=video_path
+            scenario_obj,
+            policy_obj,
+            world,
+            render_video=video,
+            video_path=video_path,
+            policy_options=options,
         )
     except ValueError as exc:
         policy_obj.close()
