@@ -50,8 +50,9 @@ class AblationConfig(BaseModel):
 
 
 def folder_name(param: str, value: Any) -> str:
-    """The value's bench folder: the parameter's last key and the value, e.g. `gamma=0.5`."""
-    return f"{param.rsplit('.', 1)[-1]}={value}"
+    """The value's bench folder: the parameter's last key and the value, e.g. `gamma=0.5`
+    (a path separator in the value becomes `_`)."""
+    return f"{param.rsplit('.', 1)[-1]}={value}".replace("/", "_")
 
 
 def bench_for(config: AblationConfig, value: Any) -> suite.BenchConfig:
