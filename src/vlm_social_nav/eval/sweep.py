@@ -40,6 +40,17 @@ class SweepConfig(BaseModel):
     inner: str = Field("oracle", description="the VLM spec the faults wrap")
     jobs: int = Field(0, ge=0, description="worker processes; 0 = one per CPU core")
     metrics: MetricsConfig = Field(default_factory=MetricsConfig)
+    policy_options: dict[str, dict[str, Any]] = Field(
+        default_factory=dict,
+        description="options of vlm_social_nav merged over the sweep's, as "
+        "{vlm_social_nav: {...}} (--policy-config, --set; BenchConfig.policy_options); its "
+        "`vlm` is replaced by each cell's faulty spec around `inner`; default {} (none)",
+    )
+    world_config: dict[str, Any] = Field(
+        default_factory=dict,
+        description="WorldConfig fields of every episode (--world-config, --set world.*); "
+        "default {} (WorldConfig())",
+    )
 
 
 def rate_field() -> str:
@@ -75,9 +86,23 @@ def run_sweep(
 SWEEP_OUTPUTS = ("sweep.json", "sweep.csv", "sweep.md", "sweep.png", "sweep_timing.json")
 
 
+POLICY = "vlm_social_nav"  # the policy a sweep runs
+
+
 def make_tasks(config: SweepConfig, out: Path) -> list[dict[str, Any]]:
-    """One task per (latency, rate, scenario, seed), keyed by its cell and episode."""
+    """One task per (latency, rate, scenario, seed), keyed by its cell and episode:
+    vlm_social_nav with the config's options (policy_options) and the cell's faulty VLM spec,
+    in the config's world. ValueError, one line, for options or a world config their models
+    reject."""
+    from vlm_social_nav.eval.overrides import check_policy_options, check_world_config
     from vlm_social_nav.vlm.replay import resolve_replay_spec
+
+    check_world_config(config.world_config, "world_config")
+    unknown = sorted(set(config.policy_options) - {POLICY})
+    if unknown:
+        raise ValueError(f"policy_options: a sweep runs {POLICY} only, not {unknown}")
+    base = dict(config.policy_options.get(POLICY, {}))
+    check_policy_options(POLICY, base, f"policy_options of {POLICY}")
 
     field = rate_field()
     tasks = []
@@ -86,20 +111,21 @@ def make_tasks(config: SweepConfig, out: Path) -> list[dict[str, Any]]:
             for sc in config.scenarios:
                 name = suite.scenario_name(sc)
                 for seed in range(config.runs):
-                    key = f"latency_{lat:g}__wrong_{rate:g}__{name}__vlm_social_nav__{seed}"
+                    key = f"latency_{lat:g}__wrong_{rate:g}__{name}__{POLICY}__{seed}"
                     replayed = resolve_replay_spec(config.inner, key)
                     if replayed != config.inner:  # a sweep's own logs: replayed as they are
-                        options, log = {"vlm": replayed}, None
+                        options, log = {**base, "vlm": replayed}, None
                     else:
                         spec = faulty_spec(config.inner, lat, rate, seed, field)
-                        options, log = suite.episode_options({"vlm": spec}, key, out)
+                        options, log = suite.episode_options({**base, "vlm": spec}, key, out)
                     tasks.append(
                         {
                             "key": key,
                             "scenario": sc,
-                            "policy": "vlm_social_nav",
+                            "policy": POLICY,
                             "seed": seed,
                             "options": options,
+                            "world": dict(config.world_config),
                             "metrics": config.metrics.model_dump(),
                             "latency_s": lat,
                             "wrong_rate": rate,
@@ -118,6 +144,8 @@ def _write(
     resumed: int,
 ) -> dict[str, Any]:
     """sweep.json, sweep.csv, sweep.md, sweep.png, sweep_timing.json from the episodes."""
+    from vlm_social_nav.provenance import provenance
+
     field = rate_field()
     rows = []
     for task, result in zip(tasks, done, strict=True):
@@ -143,12 +171,18 @@ def _write(
         "latencies": list(config.latencies),
         "wrong_rates": list(config.wrong_rates),
         "scenarios": list(config.scenarios),
+        "policy_options": config.policy_options,
+        "world_config": config.world_config,
+        "provenance": provenance(
+            {"config": config.model_dump(mode="json", exclude={"jobs"}), "rate_field": field}
+        ),
     }
     suite.write_csv(rows, out / "sweep.csv", identifiers=("latency_s", "wrong_rate"))
     write_text_atomic(out / "sweep.md", sweep_markdown(result))
     plot_sweep(result, out / "sweep.png")
     suite.write_json(
         {
+            "date": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
             "wall_s": round(time.perf_counter() - wall, 2),
             "episodes": len(rows),
             "resumed": resumed,
