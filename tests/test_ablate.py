@@ -138,7 +138,7 @@ def test_make_tasks_rejects_bad_options_before_running():
         make_tasks(config, None)
 
 
-def test_sweep_tasks_keep_the_options_and_replace_the_vlm():
+def test_sweep_tasks_keep_the_options_and_replace_the_vlm(tmp_path):
     from vlm_social_nav.eval.sweep import SweepConfig
     from vlm_social_nav.eval.sweep import make_tasks as sweep_tasks
 
@@ -150,7 +150,7 @@ def test_sweep_tasks_keep_the_options_and_replace_the_vlm():
         policy_options={"vlm_social_nav": {"advisor": {"ttl_s": 3.0}, "vlm": "x"}},
         world_config={"dt": 0.1},
     )
-    (task,) = sweep_tasks(config)
+    (task,) = sweep_tasks(config, tmp_path)
     assert task["options"]["advisor"] == {"ttl_s": 3.0}
     assert task["options"]["vlm"].startswith("faulty:oracle?latency_s=2&")
     assert task["world"] == {"dt": 0.1}

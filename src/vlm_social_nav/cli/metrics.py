@@ -19,7 +19,7 @@ def episode_report(path: Path) -> dict[str, Any]:
     from vlm_social_nav.eval.config import MetricsConfig
     from vlm_social_nav.eval.judge import judge
     from vlm_social_nav.eval.record import EpisodeRecord
-    from vlm_social_nav.eval.suite import episode_row
+    from vlm_social_nav.eval.suite import csv_columns, episode_row
 
     try:
         record = EpisodeRecord.load(path)
@@ -35,9 +35,10 @@ def episode_report(path: Path) -> dict[str, Any]:
         raise ValueError(f"{path}: the episode has no steps")
     config = MetricsConfig()
     verdict = judge(record, config)
+    row = episode_row(record, config)
     return {
         "verdict": {"outcome": verdict.outcome, "reason": verdict.reason, "step": verdict.step},
-        "metrics": {k: _plain(v) for k, v in episode_row(record, config).items()},
+        "metrics": {k: _plain(row[k]) for k in csv_columns([row])},  # the CSV's column order
     }
 
 

@@ -293,9 +293,12 @@ def summarize(rows: Sequence[dict[str, Any]], expected: str | None = None) -> di
 
 def config_identity(config: BenchConfig) -> dict[str, Any]:
     """What decides a bench's results, hashed into its provenance: the config (less `jobs`,
-    which changes only the speed) and each policy's resolved options."""
+    which changes only the speed, and the video settings, which change only the videos) and
+    each policy's resolved options."""
     return {
-        "config": config.model_dump(mode="json", exclude={"jobs"}),
+        "config": config.model_dump(
+            mode="json", exclude={"jobs", "video", "video_size", "video_policy"}
+        ),
         "policy_options": {p: task_options(config, p, config.bc_weights) for p in config.policies},
     }
 
