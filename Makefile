@@ -30,10 +30,10 @@ $(VENV)/.core: pyproject.toml | $(BIN)/python
 	$(BIN)/pip install --quiet -e .
 	touch $@
 
-# Everything the tests need: torch, transformers, ultralytics, pytest, hypothesis, ruff.
+# Everything the tests need: torch, transformers, ultralytics, ray, pytest, hypothesis, ruff.
 $(VENV)/.all: pyproject.toml | $(BIN)/python
 	$(BIN)/pip install --quiet $(TORCH)
-	$(BIN)/pip install --quiet -e '.[all,test]'
+	$(BIN)/pip install --quiet -e '.[all,ray,test]'
 	touch $(VENV)/.core $@
 
 # The package and `.[ros2]` (rclpy, Fast DDS, the message packages): no torch.

@@ -40,6 +40,26 @@ def _check_names(scenarios: tuple[str, ...], policies: tuple[str, ...] | None) -
                 fail(f"--policies: unknown policy {p!r}; allowed are {allowed}")
 
 
+def _check_executor(executor: str, ray_address: str | None) -> None:
+    """Fail before anything is written: an unknown executor, an address the executor cannot
+    take, Ray missing, or a Ray address where nothing answers (within a few seconds)."""
+    from vlm_social_nav.eval import executors
+
+    if executor not in executors.EXECUTORS:
+        fail(
+            f"--executor: unknown executor {executor!r}; allowed are {executors.EXECUTORS.names()}"
+        )
+    if ray_address is not None and executor != "ray":
+        fail(f"--ray-address {ray_address}: needs --executor ray")
+    try:
+        if ray_address is not None:
+            executors.check_address(ray_address)
+        if executor == "ray":
+            executors.import_ray(local_head=ray_address is None)
+    except ValueError as exc:
+        fail(exc)
+
+
 class _Progress:
     """A rich progress bar fed by the bench's per-episode callback."""
 
@@ -101,6 +121,13 @@ def bench_command(
         bool, typer.Option("--video/--no-video", help="one vlm_social_nav video per scenario")
     ] = True,
     show: Annotated[bool, typer.Option("--print/--no-print", help="print table.md")] = True,
+    executor: Annotated[
+        str, typer.Option("--executor", help="where episodes run: local (processes) or ray")
+    ] = "local",
+    ray_address: Annotated[
+        str | None,
+        typer.Option("--ray-address", help="HOST:PORT of a Ray head; default: a local one"),
+    ] = None,
 ) -> None:
     """Run every scenario x policy x seed and write results.json, episodes.csv, table.md,
     trajectories_<scenario>.png and video_<scenario>.mp4 into OUT (timing in timing.json)."""
@@ -110,6 +137,7 @@ def bench_command(
     _check_names(sc, pol)
     if bc_weights is not None and not bc_weights.is_file():
         fail(f"--bc-weights {bc_weights}: no such file")
+    _check_executor(executor, ray_address)
     config = BenchConfig(
         scenarios=sc,
         policies=pol,
@@ -118,6 +146,8 @@ def bench_command(
         jobs=jobs,
         bc_weights=str(bc_weights) if bc_weights else None,
         video=video,
+        executor=executor,
+        ray_address=ray_address,
     )
     try:
         with _Progress("bench") as progress:
@@ -147,6 +177,13 @@ def sweep_command(
     runs: Annotated[int, typer.Option("--runs", min=1, help="seeds per cell and scenario")] = 10,
     vlm: Annotated[str, typer.Option("--vlm", help="the VLM spec the faults wrap")] = "oracle",
     jobs: Annotated[int, typer.Option("--jobs", min=0, help="processes; 0 = CPU cores")] = 0,
+    executor: Annotated[
+        str, typer.Option("--executor", help="where episodes run: local (processes) or ray")
+    ] = "local",
+    ray_address: Annotated[
+        str | None,
+        typer.Option("--ray-address", help="HOST:PORT of a Ray head; default: a local one"),
+    ] = None,
 ) -> None:
     """vlm_social_nav's success and collision versus VLM latency and wrong-answer rate:
     OUT/sweep.json, sweep.csv, sweep.md, sweep.png."""
@@ -159,8 +196,16 @@ def sweep_command(
         fail(f"--latencies={latencies!r}: latencies must be >= 0")
     if any(not 0 <= r <= 1 for r in rates):
         fail(f"--wrong-rates={wrong_rates!r}: rates must be in [0, 1]")
+    _check_executor(executor, ray_address)
     config = SweepConfig(
-        scenarios=sc, latencies=lat, wrong_rates=rates, runs=runs, inner=vlm, jobs=jobs
+        scenarios=sc,
+        latencies=lat,
+        wrong_rates=rates,
+        runs=runs,
+        inner=vlm,
+        jobs=jobs,
+        executor=executor,
+        ray_address=ray_address,
     )
     try:
         with _Progress("sweep") as progress:

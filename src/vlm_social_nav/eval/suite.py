@@ -19,8 +19,7 @@ import math
 import os
 import time
 from collections.abc import Callable, Sequence
-from concurrent.futures import ProcessPoolExecutor, as_completed
-from multiprocessing import get_context
+from contextlib import closing
 from pathlib import Path
 from typing import Any
 
@@ -64,6 +63,12 @@ class BenchConfig(BaseModel):
         (640, 272), description="video width, height [px] (multiples of 16; smaller is faster)"
     )
     metrics: MetricsConfig = Field(default_factory=MetricsConfig)
+    executor: str = Field(
+        "local", description="where episodes run: local (processes here) or ray (Ray tasks)"
+    )
+    ray_address: str | None = Field(
+        None, description="HOST:PORT of a Ray head (executor ray); None: a local head"
+    )
 
 
 def scenario_name(scenario: str) -> str:
@@ -278,26 +283,25 @@ def run_tasks(
     tasks: Sequence[dict[str, Any]],
     jobs: int,
     progress: Callable[[int, int, dict[str, Any]], None] | None = None,
+    executor: str = "local",
+    address: str | None = None,
 ) -> list[dict[str, Any]]:
-    """Run tasks in `jobs` spawned processes (1: in this process); results in task order."""
+    """Run every task's episode (`run_task`) on `executor` (eval/executors.py: "local", `jobs`
+    spawned processes or this one for jobs <= 1; "ray", Ray tasks on the cluster at `address`
+    or a local head); results in task order. `progress(done, total, result)` is called once
+    per task as it finishes."""
+    from vlm_social_nav.eval.executors import make_executor
+
+    runner = make_executor(executor, jobs, address, initializer=_init_worker)
     results: list[dict[str, Any] | None] = [None] * len(tasks)
     # the video tasks are the slowest: start them first so they do not finish last
     order = sorted(range(len(tasks)), key=lambda i: tasks[i].get("video") is None)
-    if jobs <= 1:
-        for done, i in enumerate(order, 1):
-            results[i] = run_task(tasks[i])
+    # closing: a progress callback that raises still stops the workers (or the Ray head) now
+    with closing(runner.run(run_task, [tasks[i] for i in order])) as finished:
+        for done, (k, result) in enumerate(finished, 1):
+            results[order[k]] = result
             if progress is not None:
-                progress(done, len(tasks), results[i])
-        return results  # type: ignore[return-value]
-    with ProcessPoolExecutor(
-        max_workers=jobs, mp_context=get_context("spawn"), initializer=_init_worker
-    ) as pool:
-        futures = {pool.submit(run_task, tasks[i]): i for i in order}
-        for done, future in enumerate(as_completed(futures), 1):
-            i = futures[future]
-            results[i] = future.result()
-            if progress is not None:
-                progress(done, len(tasks), results[i])
+                progress(done, len(tasks), result)
     return results  # type: ignore[return-value]
 
 
@@ -314,7 +318,7 @@ def run_bench(
     jobs = config.jobs or os.cpu_count() or 1
     tasks = make_tasks(config, out)
     wall = time.perf_counter()
-    done = run_tasks(tasks, jobs, progress)
+    done = run_tasks(tasks, jobs, progress, config.executor, config.ray_address)
     episodes = [d for d, t in zip(done, tasks, strict=True) if t.get("video") is None]
     rows = [d["row"] for d in episodes]
     results = aggregate(rows, config)

@@ -34,6 +34,12 @@ class SweepConfig(BaseModel):
     inner: str = Field("oracle", description="the VLM spec the faults wrap")
     jobs: int = Field(0, ge=0, description="worker processes; 0 = one per CPU core")
     metrics: MetricsConfig = Field(default_factory=MetricsConfig)
+    executor: str = Field(
+        "local", description="where episodes run: local (processes here) or ray (Ray tasks)"
+    )
+    ray_address: str | None = Field(
+        None, description="HOST:PORT of a Ray head (executor ray); None: a local head"
+    )
 
 
 def rate_field() -> str:
@@ -73,7 +79,8 @@ def run_sweep(
                         }
                     )
     wall = time.perf_counter()
-    done = suite.run_tasks(tasks, config.jobs or os.cpu_count() or 1, progress)
+    jobs = config.jobs or os.cpu_count() or 1
+    done = suite.run_tasks(tasks, jobs, progress, config.executor, config.ray_address)
     rows = []
     for task, result in zip(tasks, done, strict=True):
         row = dict(result["row"])
