@@ -40,6 +40,15 @@ def _check_names(scenarios: tuple[str, ...], policies: tuple[str, ...] | None) -
                 fail(f"--policies: unknown policy {p!r}; allowed are {allowed}")
 
 
+# the two options `vsn bench` and `vsn sweep` share (eval/executors.py)
+ExecutorOption = Annotated[
+    str, typer.Option("--executor", help="where episodes run: local (processes) or ray")
+]
+RayAddressOption = Annotated[
+    str | None, typer.Option("--ray-address", help="HOST:PORT of a Ray head; default: a local one")
+]
+
+
 def _check_executor(executor: str, ray_address: str | None) -> None:
     """Fail before anything is written: an unknown executor, an address the executor cannot
     take, Ray missing, or a Ray address where nothing answers (within a few seconds)."""
@@ -121,13 +130,8 @@ def bench_command(
         bool, typer.Option("--video/--no-video", help="one vlm_social_nav video per scenario")
     ] = True,
     show: Annotated[bool, typer.Option("--print/--no-print", help="print table.md")] = True,
-    executor: Annotated[
-        str, typer.Option("--executor", help="where episodes run: local (processes) or ray")
-    ] = "local",
-    ray_address: Annotated[
-        str | None,
-        typer.Option("--ray-address", help="HOST:PORT of a Ray head; default: a local one"),
-    ] = None,
+    executor: ExecutorOption = "local",
+    ray_address: RayAddressOption = None,
 ) -> None:
     """Run every scenario x policy x seed and write results.json, episodes.csv, table.md,
     trajectories_<scenario>.png and video_<scenario>.mp4 into OUT (timing in timing.json)."""
@@ -177,13 +181,8 @@ def sweep_command(
     runs: Annotated[int, typer.Option("--runs", min=1, help="seeds per cell and scenario")] = 10,
     vlm: Annotated[str, typer.Option("--vlm", help="the VLM spec the faults wrap")] = "oracle",
     jobs: Annotated[int, typer.Option("--jobs", min=0, help="processes; 0 = CPU cores")] = 0,
-    executor: Annotated[
-        str, typer.Option("--executor", help="where episodes run: local (processes) or ray")
-    ] = "local",
-    ray_address: Annotated[
-        str | None,
-        typer.Option("--ray-address", help="HOST:PORT of a Ray head; default: a local one"),
-    ] = None,
+    executor: ExecutorOption = "local",
+    ray_address: RayAddressOption = None,
 ) -> None:
     """vlm_social_nav's success and collision versus VLM latency and wrong-answer rate:
     OUT/sweep.json, sweep.csv, sweep.md, sweep.png."""

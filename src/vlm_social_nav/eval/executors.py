@@ -22,6 +22,7 @@ import socket
 import sys
 from collections.abc import Callable, Generator, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import dataclass
 from multiprocessing import get_context
 from typing import Any, Protocol, TypeVar
 
@@ -75,6 +76,7 @@ def make_executor(
 
 
 @EXECUTORS.register("local")
+@dataclass(frozen=True)
 class LocalExecutor:
     """`jobs` spawned worker processes on this machine (jobs <= 1: in this process).
 
@@ -82,16 +84,13 @@ class LocalExecutor:
     `initializer` runs once in each worker before any task (the bench sets its rendering
     environment there, before mujoco is imported)."""
 
-    def __init__(
-        self,
-        jobs: int,
-        address: str | None = None,
-        initializer: Callable[[], None] | None = None,
-    ) -> None:
-        if address is not None:
-            raise InputError(f"the local executor takes no address (got {address!r})")
-        self.jobs = jobs
-        self.initializer = initializer
+    jobs: int
+    address: None = None
+    initializer: Callable[[], None] | None = None
+
+    def __post_init__(self) -> None:
+        if self.address is not None:
+            raise InputError(f"the local executor takes no address (got {self.address!r})")
 
     def run(self, fn: Callable[[T], R], tasks: Sequence[T]) -> Finished[R]:
         if self.jobs <= 1:
@@ -112,6 +111,7 @@ class LocalExecutor:
 
 
 @EXECUTORS.register("ray")
+@dataclass(frozen=True)
 class RayExecutor:
     """Every task a Ray task running `fn`, on the cluster at `address` (HOST:PORT of a head
     started with `ray start --head`), or with no address on a Ray head started here for the
@@ -123,15 +123,9 @@ class RayExecutor:
     hook of its own); it must be cheap and idempotent, as the bench's is.
     """
 
-    def __init__(
-        self,
-        jobs: int,
-        address: str | None = None,
-        initializer: Callable[[], None] | None = None,
-    ) -> None:
-        self.jobs = jobs
-        self.address = address
-        self.initializer = initializer
+    jobs: int
+    address: str | None = None
+    initializer: Callable[[], None] | None = None
 
     def run(self, fn: Callable[[T], R], tasks: Sequence[T]) -> Finished[R]:
         if self.address is not None:

@@ -96,6 +96,9 @@ def policy_options(policy: str, vlm: str, bc_weights: str | None) -> dict[str, A
 
 
 def _init_worker() -> None:
+    """A worker's environment, before mujoco is imported: offscreen rendering, no hubs, one
+    BLAS thread (the workers are the parallelism). Run once per local worker process and at the
+    start of every Ray task (idempotent: setdefault keeps what the user set)."""
     for key, value in RENDER_ENV.items():
         os.environ.setdefault(key, value)
     os.environ.setdefault("OMP_NUM_THREADS", "1")
