@@ -38,6 +38,10 @@ from vlm_social_nav.machine import cpu_model
 PACKAGE = "vlm-social-nav"
 GIT_TIMEOUT_S = 2.0  # each git call gives up after this [s]; the commit is then None
 OUT_OPTIONS = ("--out",)  # options whose value is the output folder, written as OUT
+# options that change only how the episodes run (where, how many at once, resumed or not), not
+# the results: left out of the recorded command, so a Ray or resumed run records the same
+RUN_OPTIONS = ("--jobs", "--executor", "--ray-address")  # with a value
+RUN_FLAGS = ("--resume", "--print", "--no-print")
 
 
 def package_version() -> str:
@@ -107,7 +111,8 @@ def machine() -> dict[str, Any]:
 
 def command_line(argv: Sequence[str] | None = None) -> str:
     """The command as typed (`vsn ...` when run through the vsn script), the output folder
-    written as OUT."""
+    written as OUT, without the options that change only how the episodes run (RUN_OPTIONS,
+    RUN_FLAGS)."""
     args = list(sys.argv if argv is None else argv)
     if not args:
         return ""
@@ -115,10 +120,18 @@ def command_line(argv: Sequence[str] | None = None) -> str:
         args[0] = "vsn"
     out: list[str] = []
     skip = False
+    drop = False
     for arg in args:
-        if skip:
+        name = arg.split("=", 1)[0]
+        if drop:
+            drop = False
+        elif skip:
             out.append("OUT")
             skip = False
+        elif arg in RUN_FLAGS or (name in RUN_OPTIONS and "=" in arg):
+            continue
+        elif arg in RUN_OPTIONS:
+            drop = True
         elif arg in OUT_OPTIONS:
             out.append(arg)
             skip = True

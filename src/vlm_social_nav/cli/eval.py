@@ -59,6 +59,37 @@ SetOption = Annotated[
         "vlm_social_nav.planner.gamma=0, or world.FIELD..., e.g. world.dt=0.1",
     ),
 ]
+# the two options `vsn bench` and `vsn sweep` share (eval/executors.py)
+ExecutorOption = Annotated[
+    str, typer.Option("--executor", help="where episodes run: local (processes) or ray")
+]
+RayAddressOption = Annotated[
+    str | None, typer.Option("--ray-address", help="HOST:PORT of a Ray head; default: a local one")
+]
+
+
+def _check_executor(executor: str, ray_address: str | None) -> None:
+    """Fail before anything is written: an unknown executor, an address the executor cannot
+    take, Ray missing, or a Ray address where nothing answers (within a few seconds)."""
+    from vlm_social_nav.eval import executors
+
+    if executor not in executors.EXECUTORS:
+        fail(
+            f"--executor: unknown executor {executor!r}; allowed are {executors.EXECUTORS.names()}"
+        )
+    if ray_address is not None and executor != "ray":
+        fail(f"--ray-address {ray_address}: needs --executor ray")
+    try:
+        if ray_address is not None:
+            executors.check_address(ray_address)
+        if executor == "ray":
+            executors.import_ray(local_head=ray_address is None)
+    except ValueError as exc:
+        fail(exc)
+
+
+class _Progress:
+    """A rich progress bar fed by the bench's per-episode callback."""
 
 
 def settings(
@@ -210,6 +241,8 @@ def bench_command(
     policy_config: PolicyConfigOption = None,
     world_config: WorldConfigOption = None,
     assignments: SetOption = None,
+    executor: ExecutorOption = "local",
+    ray_address: RayAddressOption = None,
 ) -> None:
     """Run every scenario x policy x seed and write results.json, episodes.csv, table.md,
     trajectories_<scenario>.png and video_<scenario>.mp4 into OUT (timing in timing.json).
@@ -224,6 +257,7 @@ def bench_command(
     if bc_weights is not None and not bc_weights.is_file():
         fail(f"--bc-weights {bc_weights}: no such file")
     options, world = settings(pol, policy_config, world_config, assignments)
+    _check_executor(executor, ray_address)
     config = BenchConfig(
         scenarios=sc,
         policies=pol,
@@ -234,6 +268,8 @@ def bench_command(
         video=video,
         policy_options=options,
         world_config=world,
+        executor=executor,
+        ray_address=ray_address,
     )
     _run_survivably(lambda progress: run_bench(config, out, progress, resume=resume), "bench")
     if show:
@@ -270,6 +306,8 @@ def sweep_command(
     policy_config: PolicyConfigOption = None,
     world_config: WorldConfigOption = None,
     assignments: SetOption = None,
+    executor: ExecutorOption = "local",
+    ray_address: RayAddressOption = None,
 ) -> None:
     """vlm_social_nav's success and collision versus VLM latency and wrong-answer rate:
     OUT/sweep.json, sweep.csv, sweep.md, sweep.png."""
@@ -283,6 +321,7 @@ def sweep_command(
     if any(not 0 <= r <= 1 for r in rates):
         fail(f"--wrong-rates={wrong_rates!r}: rates must be in [0, 1]")
     options, world = settings(("vlm_social_nav",), policy_config, world_config, assignments)
+    _check_executor(executor, ray_address)
     config = SweepConfig(
         scenarios=sc,
         latencies=lat,
@@ -292,6 +331,8 @@ def sweep_command(
         jobs=jobs,
         policy_options=options,
         world_config=world,
+        executor=executor,
+        ray_address=ray_address,
     )
     _run_survivably(lambda progress: run_sweep(config, out, progress, resume=resume), "sweep")
     typer.echo((out / "sweep.md").read_text())

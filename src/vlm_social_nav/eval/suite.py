@@ -24,8 +24,8 @@ import math
 import os
 import time
 from collections.abc import Callable, Sequence
-from concurrent.futures import ProcessPoolExecutor, as_completed
-from multiprocessing import get_context
+from contextlib import closing
+from functools import partial
 from pathlib import Path
 from typing import Any
 
@@ -80,6 +80,13 @@ class BenchConfig(BaseModel):
         default_factory=dict,
         description="WorldConfig fields of every episode, e.g. {dt: 0.1} (--world-config, "
         "--set world.*); default {} (WorldConfig())",
+    )
+
+    executor: str = Field(
+        "local", description="where episodes run: local (processes here) or ray (Ray tasks)"
+    )
+    ray_address: str | None = Field(
+        None, description="HOST:PORT of a Ray head (executor ray); None: a local head"
     )
 
 
@@ -159,6 +166,9 @@ def task_options(config: BenchConfig, policy: str, bc_weights: str | None) -> di
 
 
 def _init_worker() -> None:
+    """A worker's environment, before mujoco is imported: offscreen rendering, no hubs, one
+    BLAS thread (the workers are the parallelism). Run once per local worker process and at the
+    start of every Ray task (idempotent: setdefault keeps what the user set)."""
     ep.install_worker_signals()
     for key, value in RENDER_ENV.items():
         os.environ.setdefault(key, value)
@@ -293,11 +303,12 @@ def summarize(rows: Sequence[dict[str, Any]], expected: str | None = None) -> di
 
 def config_identity(config: BenchConfig) -> dict[str, Any]:
     """What decides a bench's results, hashed into its provenance: the config (less `jobs`,
-    which changes only the speed, and the video settings, which change only the videos) and
-    each policy's resolved options."""
+    `executor`, `ray_address`, which change only where and how fast episodes run, and the video
+    settings, which change only the videos) and each policy's resolved options."""
     return {
         "config": config.model_dump(
-            mode="json", exclude={"jobs", "video", "video_size", "video_policy"}
+            mode="json",
+            exclude={"jobs", "executor", "ray_address", "video", "video_size", "video_policy"},
         ),
         "policy_options": {p: task_options(config, p, config.bc_weights) for p in config.policies},
     }
@@ -452,26 +463,25 @@ def run_tasks(
     tasks: Sequence[dict[str, Any]],
     jobs: int,
     progress: Callable[[int, int, dict[str, Any]], None] | None = None,
+    executor: str = "local",
+    address: str | None = None,
 ) -> list[dict[str, Any]]:
-    """Run tasks in `jobs` spawned processes (1: in this process); results in task order."""
+    """Run every task's episode (`run_task`) on `executor` (eval/executors.py: "local", `jobs`
+    spawned processes or this one for jobs <= 1; "ray", Ray tasks on the cluster at `address`
+    or a local head); results in task order. `progress(done, total, result)` is called once
+    per task as it finishes."""
+    from vlm_social_nav.eval.executors import make_executor
+
+    runner = make_executor(executor, jobs, address, initializer=_init_worker)
     results: list[dict[str, Any] | None] = [None] * len(tasks)
     # the video tasks are the slowest: start them first so they do not finish last
     order = sorted(range(len(tasks)), key=lambda i: tasks[i].get("video") is None)
-    if jobs <= 1:
-        for done, i in enumerate(order, 1):
-            results[i] = run_task(tasks[i])
+    # closing: a progress callback that raises still stops the workers (or the Ray head) now
+    with closing(runner.run(run_task, [tasks[i] for i in order])) as finished:
+        for done, (k, result) in enumerate(finished, 1):
+            results[order[k]] = result
             if progress is not None:
-                progress(done, len(tasks), results[i])
-        return results  # type: ignore[return-value]
-    with ProcessPoolExecutor(
-        max_workers=jobs, mp_context=get_context("spawn"), initializer=_init_worker
-    ) as pool:
-        futures = {pool.submit(run_task, tasks[i]): i for i in order}
-        for done, future in enumerate(as_completed(futures), 1):
-            i = futures[future]
-            results[i] = future.result()
-            if progress is not None:
-                progress(done, len(tasks), results[i])
+                progress(done, len(tasks), result)
     return results  # type: ignore[return-value]
 
 
@@ -500,7 +510,8 @@ def run_bench(
     plots = tuple(f"trajectories_{scenario_name(sc)}.png" for sc in config.scenarios)
     session = ep.EpisodeSession(tasks, out, (*BENCH_OUTPUTS, *plots), resume=resume)
     wall = time.perf_counter()
-    session.run(run_tasks, jobs, progress)
+    run = partial(run_tasks, executor=config.executor, address=config.ray_address)
+    session.run(run, jobs, progress)
     done = session.all_results()
     with session.finishing():
         episodes = [d for d, t in zip(done, tasks, strict=True) if t.get("video") is None]

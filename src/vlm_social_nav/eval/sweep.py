@@ -19,6 +19,7 @@ from __future__ import annotations
 import os
 import time
 from collections.abc import Callable
+from functools import partial
 from pathlib import Path
 from typing import Any
 
@@ -51,6 +52,12 @@ class SweepConfig(BaseModel):
         description="WorldConfig fields of every episode (--world-config, --set world.*); "
         "default {} (WorldConfig())",
     )
+    executor: str = Field(
+        "local", description="where episodes run: local (processes here) or ray (Ray tasks)"
+    )
+    ray_address: str | None = Field(
+        None, description="HOST:PORT of a Ray head (executor ray); None: a local head"
+    )
 
 
 def rate_field() -> str:
@@ -78,7 +85,8 @@ def run_sweep(
     tasks = make_tasks(config, out)
     session = episodes.EpisodeSession(tasks, out, SWEEP_OUTPUTS, resume=resume)
     wall = time.perf_counter()
-    session.run(suite.run_tasks, config.jobs or os.cpu_count() or 1, progress)
+    run = partial(suite.run_tasks, executor=config.executor, address=config.ray_address)
+    session.run(run, config.jobs or os.cpu_count() or 1, progress)
     with session.finishing():
         return _write(config, out, tasks, session.all_results(), wall, session.resumed)
 
@@ -174,7 +182,12 @@ def _write(
         "policy_options": config.policy_options,
         "world_config": config.world_config,
         "provenance": provenance(
-            {"config": config.model_dump(mode="json", exclude={"jobs"}), "rate_field": field}
+            {
+                "config": config.model_dump(
+                    mode="json", exclude={"jobs", "executor", "ray_address"}
+                ),
+                "rate_field": field,
+            }
         ),
     }
     suite.write_csv(rows, out / "sweep.csv", identifiers=("latency_s", "wrong_rate"))
