@@ -46,12 +46,16 @@ REDUCED: dict[tuple[str, ...], list[str]] = {
         *("--runs", "1", "--scenarios", "frontal_approach", "--latencies", "0"),
         *("--wrong-rates", "0", "--jobs", "1"),
     ],
+    ("ablate",): ["--runs", "1", "--scenarios", "frontal_approach", "--jobs", "1"],
     ("bc", "collect"): ["--episodes", "2"],
     ("bc", "train"): ["--epochs", "2"],
 }
 # programs not run, and why
 SKIPPED = {
     "apt-get": "installs system packages",
+    "pip": "installs Python packages (make test installs every extra)",
+    "ray": "starts a Ray cluster",
+    "rerun": "opens the Rerun viewer",
     "roscore": "needs ROS 1",
     "vsn-ros1": "needs ROS 1",
     "vsn-ros2": "needs ROS 2",
@@ -60,10 +64,17 @@ SKIPPED = {
 }
 SHELL = {"echo", "mkdir"}
 # the vsn commands that run episodes: `--help` only, unless DOCS_CHECK_FULL=1
-SIMULATING = {("bench",), ("sweep",), ("run",), ("bc", "collect"), ("bc", "train")}
+SIMULATING = {
+    ("bench",),
+    ("sweep",),
+    ("ablate",),
+    ("run",),
+    ("bc", "collect"),
+    ("bc", "train"),
+}
 FULL = os.environ.get("DOCS_CHECK_FULL") == "1"
 # an example needs an external resource when its text has one of these
-EXTERNAL = re.compile(r"openai:|hf:|OPENAI_|--weights|--pose-weights|--base-url")
+EXTERNAL = re.compile(r"openai:|hf:|OPENAI_|--weights|--pose-weights|--base-url|--ray-address")
 # options whose value is written, not read
 OUTPUT_OPTIONS = {"--out", "-o", "--bag"}
 FILE_LIKE = re.compile(r"\.(png|jpe?g|mp4|bag|mcap|db3|ya?ml|json|jsonl|npz|pt|csv)$")
