@@ -16,6 +16,7 @@ from pathlib import Path
 import pytest
 
 import vlm_social_nav
+from vlm_social_nav.eval import episodes
 from vlm_social_nav.eval.suite import BenchConfig, run_bench
 
 pytestmark = pytest.mark.slow
@@ -204,3 +205,24 @@ def test_a_resumed_sweep_gives_identical_results(tmp_path):
     for name in ("sweep.json", "sweep.csv"):
         assert (resumed / name).read_bytes() == (full / name).read_bytes(), name
     assert json.loads((resumed / "sweep_timing.json").read_text())["resumed"] == 1
+
+
+def test_workers_of_a_killed_bench_exit_instead_of_running_on(tmp_path):
+    # SIGKILL to the bench process alone (as a time-out that ends only the direct child does):
+    # its pool workers are re-parented and must exit by themselves, not run the rest
+    out = tmp_path / "bench"
+    bench = _start(out)
+    marker = _wait_for(out, ".*.running")[0]
+    worker = int(marker.read_text())
+    os.kill(bench.pid, signal.SIGKILL)
+    bench.communicate(timeout=60)
+    deadline = time.monotonic() + episodes.ORPHAN_CHECK_S + 5.0
+    while time.monotonic() < deadline:
+        stat = Path(f"/proc/{worker}/stat")
+        if not stat.exists() or stat.read_text().rsplit(")", 1)[1].split()[0] == "Z":
+            break  # gone, or a zombie waiting for init to reap it
+        time.sleep(0.05)
+    else:
+        os.killpg(bench.pid, signal.SIGKILL)
+        raise AssertionError(f"worker {worker} still runs after its bench was killed")
+    assert _group_gone(bench.pid)

@@ -170,15 +170,32 @@ def _terminated(signum: int, frame: Any) -> None:
     os._exit(128 + signum)
 
 
+ORPHAN_CHECK_S = 1.0  # a worker checks this often whether its parent is still alive [s]
+
+
 def install_worker_signals() -> None:
     """In a worker process (a multiprocessing child): Ctrl-C goes to the parent, which stops
-    the workers itself; SIGTERM exits at once. No effect in the main process."""
+    the workers itself; SIGTERM exits at once; and a worker whose parent died (killed with
+    SIGKILL, or by a time-out that ended only it) exits within ORPHAN_CHECK_S instead of
+    running the rest of the bench as an orphan. No effect in the main process."""
     if multiprocessing.parent_process() is None:
         return
+    _exit_with_parent(os.getppid())
     if threading.current_thread() is not threading.main_thread():
         return
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, _terminated)
+
+
+def _exit_with_parent(parent: int) -> None:
+    """A daemon thread that ends this process when it is re-parented (its parent died)."""
+
+    def watch() -> None:
+        while os.getppid() == parent:
+            time.sleep(ORPHAN_CHECK_S)
+        os._exit(1)
+
+    threading.Thread(target=watch, name="vsn-orphan-watch", daemon=True).start()
 
 
 def mark_started(task: dict[str, Any]) -> None:
