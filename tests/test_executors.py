@@ -15,7 +15,7 @@ from pathlib import Path
 import pytest
 
 from vlm_social_nav.eval import executors
-from vlm_social_nav.eval.suite import BenchConfig, make_tasks, run_bench, run_tasks
+from vlm_social_nav.eval.suite import BenchConfig, make_tasks, run_tasks
 from vlm_social_nav.io import InputError
 
 # the small bench of the Ray test: 2 scenarios x 2 policies x 2 seeds = 8 episodes
@@ -104,23 +104,28 @@ def test_ray_bench_is_byte_identical_to_local(tmp_path):
     writes the results.json and episodes.csv of the local executor."""
     if importlib.util.find_spec("ray") is None:  # not imported here: the next test sets its env
         pytest.skip("the ray extra is not installed")
-    local = tmp_path / "local"
-    run_bench(BenchConfig(**SMALL, jobs=2), local)
-    ray_out = tmp_path / "ray"
     args = ["--scenarios", ",".join(SMALL["scenarios"]), "--policies", ",".join(SMALL["policies"])]
-    done = subprocess.run(
-        [
-            *(sys.executable, "-c", "from vlm_social_nav.cli import main; main()", "bench"),
-            *("--out", str(ray_out), "--runs", "2", "--jobs", "2", "--no-video", "--no-print"),
-            *(*args, "--executor", "ray"),
-        ],
-        capture_output=True,
-        text=True,
-        timeout=RAY_BENCH_TIMEOUT_S,
-        env={**os.environ, "RAY_USAGE_STATS_ENABLED": "0"},
-    )
-    assert done.returncode == 0, done.stderr[-3000:]
-    assert "Traceback" not in done.stderr
+
+    def bench(out: Path, executor: str) -> None:
+        # the same command but for --out and --executor (results.json records the command,
+        # without the options that only change how episodes run)
+        done = subprocess.run(
+            [
+                *(sys.executable, "-c", "from vlm_social_nav.cli import main; main()", "bench"),
+                *("--out", str(out), "--runs", "2", "--jobs", "2", "--no-video", "--no-print"),
+                *(*args, "--executor", executor),
+            ],
+            capture_output=True,
+            text=True,
+            timeout=RAY_BENCH_TIMEOUT_S,
+            env={**os.environ, "RAY_USAGE_STATS_ENABLED": "0"},
+        )
+        assert done.returncode == 0, done.stderr[-3000:]
+        assert "Traceback" not in done.stderr
+
+    local, ray_out = tmp_path / "local", tmp_path / "ray"
+    bench(local, "local")
+    bench(ray_out, "ray")
     for name in ("results.json", "episodes.csv"):
         assert (ray_out / name).read_bytes() == (local / name).read_bytes(), name
 
