@@ -59,6 +59,14 @@ SetOption = Annotated[
         "vlm_social_nav.planner.gamma=0, or world.FIELD..., e.g. world.dt=0.1",
     ),
 ]
+ResumeOption = Annotated[
+    bool,
+    typer.Option(
+        "--resume",
+        help="keep the episodes already in OUT/episodes (same configuration) and run the rest: "
+        "finishes an interrupted bench or sweep",
+    ),
+]
 # the two options `vsn bench` and `vsn sweep` share (eval/executors.py)
 ExecutorOption = Annotated[
     str, typer.Option("--executor", help="where episodes run: local (processes) or ray")
@@ -230,14 +238,7 @@ def bench_command(
         bool, typer.Option("--video/--no-video", help="one vlm_social_nav video per scenario")
     ] = True,
     show: Annotated[bool, typer.Option("--print/--no-print", help="print table.md")] = True,
-    resume: Annotated[
-        bool,
-        typer.Option(
-            "--resume",
-            help="keep the episodes already in OUT/episodes (same configuration) and run the "
-            "rest: finishes an interrupted bench",
-        ),
-    ] = False,
+    resume: ResumeOption = False,
     policy_config: PolicyConfigOption = None,
     world_config: WorldConfigOption = None,
     assignments: SetOption = None,
@@ -295,14 +296,7 @@ def sweep_command(
     runs: Annotated[int, typer.Option("--runs", min=1, help="seeds per cell and scenario")] = 10,
     vlm: Annotated[str, typer.Option("--vlm", help="the VLM spec the faults wrap")] = "oracle",
     jobs: Annotated[int, typer.Option("--jobs", min=0, help="processes; 0 = CPU cores")] = 0,
-    resume: Annotated[
-        bool,
-        typer.Option(
-            "--resume",
-            help="keep the episodes already in OUT/episodes (same configuration) and run the "
-            "rest: finishes an interrupted sweep",
-        ),
-    ] = False,
+    resume: ResumeOption = False,
     policy_config: PolicyConfigOption = None,
     world_config: WorldConfigOption = None,
     assignments: SetOption = None,
