@@ -123,14 +123,15 @@ def test_grid_is_rebuilt_every_refresh_period_on_goal_change_and_after_reset() -
     points = doorway_points()
     planner = DWAPlanner(DWAConfig(path_refresh=4))
     state = RobotState(x=2.0, y=0.0, theta=0.0)
-    grids = []
+    grids = []  # the grid objects themselves (their ids could be reused once one is freed)
     for _ in range(9):
         planner.plan(state, (8.0, 0.0), points)
-        grids.append(id(planner.navigation.function))
-    assert len(set(grids)) == 3  # plans 1-4, 5-8, 9
-    assert grids[0] == grids[3] != grids[4] == grids[7] != grids[8]
+        grids.append(planner.navigation.function)
+    assert len({id(g) for g in grids}) == 3  # plans 1-4, 5-8, 9
+    assert grids[0] is grids[3] and grids[4] is grids[7]
+    assert grids[3] is not grids[4] and grids[7] is not grids[8]
     planner.plan(state, (8.0, 1.0), points)
-    assert id(planner.navigation.function) != grids[-1]  # a new goal: a new grid at once
+    assert planner.navigation.function is not grids[-1]  # a new goal: a new grid at once
     planner.plan(state, (8.0, 1.0), np.zeros((0, 2)))
     assert planner.navigation.function is None  # no obstacle points: nothing to go around
     planner.plan(state, (8.0, 1.0), points)
