@@ -277,7 +277,7 @@ def bench_command(
         typer.echo((out / "table.md").read_text())
     typer.echo(
         f"wrote {out}/results.json, episodes.csv, table.md, trajectories_*.png"
-        + (", video_*.mp4" if video and "vlm_social_nav" in pol else "")
+        + (", video_*.mp4" if video and config.video_policy in pol else "")
     )
 
 
