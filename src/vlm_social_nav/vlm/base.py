@@ -11,18 +11,25 @@ the same questions get the same answers with the same reported latency (oracle, 
 fault injection over either). A real VLM is not: its answers vary and its measured latency
 feeds the simulated clock, so the bench and `vsn run` log its queries by default
 (`is_deterministic`), for `replay:` to reproduce the run exactly.
+
+Whatever a backend returns goes through `bound_reply` before anyone parses, logs or prints it
+(the advisor's worker, `vsn ask`): the values of secret environment variables are redacted
+(`vlm_social_nav.secrets`, a server may echo the API key) and the text is cut to
+`max_answer_chars` characters (default `DEFAULT_MAX_ANSWER_CHARS`); the characters cut are
+counted in `VLMReply.dropped_chars`.
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 from pydantic import BaseModel
 
 from vlm_social_nav.registry import Registry
+from vlm_social_nav.secrets import redact
 from vlm_social_nav.types import SceneDescription
 
 
@@ -44,6 +51,22 @@ class VLMReply:
 
     text: str
     latency_s: float  # [s]: measured for real backends, simulated by the fault injector
+    # characters of the answer dropped by the caps (`bound_reply`, a backend's body cap) [chars]
+    dropped_chars: int = 0
+
+
+DEFAULT_MAX_ANSWER_CHARS = 4096  # answer text kept for parsing, logs and records [characters]
+
+
+def bound_reply(reply: VLMReply, max_chars: int = DEFAULT_MAX_ANSWER_CHARS) -> VLMReply:
+    """`reply` with its text redacted (`secrets.redact`) and cut to `max_chars` characters;
+    the characters cut are added to `dropped_chars`. Redaction comes first, so that a key
+    across the cut is never half kept."""
+    text = redact(reply.text)
+    if len(text) <= max_chars and text == reply.text:
+        return reply
+    dropped = max(len(text) - max_chars, 0)
+    return replace(reply, text=text[:max_chars], dropped_chars=reply.dropped_chars + dropped)
 
 
 class VLMError(Exception):
