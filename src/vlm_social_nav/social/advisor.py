@@ -61,7 +61,8 @@ from vlm_social_nav.types import (
     RobotState,
     TrackedPerson,
 )
-from vlm_social_nav.vlm.base import VLMBackend, VLMError, VLMRequest
+from vlm_social_nav.secrets import redact
+from vlm_social_nav.vlm.base import DEFAULT_MAX_ANSWER_CHARS, VLMBackend, VLMError, VLMRequest
 
 AdvisorMode = Literal["thread", "simulated"]
 FAILURE_KINDS = ("timeout", "http_error", "connection_error", "unparseable", "error")
@@ -95,6 +96,12 @@ class AdvisorConfig(BaseModel):
     )
     query_timeout_s: float = Field(
         10.0, gt=0, description="a query without an answer after this long is a timeout [s]"
+    )
+    max_answer_chars: int = Field(
+        DEFAULT_MAX_ANSWER_CHARS,
+        ge=64,
+        description="answer text kept for parsing, logs and records; the rest is dropped and "
+        "counted (VLMReply.dropped_chars) [characters]",
     )
     ttl_s: float = Field(5.0, gt=0, description="advice time to live after its answer [s]")
     half_life_s: float = Field(
@@ -205,7 +212,12 @@ class SocialAdvisor:
         if self.config.log_path:
             backend_name = getattr(backend, "name", type(backend).__name__)
             self._log = AdvisorQueryLog(self.config.log_path, self.config.log_images, backend_name)
-        run = partial(run_query, backend=backend, hash_image=self._log is not None)
+        run = partial(
+            run_query,
+            backend=backend,
+            hash_image=self._log is not None,
+            max_answer_chars=self.config.max_answer_chars,
+        )
         timeout = self.config.query_timeout_s
         self._execution: Execution = (
             SimulatedExecution(run, timeout)
@@ -349,7 +361,10 @@ class SocialAdvisor:
             error = query.error
             kind = error.kind if isinstance(error, VLMError) else "error"
             kind = kind if kind in FAILURE_KINDS else "error"
-            message = str(error).splitlines()[0] if str(error) else type(error).__name__
+            text = str(error)
+            # one line, secrets redacted, no longer than an answer
+            message = redact(text.splitlines()[0]) if text.strip() else type(error).__name__
+            message = message[: self.config.max_answer_chars]
             self._finish_failed(query, t_done, kind, message)
             return
         reply = query.reply

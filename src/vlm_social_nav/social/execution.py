@@ -23,7 +23,13 @@ from typing import Protocol
 
 from vlm_social_nav.social.answer import parse_answer
 from vlm_social_nav.types import Behavior
-from vlm_social_nav.vlm.base import VLMBackend, VLMReply, VLMRequest
+from vlm_social_nav.vlm.base import (
+    DEFAULT_MAX_ANSWER_CHARS,
+    VLMBackend,
+    VLMReply,
+    VLMRequest,
+    bound_reply,
+)
 from vlm_social_nav.vlm.replay import image_sha256
 
 
@@ -52,12 +58,21 @@ class Done:
     timeout: str | None = None
 
 
-def run_query(query: Query, backend: VLMBackend, hash_image: bool) -> None:
-    """Ask the backend and parse its answer, off the control thread (thread mode) or inline."""
+def run_query(
+    query: Query,
+    backend: VLMBackend,
+    hash_image: bool,
+    max_answer_chars: int = DEFAULT_MAX_ANSWER_CHARS,
+) -> None:
+    """Ask the backend and parse its answer, off the control thread (thread mode) or inline.
+
+    The reply is redacted and cut to `max_answer_chars` (`vlm.base.bound_reply`) before it is
+    parsed, so nothing downstream (advice, events, records, the query log) holds more.
+    """
     if hash_image:  # for the query log: hashed here, not on the control thread
         query.image_hash = image_sha256(query.request.image)
     try:
-        query.reply = backend.query(query.request)
+        query.reply = bound_reply(backend.query(query.request), max_answer_chars)
         query.behavior = parse_answer(query.reply.text)
     except Exception as exc:  # any backend failure is a failed query, never a crash
         query.error = exc

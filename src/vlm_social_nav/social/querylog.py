@@ -3,7 +3,8 @@
 The record names the prompt, the frame's hash (and PNG, with `log_images`), the answer or the
 failure, and the latency; `vlm.replay.QueryLog` appends it from its own writer thread, so the
 control tick never waits on disk. The log must never stop the robot: a failed write is
-dropped.
+dropped. Every string of a record is redacted (`secrets.redact_data`: a server may echo the
+API key); the answer is the advisor's capped text, `dropped_chars` how much of it was cut.
 """
 
 from __future__ import annotations
@@ -11,6 +12,7 @@ from __future__ import annotations
 import contextlib
 import math
 
+from vlm_social_nav.secrets import redact_data
 from vlm_social_nav.social.execution import Query
 from vlm_social_nav.types import Behavior
 from vlm_social_nav.vlm.replay import QueryLog, image_sha256, query_key
@@ -52,6 +54,7 @@ class AdvisorQueryLog:
             "image_file": self._log.image_file(image_hash),
             "key": query_key(query.prompt, image_hash),
             "answer": reply.text if reply is not None else None,
+            "dropped_chars": reply.dropped_chars if reply is not None else 0,
             "behavior": None
             if behavior is None
             else {"direction": behavior.direction, "speed": behavior.speed},
@@ -60,7 +63,7 @@ class AdvisorQueryLog:
             "message": message,
         }
         with contextlib.suppress(Exception):  # the log must never stop the robot
-            self._log.write(record, query.request.image)
+            self._log.write(redact_data(record), query.request.image)
 
     def close(self) -> None:
         self._log.close()

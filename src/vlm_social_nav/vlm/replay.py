@@ -11,6 +11,8 @@ query, in the order the queries were started:
      "image_file": null,         # "<sha256>.png" beside the log when images are logged
      "key": "cd34...",           # query_key(prompt, image_sha256)
      "answer": "Move right with slow down",   # raw text, null when none came back
+                                 # (cut to AdvisorConfig.max_answer_chars, secrets redacted)
+     "dropped_chars": 0,         # characters of the answer cut by the caps
      "behavior": {"direction": "right", "speed": "slow down"},   # or null
      "latency_s": 2.8,           # the backend's reported latency [s], null when unknown
      "error": null,              # null, or a failure kind: timeout, http_error,
@@ -211,7 +213,8 @@ class ReplayVLM:
             )
             error.latency_s = latency  # type: ignore[attr-defined]
             raise error
-        return VLMReply(text=str(record["answer"]), latency_s=latency)
+        dropped = int(record.get("dropped_chars") or 0)
+        return VLMReply(text=str(record["answer"]), latency_s=latency, dropped_chars=dropped)
 
 
 def episode_log_name(scenario: str, policy: str, seed: int) -> str:
