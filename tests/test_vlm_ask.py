@@ -53,7 +53,8 @@ def test_json_output_has_exactly_the_documented_keys(tmp_path, frame_file):
     )
     assert result.exit_code == 0, result.output
     data = json.loads(result.stdout)
-    assert set(data) == {"prompt", "answer", "behavior", "preferred", "latency_s"}
+    assert set(data) == {"prompt", "answer", "behavior", "preferred", "latency_s", "dropped_chars"}
+    assert data["dropped_chars"] == 0
     assert "- heading direction: right\n- linear velocity: 0.40" in data["prompt"]
     assert data["answer"] == "Move right with slow down."
     assert data["behavior"] == {"direction": "right", "speed": "slow down"}

@@ -6,12 +6,15 @@
   imageio for one, still work), and is renamed over the target only when complete. A crash or
   an exception leaves no file under the final name and no temp file behind. A folder written
   in place (a rosbag2) is staged at `partial_path(target)`, `.STEM.partial.SUFFIX`.
+- Secrets: text written by `write_text_atomic`, `write_json_atomic` and `write_lines_atomic`
+  has the values of secret environment variables redacted (`secrets.redact`), whatever
+  brought them in (a server that echoes the API key in its answer or its error).
 - YAML: `load_yaml_mapping(path, what)` reads one mapping; every failure is an `InputError`
   whose message is one line naming the file.
 - Validation: `format_validation_error(source, error, model)` folds a pydantic error into one
   line per problem, naming the source, the field and, for an unknown key, the allowed keys.
 
-This module imports nothing else of vlm_social_nav.
+This module imports nothing else of vlm_social_nav but `vlm_social_nav.secrets`.
 """
 
 from __future__ import annotations
@@ -26,6 +29,8 @@ from pathlib import Path
 from typing import Any
 
 from pydantic import BaseModel, ValidationError
+
+from vlm_social_nav.secrets import redact, secret_values
 
 
 class InputError(ValueError):
@@ -78,9 +83,9 @@ def atomic_path(path: str | Path) -> Iterator[Path]:
 
 
 def write_text_atomic(path: str | Path, text: str) -> None:
-    """Write `text` (UTF-8) to `path` atomically."""
+    """Write `text` (UTF-8) to `path` atomically, secrets redacted."""
     with atomic_path(path) as tmp:
-        tmp.write_text(text, encoding="utf-8")
+        tmp.write_text(redact(text), encoding="utf-8")
 
 
 def write_bytes_atomic(path: str | Path, data: bytes) -> None:
@@ -102,10 +107,12 @@ def write_json_atomic(
 
 
 def write_lines_atomic(path: str | Path, lines: Iterator[str] | list[str]) -> None:
-    """Write one line per item (a newline added to each) atomically: JSONL, CSV bodies."""
+    """Write one line per item (a newline added to each) atomically: JSONL, CSV bodies;
+    secrets redacted."""
+    secrets = secret_values()
     with atomic_path(path) as tmp, tmp.open("w", encoding="utf-8") as f:
         for line in lines:
-            f.write(line)
+            f.write(redact(line, secrets))
             f.write("\n")
 
 

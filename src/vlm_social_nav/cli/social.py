@@ -37,13 +37,17 @@ def read_image(path: Path) -> Any:
 def ask_image(backend: Any, image: Any, prompt: str, velocity: float) -> dict[str, Any]:
     """Ask `backend` about one frame; the JSON object of `vsn ask --json`.
 
-    Raises `VLMError` when the backend fails.
+    Raises `VLMError` when the backend fails. The answer is redacted and capped as the
+    advisor's (`vlm.base.bound_reply`, AdvisorConfig.max_answer_chars); `dropped_chars` counts
+    what was cut.
     """
+    from vlm_social_nav.social.advisor import AdvisorConfig
     from vlm_social_nav.social.answer import parse_answer
     from vlm_social_nav.social.scoring import preferred_action
-    from vlm_social_nav.vlm.base import VLMRequest
+    from vlm_social_nav.vlm.base import VLMRequest, bound_reply
 
     reply = backend.query(VLMRequest(prompt=prompt, image=image))
+    reply = bound_reply(reply, AdvisorConfig().max_answer_chars)
     behavior = parse_answer(reply.text)
     preferred = None
     if behavior is not None:
@@ -57,6 +61,7 @@ def ask_image(backend: Any, image: Any, prompt: str, velocity: float) -> dict[st
         else {"direction": behavior.direction, "speed": behavior.speed},
         "preferred": preferred,
         "latency_s": reply.latency_s,
+        "dropped_chars": reply.dropped_chars,
     }
 
 
@@ -79,6 +84,8 @@ def print_result(result: dict[str, Any]) -> None:
             f"preferred: v_h = {preferred['v']:.3f} m/s, w_h = {preferred['w']:.3f} rad/s"
         )
     console.print(f"latency:   {result['latency_s']:.3f} s")
+    if result["dropped_chars"]:
+        console.print(f"dropped:   {result['dropped_chars']} characters of the answer (cap)")
 
 
 @app.command("ask")
@@ -108,7 +115,7 @@ def ask(
     ] = None,
     timeout_s: Annotated[
         Optional[float],  # noqa: UP045
-        typer.Option("--timeout", help="openai: request timeout (s)"),
+        typer.Option("--timeout", help="openai: total deadline of the query (s)"),
     ] = None,
     as_json: Annotated[bool, typer.Option("--json", help="print one JSON object")] = False,
     video: Annotated[
@@ -132,6 +139,7 @@ def ask(
 ) -> None:
     """Ask a VLM the paper's question about IMAGE; print the prompt, the answer, the parsed
     behaviour, the preferred (v_h, w_h) and the latency."""
+    from vlm_social_nav.secrets import redact
     from vlm_social_nav.social.prompt import PromptConfig, build_prompt, load_rules
     from vlm_social_nav.vlm.base import VLMError, make_backend
 
@@ -166,7 +174,7 @@ def ask(
     try:
         result = ask_image(backend, frame, prompt, velocity)
     except VLMError as exc:
-        fail(f"{exc.kind}: {' '.join(str(exc).split())}")
+        fail(redact(f"{exc.kind}: {' '.join(str(exc).split())}"))
     if as_json:
         typer.echo(json.dumps(result))
     else:

@@ -2,6 +2,12 @@
 
 Plain dataclasses with a lossless JSON round trip. Everything the metrics need is here, so a
 metric is a pure function of an EpisodeRecord (no simulator, no policy).
+
+In JSON an advice is stored once, when it comes in force, not at every step: the record's
+`advices` lists them in order without their per-step fields (`ADVICE_STEP_FIELDS`: weight and
+age), and a step's `advice` is `{"index": i, "weight": ..., "age": ...}` or null. In Python a
+`StepRecord.advice` is the whole `Advice`, as before. An episode.json written before (every
+step's advice in full) is read too.
 """
 
 from __future__ import annotations
@@ -26,6 +32,37 @@ from vlm_social_nav.types import (
 )
 
 __all__ = ["EpisodeRecord", "PedestrianStep", "StepRecord", "Termination"]
+
+ADVICE_STEP_FIELDS = ("weight", "age")  # the fields of an advice that change at every step
+
+
+def pack_advices(steps: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """Replace each step's full advice by its index in the returned list of distinct advices
+    (a new entry whenever the advice, less ADVICE_STEP_FIELDS, differs from the last)."""
+    advices: list[dict[str, Any]] = []
+    for step in steps:
+        advice = step.get("advice")
+        if advice is None:
+            continue
+        base = {k: v for k, v in advice.items() if k not in ADVICE_STEP_FIELDS}
+        if not advices or advices[-1] != base:
+            advices.append(base)
+        step["advice"] = {"index": len(advices) - 1, **{k: advice[k] for k in ADVICE_STEP_FIELDS}}
+    return advices
+
+
+def unpack_advices(steps: list[dict[str, Any]], advices: list[dict[str, Any]]) -> None:
+    """The inverse of `pack_advices`: each step's full advice back in place."""
+    for step in steps:
+        advice = step.get("advice")
+        if advice is None or "index" not in advice:
+            continue
+        index = advice["index"]
+        if not isinstance(index, int) or not 0 <= index < len(advices):
+            raise ValueError(
+                f"episode record: a step's advice index {index!r} is not in 0..{len(advices) - 1}"
+            )
+        step["advice"] = {**advices[index], **{k: advice[k] for k in ADVICE_STEP_FIELDS}}
 
 
 @dataclass
@@ -122,6 +159,7 @@ class EpisodeRecord:
         data["groups"] = [list(g) for g in self.groups]
         data["events"] = [e.to_dict() for e in self.events]
         data["steps"] = [s.to_dict() for s in self.steps]
+        data["advices"] = pack_advices(data["steps"])
         data["info"] = dict(self.info)
         data["provenance"] = dict(self.provenance)
         return data
@@ -129,7 +167,9 @@ class EpisodeRecord:
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> EpisodeRecord:
         data = dict(data)
-        data["steps"] = [StepRecord.from_dict(s) for s in data.get("steps", [])]
+        steps = [dict(s) for s in data.get("steps", [])]
+        unpack_advices(steps, data.pop("advices", []))
+        data["steps"] = [StepRecord.from_dict(s) for s in steps]
         data["start"] = tuple(data["start"])
         data["goal"] = tuple(data["goal"])
         data["walls"] = [tuple(w) for w in data.get("walls", [])]

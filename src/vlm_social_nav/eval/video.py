@@ -20,6 +20,7 @@ from pydantic import BaseModel, ConfigDict, Field
 from vlm_social_nav.eval.judge import judge
 from vlm_social_nav.eval.record import EpisodeRecord, StepRecord
 from vlm_social_nav.io import atomic_path
+from vlm_social_nav.secrets import redact
 from vlm_social_nav.types import DoorZone
 
 ROBOT_COLOR = "#d62728"  # red, as in the paper's figures
@@ -55,6 +56,13 @@ def latest_answer(step: StepRecord, previous: str | None) -> str | None:
     if step.advice is not None and step.advice.answer is not None:
         return step.advice.answer
     return previous
+
+
+def caption_text(answer: str | None) -> str:
+    """The caption drawn over the camera frame: the answer on one line, secrets redacted."""
+    if not answer:
+        return "VLM: (no answer yet)"
+    return redact(f'VLM: "{" ".join(answer.split())}"')
 
 
 def map_extent(
@@ -181,8 +189,7 @@ class EpisodeVideo:
             canvas = FigureCanvasAgg(self.figure)
         canvas.draw()
         frame = np.array(np.asarray(canvas.buffer_rgba())[:, :, :3])
-        caption = f'VLM: "{self.answer}"' if self.answer else "VLM: (no answer yet)"
-        paste_camera(frame, ego, self.ego_region, self._caption(caption))
+        paste_camera(frame, ego, self.ego_region, self._caption(caption_text(self.answer)))
         self.writer.append_data(frame)
         self.frames += 1
 
