@@ -1,8 +1,13 @@
-"""The `openai:` backend against a loopback fault server: retries, timeouts, bad answers."""
+"""The `openai:` backend against a loopback fault server: retries, timeouts, bad answers.
+
+`FaultServer` is also the hostile server of test_hostile_vlm.py (slow drips, silence, huge
+answers, a server that echoes the API key).
+"""
 
 from __future__ import annotations
 
 import base64
+import contextlib
 import json
 import socket
 import threading
@@ -23,6 +28,7 @@ from vlm_social_nav.vlm.base import (
 )
 
 ANSWER = "Move right with slow down"
+HUGE_ANSWER = ANSWER + ". " + "x" * 20_000_000  # a 20 MB answer
 
 
 def completion(text: str) -> dict:
@@ -37,12 +43,16 @@ def completion(text: str) -> dict:
     }
 
 
+HUGE_BODY = json.dumps(completion(HUGE_ANSWER)).encode()  # made once, not by each request
+
+
 class FaultServer:
     """http.server on 127.0.0.1:0; the first path segment picks the behaviour."""
 
     def __init__(self) -> None:
         self.hits: Counter[str] = Counter()
         self.bodies: list[dict] = []
+        self.keys: list[str] = []  # the API key of each request (Authorization: Bearer KEY)
         self.stop = threading.Event()
         server = self
 
@@ -59,13 +69,55 @@ class FaultServer:
                 self.end_headers()
                 self.wfile.write(body)
 
+            def headers_then(self, chunks, every_s: float) -> None:
+                """200 headers announcing a body, then `chunks`, one per `every_s`."""
+                self.send_response(200)
+                self.send_header("Content-Type", "application/json")
+                self.send_header("Content-Length", "1000000")
+                self.end_headers()
+                self.wfile.flush()
+                for chunk in chunks:
+                    if server.stop.wait(every_s):
+                        return
+                    self.wfile.write(chunk)
+                    self.wfile.flush()
+
             def do_POST(self) -> None:
                 mode = self.path.strip("/").split("/")[0]
                 length = int(self.headers.get("Content-Length", 0))
                 server.bodies.append(json.loads(self.rfile.read(length)))
                 server.hits[mode] += 1
+                key = self.headers.get("Authorization", "").removeprefix("Bearer ")
+                server.keys.append(key)
                 error = json.dumps({"error": {"message": f"{mode} injected"}}).encode()
-                if mode == "ok":
+                echo = json.dumps({"error": {"message": f"bad key {key}"}}).encode()
+                # the client may stop reading (a capped body, a deadline)
+                with contextlib.suppress(BrokenPipeError, ConnectionResetError):
+                    self.answer(mode, error, echo, key)
+
+            def answer(self, mode: str, error: bytes, echo: bytes, key: str) -> None:
+                if mode == "drip":  # headers, then a byte a second, for a minute
+                    self.headers_then((b" " for _ in range(60)), 1.0)
+                elif mode == "silent":  # headers, then nothing
+                    self.headers_then((), 0.0)
+                    server.stop.wait(60.0)
+                elif mode == "mute":  # the connection is accepted, no answer at all
+                    server.stop.wait(60.0)
+                elif mode == "huge":
+                    self.reply(200, HUGE_BODY)
+                elif mode == "echo":
+                    self.reply(200, json.dumps(completion(f"{ANSWER}. Key: {key}")).encode())
+                elif mode == "echo500":
+                    self.reply(500, echo)
+                elif mode == "echo401":
+                    self.reply(401, echo)
+                elif mode == "echomix":  # an echoed answer, a 500 and a 401 echoing the key
+                    turn = server.hits[mode] % 3
+                    if turn == 1:
+                        self.reply(200, json.dumps(completion(f"{ANSWER}. Key: {key}")).encode())
+                    else:
+                        self.reply(500 if turn == 2 else 401, echo)
+                elif mode == "ok":
                     self.reply(200, json.dumps(completion(ANSWER)).encode())
                 elif mode == "e500":
                     self.reply(500, error)
