@@ -40,6 +40,7 @@ from typing import Any, Literal
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
+from vlm_social_nav.secrets import redact
 from vlm_social_nav.social.execution import (
     Execution,
     Query,
@@ -61,7 +62,6 @@ from vlm_social_nav.types import (
     RobotState,
     TrackedPerson,
 )
-from vlm_social_nav.secrets import redact
 from vlm_social_nav.vlm.base import DEFAULT_MAX_ANSWER_CHARS, VLMBackend, VLMError, VLMRequest
 
 AdvisorMode = Literal["thread", "simulated"]
