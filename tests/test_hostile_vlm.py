@@ -327,3 +327,54 @@ def test_a_drip_server_is_a_failed_query_and_the_robot_keeps_going(server, key):
     finally:
         advisor.close()
     assert stats["failures"]["timeout"] >= 1 and stats["queries"] >= 2, stats
+
+
+def test_the_requests_own_deadline_is_kept_when_sooner(server, key):
+    """The advisor's query_timeout_s (VLMRequest.timeout_s) under the backend's timeout_s: the
+    query ends by the sooner, and the failure carries the time it took."""
+    vlm = make_backend("openai:m", base_url=server.url("silent"), timeout_s=60.0)
+    request = VLMRequest(prompt="Where to?", timeout_s=1.0)
+    outcome: dict[str, object] = {}
+    thread = threading.Thread(target=lambda: outcome.update(r=_failure(vlm, request)))
+    thread.daemon = True
+    thread.start()
+    thread.join(1.0 + SLACK_S)
+    assert not thread.is_alive(), "query() still running"
+    error = outcome["r"]
+    assert isinstance(error, VLMTimeout) and str(error).endswith("within 1 s")
+    assert 1.0 <= error.latency_s < 1.0 + SLACK_S  # type: ignore[attr-defined]
+
+
+def _failure(vlm, request: VLMRequest) -> Exception | None:
+    try:
+        vlm.query(request)
+    except Exception as exc:
+        return exc
+    return None
+
+
+def test_vsn_run_against_a_drip_server_ends_and_counts_timeouts(server, key, tmp_path):
+    """`vsn run` whose every query meets headers then a byte a second: the episode runs to its
+    end, each query a timeout failure after the advisor's 1 s query_timeout_s."""
+    data = load_scenario("intersection").model_dump(mode="json", exclude_none=True)
+    data.update(name="short_intersection", timeout=9.0)  # queries from t = 5 s
+    scenario = tmp_path / "short.yaml"
+    scenario.write_text(yaml.safe_dump(data))
+    config = tmp_path / "policy.yaml"
+    config.write_text(yaml.safe_dump({"advisor": {"query_timeout_s": 1.0}}))
+    out = tmp_path / "run"
+    env = {**os.environ, "OPENAI_BASE_URL": server.url("drip")}
+    command = [*VSN, "run", "--scenario", str(scenario), "--policy", "vlm_social_nav"]
+    command += ["--vlm", "openai:m", "--policy-config", str(config), "--out", str(out)]
+    before = server.hits["drip"]
+    try:
+        done = subprocess.run(command, capture_output=True, text=True, timeout=120, env=env)
+    except subprocess.TimeoutExpired:
+        pytest.fail("vsn run against a drip server did not end")
+    assert done.returncode == 0, done.stderr
+    record = EpisodeRecord.load(out / "episode.json")
+    failed = [q for s in record.steps for q in s.queries if q.event == "query_failed"]
+    assert failed and all(q.kind == "timeout" for q in failed)
+    started = [q for s in record.steps for q in s.queries if q.event == "query_started"]
+    # one request per query, no retry; the last may be cut off by the episode's end
+    assert server.hits["drip"] - before == len(started) <= len(failed) + 1

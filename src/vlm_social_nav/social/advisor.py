@@ -333,6 +333,7 @@ class SocialAdvisor:
             image=obs.image(),
             scene=obs.scene,
             simulated=self._execution.simulated,
+            timeout_s=self.config.query_timeout_s,  # a backend need not wait longer
         )
         query = Query(t_start=t, prompt=prompt, v_t=state.v, cues=cues, request=request)
         self._query = query

@@ -43,6 +43,9 @@ class VLMRequest:
     # True when the caller runs on simulated time (the advisor's "simulated" mode): backends
     # that add delay (fault injection, replay) report it in VLMReply.latency_s, never sleep.
     simulated: bool = False
+    # The caller's own deadline for this query (the advisor's query_timeout_s) [s]: a backend
+    # that can stop waiting sooner does (openai: min(its timeout_s, this)). None: its own only.
+    timeout_s: float | None = None
 
 
 @dataclass(frozen=True)

@@ -14,15 +14,16 @@ default), temperature 0. 429 and 5xx answers are retried with exponential backof
 server running at ...?), timeout, invalid JSON, an empty choice list.
 
 Bounded whatever the server does. `timeout_s` is a total deadline per query: connecting,
-every read and every retry (with its backoff) of one `query()` end by it. The request runs on
-a worker thread and `query()` waits for it until the deadline, then raises `VLMTimeout`, so a
-server that accepts the connection and never answers, or sends its headers and then one byte
-a second, cannot hold the caller longer. The abandoned worker stops at its next chunk (it
-checks the deadline between chunks) or at its read timeout (`timeout_s` per read), so it
-never outlives the deadline by more than `timeout_s`. At most `max_response_bytes` of a
-response body are read (no compression is accepted, so bytes read are bytes held); a longer
-body is cut there and the answer text recovered from what was read, the unread part counted
-in `VLMReply.dropped_chars` when the server announced its length.
+every read and every retry (with its backoff) of one `query()` end by it, or by the request's
+own `VLMRequest.timeout_s` (the advisor's `query_timeout_s`) when that is sooner. The request
+runs on a worker thread and `query()` waits for it until the deadline, then raises
+`VLMTimeout`, so a server that accepts the connection and never answers, or sends its headers
+and then one byte a second, cannot hold the caller longer. The abandoned worker stops at its
+next chunk (it checks the deadline between chunks) or at its read timeout (the deadline's
+length per read), so it never outlives the deadline by more than that length. At most
+`max_response_bytes` of a response body are read (no compression is accepted, so bytes read
+are bytes held); a longer body is cut there and the answer text recovered from what was read,
+the unread part counted in `VLMReply.dropped_chars` when the server announced its length.
 """
 
 from __future__ import annotations
@@ -171,10 +172,8 @@ class OpenAICompatibleVLM:
             line = line.replace(self._secret, "***")
         return line[:300]
 
-    def _timeout(self) -> VLMTimeout:
-        return VLMTimeout(
-            f"{self.name}: no answer from {self._where()} within {self.config.timeout_s:g} s"
-        )
+    def _timeout(self, seconds: float) -> VLMTimeout:
+        return VLMTimeout(f"{self.name}: no answer from {self._where()} within {seconds:g} s")
 
     def _retry_delay(self, attempt: int, retry_after: str | None) -> float:
         delay = self.config.backoff_s * 2**attempt
@@ -209,17 +208,17 @@ class OpenAICompatibleVLM:
                 response.headers.get("retry-after"),
             )
 
-    def _exchange(self, payload: dict[str, Any], deadline: float) -> _Body:
+    def _exchange(self, payload: dict[str, Any], deadline: float, limit: float) -> _Body:
         """The request with its retries on 429 and 5xx; errors mapped to VLMError kinds."""
         httpx = self._httpx
         c = self.config
-        # each connect / read / write waits at most timeout_s; the deadline bounds the total
-        with httpx.Client(timeout=c.timeout_s, trust_env=True) as client:
+        # each connect / read / write waits at most `limit`; the deadline bounds the total
+        with httpx.Client(timeout=limit, trust_env=True) as client:
             for attempt in range(c.max_retries + 1):
                 try:
                     body = self._post(client, payload, deadline)
                 except (_Late, httpx.TimeoutException):
-                    raise self._timeout() from None
+                    raise self._timeout(limit) from None
                 except httpx.ConnectError:
                     raise VLMConnectionError(
                         f"{self.name}: cannot connect to {self._where()} (is the server running?)"
@@ -233,7 +232,7 @@ class OpenAICompatibleVLM:
                     if attempt < c.max_retries:
                         delay = self._retry_delay(attempt, body.retry_after)
                         if time.perf_counter() + delay >= deadline:
-                            raise self._timeout()
+                            raise self._timeout(limit)
                         time.sleep(delay)
                         continue
                     raise VLMHTTPError(
@@ -265,21 +264,32 @@ class OpenAICompatibleVLM:
 
     # -- on the caller's thread --------------------------------------------------------------
     def query(self, request: VLMRequest) -> VLMReply:
+        """The answer, by the deadline (module docstring); a failure is a `VLMError` whose
+        `latency_s` is the time it took [s] (the simulated clock releases it then)."""
         start = time.perf_counter()
-        deadline = start + self.config.timeout_s
         c = self.config
+        limit = c.timeout_s if request.timeout_s is None else min(c.timeout_s, request.timeout_s)
         payload = {
             "model": self.model,
             "messages": chat_messages(request, c.detail),
             "temperature": c.temperature,
             c.max_tokens_param: c.max_tokens,
         }
+        try:
+            text, dropped = self._answer(self._within(payload, start + limit, limit))
+        except VLMError as exc:
+            exc.latency_s = time.perf_counter() - start  # type: ignore[attr-defined]
+            raise
+        return VLMReply(text=text, latency_s=time.perf_counter() - start, dropped_chars=dropped)
+
+    def _within(self, payload: dict[str, Any], deadline: float, limit: float) -> _Body:
+        """`_exchange` on a worker thread, waited for until the deadline at most."""
         outcome: dict[str, Any] = {}
         finished = threading.Event()
 
         def work() -> None:
             try:
-                outcome["body"] = self._exchange(payload, deadline)
+                outcome["body"] = self._exchange(payload, deadline, limit)
             except BaseException as exc:  # handed to the caller
                 outcome["error"] = exc
             finally:
@@ -287,11 +297,10 @@ class OpenAICompatibleVLM:
 
         threading.Thread(target=work, name="vsn-openai-query", daemon=True).start()
         if not finished.wait(max(deadline - time.perf_counter(), 0.0)):
-            raise self._timeout()  # the worker stops by itself (module docstring)
+            raise self._timeout(limit)  # the worker stops by itself (module docstring)
         if "error" in outcome:
             raise outcome["error"]
-        text, dropped = self._answer(outcome["body"])
-        return VLMReply(text=text, latency_s=time.perf_counter() - start, dropped_chars=dropped)
+        return outcome["body"]
 
     def _answer(self, body: _Body) -> tuple[str, int]:
         """The first choice's text (redacted) and the characters known to be dropped."""
