@@ -378,3 +378,10 @@ def test_vsn_run_against_a_drip_server_ends_and_counts_timeouts(server, key, tmp
     started = [q for s in record.steps for q in s.queries if q.event == "query_started"]
     # one request per query, no retry; the last may be cut off by the episode's end
     assert server.hits["drip"] - before == len(started) <= len(failed) + 1
+
+
+def test_a_key_across_the_cap_is_redacted_not_half_kept(key):
+    reply = bound_reply(VLMReply(text="a" * 4090 + key + "b" * 10, latency_s=0.0), 4096)
+    # redacted first ("***" for the 32 characters), then cut: 4090 + 3 + 3 of the 10 b's
+    assert reply.text == "a" * 4090 + "***" + "bbb"
+    assert reply.dropped_chars == 7
