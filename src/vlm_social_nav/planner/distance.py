@@ -10,6 +10,11 @@ the tree (`ObstacleField.exact_xy`) only where the grid cannot decide: a sample 
 error of the collision threshold, on a candidate not already surely colliding elsewhere. A
 grid value below the threshold minus the error is a collision for sure, one above the
 threshold plus the error is free for sure, so every collision decision is exact.
+
+A big cloud (more than `LOCAL_TREE_POINTS` points) gets no tree of all its points: each exact
+query batch builds one from the points in the grid cells whose centre lies within
+cap + h*sqrt(2) of a query's cell centre, which holds every point within cap of a query, so
+the answers are the whole tree's (a query whose cap disc leaves the grid asks all points).
 """
 
 from __future__ import annotations
@@ -19,6 +24,8 @@ import math
 import numpy as np
 from scipy import ndimage
 from scipy.spatial import cKDTree
+
+LOCAL_TREE_POINTS = 4096  # above this many points, exact queries use a tree of the near ones [-]
 
 
 def nearest_distance_brute(points: np.ndarray, queries: np.ndarray) -> np.ndarray:
@@ -63,6 +70,9 @@ class ObstacleField:
         self.error = resolution * math.sqrt(2.0)
         self._tree: cKDTree | None = None
         self.exact_queries = 0  # how many queries went to the tree (for benchmarks)
+        self._cells: np.ndarray | None = None  # (N, 2) each point's grid cell (i, j)
+        self._inside: np.ndarray | None = None  # (N,) bool: the point lies in the grid
+        self._by_cell: tuple[np.ndarray, np.ndarray] | None = None  # flat cells, points inside
 
         margin = cap + resolution
         self.origin = self.lo - margin
@@ -86,7 +96,9 @@ class ObstacleField:
         if len(self.points) == 0:
             return None
         ij = np.floor((self.points - self.origin) / self.resolution).astype(np.int64)
-        inside = np.all((ij >= 0) & (ij < self.shape), axis=1)
+        in_range = (ij >= 0) & (ij < self.shape)
+        inside = in_range[:, 0] & in_range[:, 1]
+        self._cells, self._inside = ij, inside
         if not np.any(inside):
             return None
         free = np.ones(self.shape, dtype=bool)
@@ -97,12 +109,41 @@ class ObstacleField:
     def exact_xy(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
         """Exact distance [m], capped at cap, for 1-D coordinate arrays."""
         self.exact_queries += len(x)
-        if len(self.points) == 0:
+        if len(self.points) == 0 or len(x) == 0:
             return np.full(len(x), self.cap)
-        if self._tree is None:
-            self._tree = cKDTree(self.points)
-        distance, _ = self._tree.query(np.stack([x, y], axis=1), distance_upper_bound=self.cap)
+        near = self._points_near(x, y) if len(self.points) > LOCAL_TREE_POINTS else None
+        if near is not None:
+            if len(near) == 0:
+                return np.full(len(x), self.cap)
+            tree = cKDTree(near)
+        else:
+            if self._tree is None:
+                self._tree = cKDTree(self.points)
+            tree = self._tree
+        distance, _ = tree.query(np.stack([x, y], axis=1), distance_upper_bound=self.cap)
         return np.minimum(distance, self.cap)
+
+    def _points_near(self, x: np.ndarray, y: np.ndarray) -> np.ndarray | None:
+        """The points within cap of some query (x, y), and a few more: those of the cells whose
+        centre lies within cap + h*sqrt(2) of a query's cell centre (a point p within cap of a
+        query q has |cell centre(p) - cell centre(q)| <= |p - q| + h*sqrt(2)). None when a
+        query's cap disc leaves the grid (then the grid's points are not all there is)."""
+        h = self.resolution
+        u = (x - self.origin[0]) / h
+        w = (y - self.origin[1]) / h
+        lo, (hi_u, hi_w) = self.cap / h, (np.array(self.shape) - self.cap / h)
+        if u.min() < lo or w.min() < lo or u.max() >= hi_u or w.max() >= hi_w:
+            return None
+        if self._by_cell is None:
+            assert self._cells is not None and self._inside is not None
+            cells, inside = self._cells[self._inside], self._inside
+            self._by_cell = (cells[:, 0] * self.shape[1] + cells[:, 1], self.points[inside])
+        flat_cells, points = self._by_cell
+        empty = np.ones(self.shape, dtype=bool)
+        empty[u.astype(np.intp), w.astype(np.intp)] = False  # the queries' cells
+        reach = ndimage.distance_transform_edt(empty, sampling=h)
+        near_cells = reach.ravel() <= self.cap + h * math.sqrt(2.0) + 1e-9
+        return points[near_cells[flat_cells]]
 
     def distance(self, queries: np.ndarray) -> np.ndarray:
         """`distance_xy` for queries (..., 2)."""

@@ -43,6 +43,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from vlm_social_nav.planner.clouds import obstacles_near
 from vlm_social_nav.planner.config import DWAConfig
 from vlm_social_nav.planner.critics import CRITICS, Critic, PlanContext
 from vlm_social_nav.planner.critics.obstacle import people_clearance_samples, people_in_reach
@@ -133,19 +134,23 @@ class DWAPlanner:
         v_values, w_values = window_samples(window, cfg.v_samples, cfg.w_samples)
         trajectories = rollout_grid(state, v_values, w_values, cfg.dt, cfg.steps)
         candidates = trajectories.candidates
+        # what the distance field can see (planner.clouds: exact); the navigation grid, which
+        # spans robot and goal, gets the whole cloud
+        near = obstacles_near(points, (state.x, state.y), cfg, v_values)
         context = PlanContext(
             state,
             goal_xy,
-            points,
+            near,
             advice,
             cfg,
             window,
             trajectories,
             self.navigation,
             people=tracked,
+            all_obstacles=None if near is points else points,
         )
         if tracked:
-            context.navigation_points = self._with_group_walls(context)
+            context.navigation_points = self._with_group_walls(context, points)
         walls = context.navigation_points
         self.navigation.next_plan(points if walls is None else walls)
 
@@ -183,15 +188,16 @@ class DWAPlanner:
             firm_stop=firm_stop,
         )
 
-    def _with_group_walls(self, context: PlanContext) -> np.ndarray | None:
-        """The navigation grid's obstacles: the points plus the standing groups' walls (when
-        the proxemics critic is listed, whose `groups` settings say what a group is)."""
+    def _with_group_walls(self, context: PlanContext, points: np.ndarray) -> np.ndarray | None:
+        """The navigation grid's obstacles: the whole cloud's `points` plus the standing
+        groups' walls (when the proxemics critic is listed, whose `groups` settings say what a
+        group is)."""
         settings = self.config.critics.get("proxemics")
         if not isinstance(settings, ProxemicsConfig):
             return None
         groups = context.groups(settings.groups)
         walls = standing_group_walls(context.people, groups)
-        return np.concatenate([context.obstacles, walls]) if len(walls) else None
+        return np.concatenate([points, walls]) if len(walls) else None
 
     def _safe_stop(self, context: PlanContext) -> int:
         """Index of the safe-stop candidate (see the module docstring)."""
@@ -288,8 +294,8 @@ def _check_obstacles(obstacles: np.ndarray | None) -> np.ndarray:
             f"DWAPlanner.plan: obstacles must be an (N, 2) array of world-frame points [m], "
             f"got shape {points.shape}"
         )
-    finite = np.all(np.isfinite(points), axis=1)
-    if not np.all(finite):
+    if not np.isfinite(points).all():  # one flat pass (a per-row reduction is 20x slower)
+        finite = np.isfinite(points).all(axis=1)
         rows = np.flatnonzero(~finite)[:5].tolist()
         raise ValueError(f"DWAPlanner.plan: obstacles contain NaN or inf at rows {rows}")
     return points

@@ -25,6 +25,7 @@ from typing import TYPE_CHECKING, Any, ClassVar
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
+from vlm_social_nav.planner.clouds import distance_cap, query_reach
 from vlm_social_nav.planner.distance import ObstacleField
 from vlm_social_nav.planner.groups import Group, GroupConfig, detect_groups
 from vlm_social_nav.planner.navigation import NavigationCache, NavigationFunction
@@ -79,6 +80,9 @@ class PlanContext:
     # what the navigation grid is built from (None: `obstacles`): with people, the obstacles
     # plus the standing groups' walls (planner.groups.standing_group_walls)
     navigation_points: np.ndarray | None = None
+    # the whole cloud when `obstacles` is its cut to what the distance field can see
+    # (planner.clouds.obstacles_near); None: `obstacles` is the whole cloud
+    all_obstacles: np.ndarray | None = None
     _field: ObstacleField | None = field(default=None, repr=False)
     _navigation: NavigationFunction | None = field(default=None, repr=False)
     _navigation_known: bool = field(default=False, repr=False)
@@ -136,7 +140,9 @@ class PlanContext:
         """The free-space cost-to-go to the goal, or None when there is no free path to follow
         (no obstacle points, or the goal cut off at the last rebuild): then the straight line."""
         if not self._navigation_known:
-            points = self.obstacles if self.navigation_points is None else self.navigation_points
+            points = self.navigation_points
+            if points is None:
+                points = self.obstacles if self.all_obstacles is None else self.all_obstacles
             if self.navigation_cache is None:
                 self.navigation_cache = NavigationCache(self.config)
                 self.navigation_cache.next_plan(points)
@@ -160,19 +166,30 @@ class PlanContext:
             return nav.descent_bearing(x, y)
         return np.arctan2(self.goal[1] - y, self.goal[0] - x)
 
+    def has_obstacles(self) -> bool:
+        """True when the cloud has points (near the robot or not)."""
+        return len(self.obstacles) > 0 or (
+            self.all_obstacles is not None and len(self.all_obstacles) > 0
+        )
+
     def obstacle_field(self, x: np.ndarray, y: np.ndarray) -> ObstacleField:
         """The distance field, built on first use to cover the queries (x, y), then shared.
 
-        Later queries outside that box still get exact answers (from the tree).
+        Later queries outside that box still get exact answers (from the tree). With a cut
+        cloud (`all_obstacles`), exact for queries within `clouds.query_reach` of the robot,
+        where the planner's own queries lie; a box reaching beyond gets the whole cloud.
         """
         if self._field is None:
             cfg = self.config
+            points = self.obstacles
+            if self.all_obstacles is not None:
+                reach = query_reach(cfg, self.trajectories.v)
+                off_x = np.abs(np.asarray(x, dtype=float) - self.state.x).max()
+                off_y = np.abs(np.asarray(y, dtype=float) - self.state.y).max()
+                if max(off_x, off_y) > reach:
+                    points = self.all_obstacles
             self._field = ObstacleField.covering(
-                self.obstacles,
-                x,
-                y,
-                cap=cfg.limits.radius + cfg.obstacle_influence + cfg.safety_margin,
-                resolution=cfg.grid_resolution,
+                points, x, y, cap=distance_cap(cfg), resolution=cfg.grid_resolution
             )
         return self._field
 

@@ -95,7 +95,7 @@ class ObstacleCritic(Critic):
         ctx = self.context
         cfg = ctx.config
         own = self.config
-        if len(ctx.obstacles) == 0 and not ctx.people:  # nothing to hit, nothing to brake for
+        if not ctx.has_obstacles() and not ctx.people:  # nothing to hit, nothing to brake for
             return np.zeros(len(trajectories))
         lookahead = own.lookahead_length(cfg)
         steps, extra = trajectories.steps, own.lookahead_samples
