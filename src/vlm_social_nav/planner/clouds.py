@@ -105,3 +105,40 @@ def obstacles_near(
     if len(points) <= CROP_MIN_POINTS:
         return points
     return crop_square(points, centre, crop_radius(config, v_values))
+
+
+def grid_cells(
+    points: np.ndarray, origin: np.ndarray, cell: float, shape: tuple[int, int]
+) -> tuple[np.ndarray, np.ndarray]:
+    """The points (N, 2) inside a grid of `shape` cells of size `cell` [m] from `origin`, and
+    their cells: (their row indices (M,), their flat cells i * shape[1] + j (M,)), with
+    i = floor((x - origin_x) / cell) and j likewise: the arithmetic of
+    np.floor((points - origin) / cell), chunked like `crop_square` (the (N, 2) form takes
+    about 50 ms for 10^6 points here, this about 5)."""
+    points = np.ascontiguousarray(points, dtype=float)
+    rows = points.view(np.complex128).reshape(-1)
+    shift = complex(float(origin[0]), float(origin[1]))
+    offset = np.empty(CROP_CHUNK, dtype=np.complex128)
+    coords = offset.view(np.float64)  # (x - ox) / cell, (y - oy) / cell interleaved
+    limits = np.tile(np.array(shape, dtype=float), CROP_CHUNK)
+    within = np.empty(2 * CROP_CHUNK, dtype=bool)
+    below = np.empty(2 * CROP_CHUNK, dtype=bool)
+    both = within.view(np.uint16)
+    inside = np.frombuffer(b"\x01\x01", dtype=np.uint16)[0]
+    index, flat = [], []
+    for start in range(0, len(rows), CROP_CHUNK):
+        n = min(CROP_CHUNK, len(rows) - start)
+        u = coords[: 2 * n]
+        np.subtract(rows[start : start + n], shift, out=offset[:n])
+        np.divide(u, cell, out=u)
+        np.floor(u, out=u)
+        np.greater_equal(u, 0.0, out=within[: 2 * n])
+        np.less(u, limits[: 2 * n], out=below[: 2 * n])
+        within[: 2 * n] &= below[: 2 * n]
+        keep = np.flatnonzero(both[:n] == inside)
+        ij = u.reshape(n, 2)[keep].astype(np.intp)
+        index.append(keep + start)
+        flat.append(ij[:, 0] * shape[1] + ij[:, 1])
+    if not index:
+        return np.zeros(0, dtype=np.intp), np.zeros(0, dtype=np.intp)
+    return np.concatenate(index), np.concatenate(flat)

@@ -25,6 +25,8 @@ import numpy as np
 from scipy import ndimage
 from scipy.spatial import cKDTree
 
+from vlm_social_nav.planner.clouds import grid_cells
+
 LOCAL_TREE_POINTS = 4096  # above this many points, exact queries use a tree of the near ones [-]
 
 
@@ -70,9 +72,8 @@ class ObstacleField:
         self.error = resolution * math.sqrt(2.0)
         self._tree: cKDTree | None = None
         self.exact_queries = 0  # how many queries went to the tree (for benchmarks)
-        self._cells: np.ndarray | None = None  # (N, 2) each point's grid cell (i, j)
-        self._inside: np.ndarray | None = None  # (N,) bool: the point lies in the grid
-        self._by_cell: tuple[np.ndarray, np.ndarray] | None = None  # flat cells, points inside
+        # the points inside the grid: their flat cells and their rows (clouds.grid_cells)
+        self._by_cell: tuple[np.ndarray, np.ndarray] | None = None
 
         margin = cap + resolution
         self.origin = self.lo - margin
@@ -95,14 +96,12 @@ class ObstacleField:
         """EDT of the occupancy grid [m], capped, flattened; None when no point lies inside it."""
         if len(self.points) == 0:
             return None
-        ij = np.floor((self.points - self.origin) / self.resolution).astype(np.int64)
-        in_range = (ij >= 0) & (ij < self.shape)
-        inside = in_range[:, 0] & in_range[:, 1]
-        self._cells, self._inside = ij, inside
-        if not np.any(inside):
+        index, cells = grid_cells(self.points, self.origin, self.resolution, self.shape)
+        self._by_cell = (cells, index)
+        if len(index) == 0:
             return None
         free = np.ones(self.shape, dtype=bool)
-        free[ij[inside, 0], ij[inside, 1]] = False
+        free.ravel()[cells] = False
         edt = ndimage.distance_transform_edt(free, sampling=self.resolution)
         return np.minimum(edt, self.cap).ravel()
 
@@ -134,16 +133,13 @@ class ObstacleField:
         lo, (hi_u, hi_w) = self.cap / h, (np.array(self.shape) - self.cap / h)
         if u.min() < lo or w.min() < lo or u.max() >= hi_u or w.max() >= hi_w:
             return None
-        if self._by_cell is None:
-            assert self._cells is not None and self._inside is not None
-            cells, inside = self._cells[self._inside], self._inside
-            self._by_cell = (cells[:, 0] * self.shape[1] + cells[:, 1], self.points[inside])
-        flat_cells, points = self._by_cell
+        assert self._by_cell is not None  # built with the grid
+        flat_cells, index = self._by_cell
         empty = np.ones(self.shape, dtype=bool)
         empty[u.astype(np.intp), w.astype(np.intp)] = False  # the queries' cells
         reach = ndimage.distance_transform_edt(empty, sampling=h)
         near_cells = reach.ravel() <= self.cap + h * math.sqrt(2.0) + 1e-9
-        return points[near_cells[flat_cells]]
+        return self.points[index[near_cells[flat_cells]]]
 
     def distance(self, queries: np.ndarray) -> np.ndarray:
         """`distance_xy` for queries (..., 2)."""

@@ -46,6 +46,7 @@ from scipy import ndimage
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import dijkstra
 
+from vlm_social_nav.planner.clouds import grid_cells
 from vlm_social_nav.types import RobotState
 
 if TYPE_CHECKING:
@@ -76,8 +77,11 @@ class NavigationFunction:
         lo = np.minimum(goal, robot) - margin
         hi = np.maximum(goal, robot) + margin
         if len(points):  # beyond the last obstacle point there is nothing to go around
-            lo = np.maximum(lo, np.minimum(points.min(axis=0), np.minimum(goal, robot)) - 2 * cell)
-            hi = np.minimum(hi, np.maximum(points.max(axis=0), np.maximum(goal, robot)) + 2 * cell)
+            # per column: an (N, 2) reduction over axis 0 is 30x slower in numpy
+            low = np.array([points[:, 0].min(), points[:, 1].min()])
+            high = np.array([points[:, 0].max(), points[:, 1].max()])
+            lo = np.maximum(lo, np.minimum(low, np.minimum(goal, robot)) - 2 * cell)
+            hi = np.minimum(hi, np.maximum(high, np.maximum(goal, robot)) + 2 * cell)
         if np.prod(np.ceil((hi - lo) / cell)) > max_cells:  # too large: a square around the robot
             half = 0.5 * cell * math.floor(math.sqrt(max_cells))
             lo = np.maximum(lo, robot - half)
@@ -109,9 +113,8 @@ class NavigationFunction:
         nx, ny = self.shape
         marked = np.zeros(self.shape, dtype=bool)
         if len(points):
-            ij = np.floor((points - self.lo) / self.cell).astype(int)
-            inside = (ij[:, 0] >= 0) & (ij[:, 0] < nx) & (ij[:, 1] >= 0) & (ij[:, 1] < ny)
-            marked[ij[inside, 0], ij[inside, 1]] = True
+            _, cells = grid_cells(points, self.lo, self.cell, self.shape)
+            marked.ravel()[cells] = True
         marked = _large_structures(marked, min_extent, self.cell)
         if marked.any():
             clearance = ndimage.distance_transform_edt(~marked) * self.cell
