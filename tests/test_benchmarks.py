@@ -16,6 +16,7 @@ BENCHMARKS = Path(__file__).resolve().parent.parent / "benchmarks"
     ("script", "args", "key"),
     [
         ("advisor.py", ["--seconds", "0.5", "--latency", "0.2"], "tick_p99_us"),
+        ("clouds.py", ["--sizes", "5000", "--poses", "1", "--plans", "2"], "sizes"),
         ("planner.py", ["--runs", "1", "--states", "1", "--repeats", "1"], "default_360_points"),
         ("ros.py", ["--repeat", "2", "--ticks", "2"], "results"),
         ("sim.py", ["--steps", "10", "--frames", "2"], "world_step_ms_p50"),
