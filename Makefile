@@ -73,6 +73,7 @@ lint: $(VENV)/.all
 bench: $(VENV)/.core
 	@mkdir -p $(MESA_SHADER_CACHE_DIR)
 	$(BIN)/python benchmarks/planner.py
+	$(BIN)/python benchmarks/clouds.py
 	$(BIN)/python benchmarks/advisor.py
 	$(BIN)/python benchmarks/sim.py
 	$(BIN)/python benchmarks/eval_bench.py

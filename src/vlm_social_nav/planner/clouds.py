@@ -82,9 +82,10 @@ def crop_square(points: np.ndarray, centre: tuple[float, float], half: float) ->
     points = np.ascontiguousarray(points, dtype=float)
     rows = points.view(np.complex128).reshape(-1)  # row k = x_k + i y_k
     shift = complex(centre[0], centre[1])
-    offset = np.empty(CROP_CHUNK, dtype=np.complex128)
+    size = min(CROP_CHUNK, len(rows))
+    offset = np.empty(size, dtype=np.complex128)
     coords = offset.view(np.float64)  # |x - cx|, |y - cy| interleaved
-    within = np.empty(2 * CROP_CHUNK, dtype=bool)
+    within = np.empty(2 * size, dtype=bool)
     both = within.view(np.uint16)  # a row's two flags as one number: inside when both hold
     inside = np.frombuffer(b"\x01\x01", dtype=np.uint16)[0]
     keep = []
@@ -118,11 +119,12 @@ def grid_cells(
     points = np.ascontiguousarray(points, dtype=float)
     rows = points.view(np.complex128).reshape(-1)
     shift = complex(float(origin[0]), float(origin[1]))
-    offset = np.empty(CROP_CHUNK, dtype=np.complex128)
+    size = min(CROP_CHUNK, len(rows))
+    offset = np.empty(size, dtype=np.complex128)
     coords = offset.view(np.float64)  # (x - ox) / cell, (y - oy) / cell interleaved
-    limits = np.tile(np.array(shape, dtype=float), CROP_CHUNK)
-    within = np.empty(2 * CROP_CHUNK, dtype=bool)
-    below = np.empty(2 * CROP_CHUNK, dtype=bool)
+    limits = np.tile(np.array(shape, dtype=float), size)
+    within = np.empty(2 * size, dtype=bool)
+    below = np.empty(2 * size, dtype=bool)
     both = within.view(np.uint16)
     inside = np.frombuffer(b"\x01\x01", dtype=np.uint16)[0]
     index, flat = [], []
