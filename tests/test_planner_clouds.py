@@ -119,6 +119,11 @@ def test_reduced_plan_with_people_matches_whole_cloud(
         people.append(TrackedPerson(pid, float(px), float(py), *rng.uniform(-1, 1, 2)))
         body = np.stack([px + 0.25 * np.cos(np.arange(12)), py + 0.25 * np.sin(np.arange(12))])
         points = np.concatenate([points, body.T])
+    # a pair standing together: its walls join the navigation grid's obstacles
+    people += [
+        TrackedPerson(3, state.x + 1.5, state.y, 0.0, 0.0),
+        TrackedPerson(4, state.x + 1.5, state.y + 0.9, 0.0, 0.0),
+    ]
     plan = DWAPlanner(DWAConfig()).plan(state, goal, points, people=people)
     whole = _whole_cloud_plan(monkeypatch, state, goal, points, people=people)
     assert plan.command == whole.command

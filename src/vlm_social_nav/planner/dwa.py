@@ -40,6 +40,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
+from functools import partial
 
 import numpy as np
 
@@ -127,16 +128,19 @@ class DWAPlanner:
         points = _check_obstacles(obstacles)
         _check_advice(advice)
         tracked = _check_people(people)
-        if tracked:
-            points = points_off_people(points, tracked, cfg.person_points_margin)
 
         window = dynamic_window(state, cfg.limits, cfg.dt)
         v_values, w_values = window_samples(window, cfg.v_samples, cfg.w_samples)
         trajectories = rollout_grid(state, v_values, w_values, cfg.dt, cfg.steps)
         candidates = trajectories.candidates
-        # what the distance field can see (planner.clouds: exact); the navigation grid, which
-        # spans robot and goal, gets the whole cloud
+        # what the distance field can see (planner.clouds: exact), people's own points left
+        # out of it and of the whole cloud alike; the navigation grid, which spans robot and
+        # goal, gets the whole cloud, worked out only when it is rebuilt
         near = obstacles_near(points, (state.x, state.y), cfg, v_values)
+        cut = near is not points
+        margin = cfg.person_points_margin
+        if tracked:
+            near = points_off_people(near, tracked, margin)
         context = PlanContext(
             state,
             goal_xy,
@@ -147,12 +151,11 @@ class DWAPlanner:
             trajectories,
             self.navigation,
             people=tracked,
-            all_obstacles=None if near is points else points,
+            whole_cloud=partial(points_off_people, points, tracked, margin) if cut else None,
         )
         if tracked:
-            context.navigation_points = self._with_group_walls(context, points)
-        walls = context.navigation_points
-        self.navigation.next_plan(points if walls is None else walls)
+            context.navigation_walls = self._group_walls(context)
+        self.navigation.next_plan(context.has_obstacles() or context.navigation_walls is not None)
 
         costs: dict[str, np.ndarray] = {}
         total = np.zeros(len(candidates))
@@ -188,16 +191,15 @@ class DWAPlanner:
             firm_stop=firm_stop,
         )
 
-    def _with_group_walls(self, context: PlanContext, points: np.ndarray) -> np.ndarray | None:
-        """The navigation grid's obstacles: the whole cloud's `points` plus the standing
-        groups' walls (when the proxemics critic is listed, whose `groups` settings say what a
-        group is)."""
+    def _group_walls(self, context: PlanContext) -> np.ndarray | None:
+        """The standing groups' walls for the navigation grid (when the proxemics critic is
+        listed, whose `groups` settings say what a group is), None when there are none."""
         settings = self.config.critics.get("proxemics")
         if not isinstance(settings, ProxemicsConfig):
             return None
         groups = context.groups(settings.groups)
         walls = standing_group_walls(context.people, groups)
-        return np.concatenate([points, walls]) if len(walls) else None
+        return walls if len(walls) else None
 
     def _safe_stop(self, context: PlanContext) -> int:
         """Index of the safe-stop candidate (see the module docstring)."""
@@ -230,7 +232,8 @@ def points_off_people(
     points: np.ndarray, people: Sequence[TrackedPerson], margin: float
 ) -> np.ndarray:
     """The scan points farther than radius + `margin` [m] from every person's current centre:
-    those within are the person's, whom the critics see as a predicted body instead."""
+    those within are the person's, whom the critics see as a predicted body instead. A row
+    filter: cutting the cloud before or after it gives the same points."""
     if len(points) == 0 or not people:
         return points
     keep = np.ones(len(points), dtype=bool)

@@ -39,6 +39,7 @@ poses of one plan is a few hundred microseconds.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -247,18 +248,17 @@ class NavigationCache:
         self.function = None
         self._plans_since_build = 0
 
-    def next_plan(self, obstacles: np.ndarray) -> None:
+    def next_plan(self, has_obstacles: bool) -> None:
         """Count one more plan (before any `get` in it); no obstacle points: drop the function."""
         self._plans_since_build += 1
-        if len(obstacles) == 0:
+        if not has_obstacles:
             self.function = None
 
     def get(
-        self, state: RobotState, goal: np.ndarray, obstacles: np.ndarray
+        self, state: RobotState, goal: np.ndarray, obstacles: Callable[[], np.ndarray]
     ) -> NavigationFunction | None:
-        """The function for this plan, rebuilt from `obstacles` when stale; None without points."""
-        if len(obstacles) == 0:
-            return None
+        """The function for this plan, rebuilt from `obstacles()` (asked only then: a big
+        cloud's people filter costs) when stale; None without points."""
         cfg = self.config
         robot = np.array([state.x, state.y])
         nav = self.function
@@ -269,8 +269,12 @@ class NavigationCache:
             or not nav.contains(robot)
         )
         if stale:
+            points = obstacles()
+            if len(points) == 0:
+                self.function = None
+                return None
             self.function = NavigationFunction(
-                obstacles,
+                points,
                 goal,
                 robot,
                 cell=cfg.path_cell,

@@ -77,13 +77,15 @@ class PlanContext:
     navigation_cache: NavigationCache | None = None
     # the tracked people (world frame), empty when the policy tracks none
     people: tuple[TrackedPerson, ...] = ()
-    # what the navigation grid is built from (None: `obstacles`): with people, the obstacles
-    # plus the standing groups' walls (planner.groups.standing_group_walls)
-    navigation_points: np.ndarray | None = None
-    # the whole cloud when `obstacles` is its cut to what the distance field can see
-    # (planner.clouds.obstacles_near); None: `obstacles` is the whole cloud
-    all_obstacles: np.ndarray | None = None
+    # the whole cloud (people's points left out), worked out on first use (`cloud`), when
+    # `obstacles` is its cut to what the distance field can see (planner.clouds); None:
+    # `obstacles` is the whole cloud
+    whole_cloud: Callable[[], np.ndarray] | None = None
+    # what the navigation grid gets besides the cloud: with people, the standing groups'
+    # walls (planner.groups.standing_group_walls); None: nothing
+    navigation_walls: np.ndarray | None = None
     _field: ObstacleField | None = field(default=None, repr=False)
+    _cloud: np.ndarray | None = field(default=None, repr=False)
     _navigation: NavigationFunction | None = field(default=None, repr=False)
     _navigation_known: bool = field(default=False, repr=False)
     _end_bearing: dict[bool, np.ndarray] = field(default_factory=dict, repr=False)
@@ -140,13 +142,14 @@ class PlanContext:
         """The free-space cost-to-go to the goal, or None when there is no free path to follow
         (no obstacle points, or the goal cut off at the last rebuild): then the straight line."""
         if not self._navigation_known:
-            points = self.navigation_points
-            if points is None:
-                points = self.obstacles if self.all_obstacles is None else self.all_obstacles
             if self.navigation_cache is None:
                 self.navigation_cache = NavigationCache(self.config)
-                self.navigation_cache.next_plan(points)
-            self._navigation = self.navigation_cache.get(self.state, self.goal, points)
+                self.navigation_cache.next_plan(
+                    self.has_obstacles() or self.navigation_walls is not None
+                )
+            self._navigation = self.navigation_cache.get(
+                self.state, self.goal, self.navigation_points
+            )
             self._navigation_known = True
         nav = self._navigation
         return nav if nav is not None and nav.reachable else None
@@ -166,28 +169,40 @@ class PlanContext:
             return nav.descent_bearing(x, y)
         return np.arctan2(self.goal[1] - y, self.goal[0] - x)
 
+    def cloud(self) -> np.ndarray:
+        """The whole cloud, people's own points left out (`obstacles` unless it is a cut)."""
+        if self.whole_cloud is None:
+            return self.obstacles
+        if self._cloud is None:
+            self._cloud = self.whole_cloud()
+        return self._cloud
+
     def has_obstacles(self) -> bool:
-        """True when the cloud has points (near the robot or not)."""
-        return len(self.obstacles) > 0 or (
-            self.all_obstacles is not None and len(self.all_obstacles) > 0
-        )
+        """True when the cloud has points, near the robot or not."""
+        return len(self.obstacles) > 0 or len(self.cloud()) > 0
+
+    def navigation_points(self) -> np.ndarray:
+        """What the navigation grid is built from: the whole cloud and `navigation_walls`."""
+        if self.navigation_walls is None:
+            return self.cloud()
+        return np.concatenate([self.cloud(), self.navigation_walls])
 
     def obstacle_field(self, x: np.ndarray, y: np.ndarray) -> ObstacleField:
         """The distance field, built on first use to cover the queries (x, y), then shared.
 
         Later queries outside that box still get exact answers (from the tree). With a cut
-        cloud (`all_obstacles`), exact for queries within `clouds.query_reach` of the robot,
+        cloud (`whole_cloud`), exact for queries within `clouds.query_reach` of the robot,
         where the planner's own queries lie; a box reaching beyond gets the whole cloud.
         """
         if self._field is None:
             cfg = self.config
             points = self.obstacles
-            if self.all_obstacles is not None:
+            if self.whole_cloud is not None:
                 reach = query_reach(cfg, self.trajectories.v)
                 off_x = np.abs(np.asarray(x, dtype=float) - self.state.x).max()
                 off_y = np.abs(np.asarray(y, dtype=float) - self.state.y).max()
                 if max(off_x, off_y) > reach:
-                    points = self.all_obstacles
+                    points = self.cloud()
             self._field = ObstacleField.covering(
                 points, x, y, cap=distance_cap(cfg), resolution=cfg.grid_resolution
             )
