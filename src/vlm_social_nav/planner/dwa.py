@@ -25,6 +25,10 @@ candidate's pose at step k with each person's centre predicted at step k
 (`DWAConfig.prediction`); the safe stop counts people as well. Without people every step is
 what it was.
 
+Big clouds: a cloud of many points is first cut to the square around the robot that the plan's
+distance queries can see (planner.clouds): exact, every distance, cost and command stays the
+whole cloud's; the navigation grid keeps the whole cloud.
+
 Firm stop: while the advice is a stop (`advice.behavior.speed == "stop"`) of weight at least
 `firm_stop_weight`, only the hardest braking is admissible, as a constraint on top of the
 critics' vetoes: the window's speed nearest 0 (v falls by max_accel dt per period, then holds
