@@ -14,7 +14,8 @@ threshold plus the error is free for sure, so every collision decision is exact.
 A big cloud (more than `LOCAL_TREE_POINTS` points) gets no tree of all its points: each exact
 query batch builds one from the points in the grid cells whose centre lies within
 cap + h*sqrt(2) of a query's cell centre, which holds every point within cap of a query, so
-the answers are the whole tree's (a query whose cap disc leaves the grid asks all points).
+the answers are the whole tree's (a query whose cap disc leaves the grid: the points in the
+square around the queries widened by cap).
 """
 
 from __future__ import annotations
@@ -25,7 +26,7 @@ import numpy as np
 from scipy import ndimage
 from scipy.spatial import cKDTree
 
-from vlm_social_nav.planner.clouds import grid_cells
+from vlm_social_nav.planner.clouds import crop_square, grid_cells
 
 LOCAL_TREE_POINTS = 4096  # above this many points, exact queries use a tree of the near ones [-]
 
@@ -110,8 +111,8 @@ class ObstacleField:
         self.exact_queries += len(x)
         if len(self.points) == 0 or len(x) == 0:
             return np.full(len(x), self.cap)
-        near = self._points_near(x, y) if len(self.points) > LOCAL_TREE_POINTS else None
-        if near is not None:
+        if len(self.points) > LOCAL_TREE_POINTS:
+            near = self._points_near(x, y)
             if len(near) == 0:
                 return np.full(len(x), self.cap)
             tree = cKDTree(near)
@@ -122,17 +123,20 @@ class ObstacleField:
         distance, _ = tree.query(np.stack([x, y], axis=1), distance_upper_bound=self.cap)
         return np.minimum(distance, self.cap)
 
-    def _points_near(self, x: np.ndarray, y: np.ndarray) -> np.ndarray | None:
+    def _points_near(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
         """The points within cap of some query (x, y), and a few more: those of the cells whose
         centre lies within cap + h*sqrt(2) of a query's cell centre (a point p within cap of a
-        query q has |cell centre(p) - cell centre(q)| <= |p - q| + h*sqrt(2)). None when a
-        query's cap disc leaves the grid (then the grid's points are not all there is)."""
+        query q has |cell centre(p) - cell centre(q)| <= |p - q| + h*sqrt(2)); when a query's
+        cap disc leaves the grid (the grid's points are not all there is), those in the
+        square around the queries' bounding box widened by cap."""
         h = self.resolution
         u = (x - self.origin[0]) / h
         w = (y - self.origin[1]) / h
         lo, (hi_u, hi_w) = self.cap / h, (np.array(self.shape) - self.cap / h)
         if u.min() < lo or w.min() < lo or u.max() >= hi_u or w.max() >= hi_w:
-            return None
+            centre = (0.5 * (x.min() + x.max()), 0.5 * (y.min() + y.max()))
+            half = 0.5 * max(x.max() - x.min(), y.max() - y.min()) + self.cap
+            return crop_square(self.points, centre, half * (1.0 + 1e-9) + 1e-9)
         assert self._by_cell is not None  # built with the grid
         flat_cells, index = self._by_cell
         empty = np.ones(self.shape, dtype=bool)
