@@ -59,6 +59,8 @@ def query_reach(config: DWAConfig, v_values: np.ndarray) -> float:
     rollout = float(speeds.max()) * duration
     probe = float(speeds.min()) * duration + config.free_space_probe
     lookahead = 0.0
+    # the obstacle critic's settings, by their method: importing its class here would close an
+    # import cycle (critics -> distance -> clouds)
     obstacle = config.critics.get("obstacle")
     length = getattr(obstacle, "lookahead_length", None)
     if callable(length):
