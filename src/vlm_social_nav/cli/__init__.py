@@ -10,6 +10,8 @@ import importlib
 import pkgutil
 
 from vlm_social_nav.cli.app import app
+from vlm_social_nav.errors import run_main
+from vlm_social_nav.gl import choose_backend
 
 for _info in pkgutil.iter_modules(__path__):
     if _info.name != "app":
@@ -17,7 +19,10 @@ for _info in pkgutil.iter_modules(__path__):
 
 
 def main() -> None:
-    app()
+    """The `vsn` console script: rendering backend first (before mujoco is imported), then the
+    app under the error policy of `vlm_social_nav.errors`."""
+    choose_backend()
+    run_main(lambda: app(prog_name="vsn"), "vsn")
 
 
 __all__ = ["app", "main"]

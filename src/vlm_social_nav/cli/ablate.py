@@ -7,7 +7,7 @@ from typing import Annotated, Any
 
 import typer
 
-from vlm_social_nav.cli.app import app, fail
+from vlm_social_nav.cli.app import app, check_out_dir, fail
 from vlm_social_nav.cli.eval import (
     PolicyConfigOption,
     SetOption,
@@ -67,6 +67,7 @@ def ablate_command(
     from vlm_social_nav.eval.overrides import WORLD
     from vlm_social_nav.eval.suite import POLICIES, BenchConfig
 
+    check_out_dir(out)
     head = param.split(".", 1)[0]
     if policies is not None:
         pol = _split(policies, "--policies")

@@ -8,7 +8,7 @@ from typing import Annotated
 
 import typer
 
-from vlm_social_nav.cli.app import app, fail
+from vlm_social_nav.cli.app import app, check_out_dir, check_out_file, fail
 
 bc_app = typer.Typer(
     help="Behaviour cloning: record demonstrations, train the MLP.", no_args_is_help=True
@@ -39,6 +39,7 @@ def collect_command(
 
     for key, value in RENDER_ENV.items():
         os.environ.setdefault(key, value)
+    check_out_dir(out)
     config = CollectConfig(
         scenario=scenario, episodes=episodes, seed=seed, keep_collisions=keep_collisions
     )
@@ -84,6 +85,7 @@ def train_command(
 
     if out.suffix not in (".pt", ".npz"):
         fail(f"--out {out}: the weights file must end in .pt or .npz")
+    check_out_file(out)
     paths: list[Path] = []
     for b in bags:
         if not b.exists():

@@ -7,7 +7,7 @@ from typing import Annotated, Any
 
 import typer
 
-from vlm_social_nav.cli.app import app, err_console, fail
+from vlm_social_nav.cli.app import app, check_out_dir, err_console, fail
 
 
 def _split(value: str, option: str) -> tuple[str, ...]:
@@ -279,6 +279,7 @@ def bench_command(
     which --vlm replay:OUT replays."""
     from vlm_social_nav.eval.suite import BenchConfig, run_bench
 
+    check_out_dir(out)
     sc, pol = _scenario_list(suite, scenarios), _split(policies, "--policies")
     _check_names(sc, pol)
     if bc_weights is not None and not bc_weights.is_file():
@@ -335,6 +336,7 @@ def sweep_command(
     OUT/sweep.json, sweep.csv, sweep.md, sweep.png."""
     from vlm_social_nav.eval.sweep import SweepConfig, run_sweep
 
+    check_out_dir(out)
     sc = _scenario_list(suite, scenarios)
     _check_names(sc, None)
     lat, rates = _floats(latencies, "--latencies"), _floats(wrong_rates, "--wrong-rates")

@@ -8,7 +8,7 @@ from typing import Annotated
 
 import typer
 
-from vlm_social_nav.cli.app import app, fail, one_line
+from vlm_social_nav.cli.app import app, check_out_dir, fail, one_line
 
 
 def _pct(value: float | None) -> str:
@@ -90,6 +90,7 @@ def replay_bag_command(
         check_rerun_path(rerun)
     if not vlm:
         fail("--vlm SPEC is required (for example openai:gpt-4o or replay:queries.jsonl)")
+    check_out_dir(out)
     if weights is None and pose_weights is None:
         fail("a bag has no ground truth: give --weights (YOLO people) and/or --pose-weights")
     try:

@@ -4,13 +4,20 @@ from __future__ import annotations
 
 import contextlib
 import json
+from collections import Counter
 from pathlib import Path
-from typing import Annotated
+from typing import TYPE_CHECKING, Annotated
 
 import typer
 
-from vlm_social_nav.cli.app import app, fail, one_line
+from vlm_social_nav.cli.app import app, check_out_dir, err_console, fail, one_line
 from vlm_social_nav.io import write_json_atomic
+from vlm_social_nav.secrets import redact
+
+if TYPE_CHECKING:
+    from vlm_social_nav.eval.record import EpisodeRecord
+
+VLM_SUMMARY_REASONS = 3  # failure kinds named in `vsn run`'s vlm line, most frequent first
 
 
 def yaml_mapping(path: Path, option: str) -> dict:
@@ -63,7 +70,9 @@ def run_command(
             "--world-config", help="YAML mapping of WorldConfig fields (dt, camera, lidar, ...)"
         ),
     ] = None,
-    seed: Annotated[int, typer.Option("--seed", help="episode seed (all random draws)")] = 0,
+    seed: Annotated[
+        int, typer.Option("--seed", min=0, help="episode seed (all random draws), >= 0")
+    ] = 0,
     video: Annotated[
         bool, typer.Option("--video", help="also write DIR/episode.mp4 (Fig. 4 style)")
     ] = False,
@@ -101,6 +110,7 @@ def run_command(
     from vlm_social_nav.policies.base import make_policy, policy_names, policy_options_model
     from vlm_social_nav.sim.scenario import load_scenario
 
+    check_out_dir(out)
     try:
         scenario_obj = load_scenario(scenario)
     except (ValueError, FileNotFoundError, OSError) as exc:
@@ -196,6 +206,45 @@ def run_command(
         + (f", {video_path}" if video_path else "")
         + (f", {rerun}" if rerun else "")
     )
+    summary = vlm_summary(record)
+    if summary is not None:
+        line, every_query_failed = summary
+        typer.echo(redact(line))
+        if every_query_failed:
+            err_console.print(
+                "[bold yellow]warning:[/] every VLM query failed: the episode ran without the "
+                "VLM's advice (plain DWA)",
+                highlight=False,
+                soft_wrap=True,
+            )
+
+
+def vlm_summary(record: EpisodeRecord) -> tuple[str, bool] | None:
+    """`vlm: F of N queries failed (KIND: MESSAGE, ...)` from the episode's query events, and
+    whether every query failed; None for a policy without a VLM (no query statistics). N counts
+    the queries that finished (a query still in flight at the end is left out).
+
+    The reasons are the failure kinds with the first message of each, most frequent first
+    (at most `VLM_SUMMARY_REASONS`)."""
+    stats = record.info.get("policy", {})
+    if "queries" not in stats:
+        return None
+    failed = [q for step in record.steps for q in step.queries if q.event == "query_failed"]
+    answered = [q for step in record.steps for q in step.queries if q.event == "query_answered"]
+    n = len(failed) + len(answered)
+    if n == 0:
+        return "vlm: no queries (no social cue was seen)", False
+    if not failed:
+        return f"vlm: {n} queries, none failed", False
+    kinds = Counter(q.kind or "error" for q in failed)
+    first = {}
+    for q in failed:
+        first.setdefault(q.kind or "error", q.message or "")
+    reasons = "; ".join(
+        f"{count}x {kind}: {first[kind]}" if len(kinds) > 1 else f"{kind}: {first[kind]}"
+        for kind, count in kinds.most_common(VLM_SUMMARY_REASONS)
+    )
+    return f"vlm: {len(failed)} of {n} queries failed ({reasons})", len(failed) == n
 
 
 def check_rerun_path(path: Path) -> None:

@@ -24,11 +24,15 @@ from types import ModuleType
 from typing import Any
 
 from vlm_social_nav.data import messages
+from vlm_social_nav.errors import ExpectedError, run_main
+from vlm_social_nav.gl import choose_backend
+from vlm_social_nav.io import InputError, one_line
 from vlm_social_nav.policies.base import Policy, make_policy
 from vlm_social_nav.ros import convert
 from vlm_social_nav.ros.adapter import STOP, PolicyAdapter, TickResult
 from vlm_social_nav.ros.callbacks import SensorCallbacks
 from vlm_social_nav.ros.params import RosNodeConfig, config_from_lookup, unknown_parameters
+from vlm_social_nav.ros.usage import take_debug, usage, wants_help
 
 NODE_NAME = "vlm_social_nav"
 ROS1_PYTHONPATH_ENV = "VSN_ROS1_PYTHONPATH"
@@ -158,15 +162,82 @@ class Ros1PolicyNode(SensorCallbacks):
             pub.unregister()
 
 
+MASTER_CHECK_S = 3.0  # bound on asking the ROS master whether it is up [s]
+
+
+class NoMasterError(ExpectedError):
+    """No ROS master answers at $ROS_MASTER_URI."""
+
+
+def check_master(rospy: ModuleType) -> None:
+    """NoMasterError unless the ROS master answers within `MASTER_CHECK_S` (rospy.init_node
+    would wait for it forever)."""
+    import socket
+
+    import rosgraph
+
+    uri = rosgraph.get_master_uri()
+    previous = socket.getdefaulttimeout()
+    socket.setdefaulttimeout(MASTER_CHECK_S)
+    try:
+        online = rosgraph.is_master_online(uri)
+    finally:
+        socket.setdefaulttimeout(previous)
+    if not online:
+        raise NoMasterError(
+            f"no ROS master at {uri} (ROS_MASTER_URI): start `roscore`, or set ROS_MASTER_URI "
+            "to a running master"
+        )
+
+
+def command_line_parameters(argv: list[str]) -> list[str]:
+    """The private parameters a command line sets (`_planner/dt:=0.1` -> 'planner/dt')."""
+    names = []
+    for arg in argv:
+        name, sep, _ = arg.partition(":=")
+        if sep and name.startswith("_") and not name.startswith("__"):
+            names.append(name[1:])
+    return names
+
+
+def remove_parameters(rospy: ModuleType, names: list[str]) -> None:
+    """Delete these private parameters from the parameter server (those already gone too)."""
+    import contextlib
+
+    for name in names:
+        with contextlib.suppress(KeyError):
+            rospy.delete_param("~" + name)
+
+
 def main(argv: list[str] | None = None) -> None:
-    """`vsn-ros1 [ROS remappings and _param:=value ...]`: run the node until shutdown."""
+    """`vsn-ros1 [--debug] [ROS remappings and _param:=value ...]`: run the node until
+    shutdown, under the error policy of `vlm_social_nav.errors` (`--help`: the parameters)."""
+    run_main(lambda: run_node(sys.argv if argv is None else argv), "vsn-ros1")
+
+
+def run_node(argv: list[str]) -> int:
+    """`main` without the error policy; the exit code."""
+    if wants_help(argv[1:]):
+        print(usage("vsn-ros1", ros=1))
+        return 0
+    argv = take_debug(argv)
+    choose_backend()  # before mujoco is imported
     rospy = import_rospy()
-    rospy.init_node(NODE_NAME, argv=sys.argv if argv is None else argv)
+    check_master(rospy)
+    rospy.init_node(NODE_NAME, argv=argv)
     try:
         config = load_config()
     except ValueError as exc:
-        rospy.logfatal(str(exc))
-        raise SystemExit(2) from None
+        # what this command line set stays on the parameter server otherwise, and every
+        # later start would fail on it too
+        given = command_line_parameters(argv)
+        remove_parameters(rospy, given)
+        if given:
+            raise InputError(
+                f"{one_line(str(exc))} (removed from the parameter server: this command "
+                f"line's {', '.join('_' + n for n in given)})"
+            ) from None
+        raise
     node = Ros1PolicyNode(config)
     rospy.on_shutdown(node.shutdown)
     rospy.loginfo(
@@ -179,6 +250,7 @@ def main(argv: list[str] | None = None) -> None:
         config.topics.cmd_vel,
     )
     rospy.spin()
+    return 0
 
 
 if __name__ == "__main__":

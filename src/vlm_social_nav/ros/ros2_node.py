@@ -27,7 +27,8 @@ import threading
 from typing import Any
 
 from vlm_social_nav.data import messages
-from vlm_social_nav.io import one_line
+from vlm_social_nav.errors import run_main
+from vlm_social_nav.gl import choose_backend
 from vlm_social_nav.policies.base import Policy, make_policy
 from vlm_social_nav.ros import convert
 from vlm_social_nav.ros.adapter import STOP, PolicyAdapter, TickResult
@@ -39,6 +40,7 @@ from vlm_social_nav.ros.params import (
     ros2_parameter_defaults,
     ros2_topic,
 )
+from vlm_social_nav.ros.usage import take_debug, usage, wants_help
 
 FINAL_STOP_ACK_S = 1.0  # bound on waiting for the final zero command to be acknowledged [s]
 SPIN_PERIOD_S = 0.1  # how often the main loop checks for a stop signal [s]
@@ -192,22 +194,30 @@ def install_stop_handlers(stop: threading.Event) -> None:
 
 
 def main(args: list[str] | None = None) -> None:
-    """`python -m vlm_social_nav.ros.ros2_node --ros-args ...`: run until SIGINT or SIGTERM."""
+    """`python -m vlm_social_nav.ros.ros2_node [--debug] --ros-args ...`: run until SIGINT or
+    SIGTERM, under the error policy of `vlm_social_nav.errors` (`--help`: the parameters)."""
+    run_main(lambda: run_node(sys.argv if args is None else args), "vsn-ros2")
+
+
+def run_node(args: list[str]) -> int:
+    """`main` without the error policy; the exit code."""
+    if wants_help(args[1:]):
+        print(usage("vsn-ros2", ros=2))
+        return 0
+    args = take_debug(args)
+    choose_backend()  # before mujoco is imported
     rclpy = import_rclpy()
     from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
     from rclpy.signals import SignalHandlerOptions
 
     stop = threading.Event()
     install_stop_handlers(stop)
-    rclpy.init(
-        args=sys.argv if args is None else args, signal_handler_options=SignalHandlerOptions.NO
-    )
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     try:
         node = make_node_class()()
-    except ValueError as exc:  # bad parameters: one line, exit code 2
-        print(f"error: {one_line(str(exc))}", file=sys.stderr)
+    except BaseException:  # bad parameters, a missing file or key: reported by run_main
         rclpy.try_shutdown()
-        raise SystemExit(2) from None
+        raise
     executor = MultiThreadedExecutor(num_threads=2)
     executor.add_node(node)
     node.get_logger().info(
@@ -224,6 +234,7 @@ def main(args: list[str] | None = None) -> None:
         executor.shutdown()
         node.destroy_node()
         rclpy.try_shutdown()
+    return 0
 
 
 if __name__ == "__main__":

@@ -19,6 +19,8 @@ import mujoco
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
+from vlm_social_nav import gl
+
 
 def preload_triton() -> None:
     """With EGL, load triton (when installed) before the first frame is rendered.
@@ -32,6 +34,7 @@ def preload_triton() -> None:
         return
     with contextlib.suppress(ImportError):
         import triton  # noqa: F401
+
 
 class CameraConfig(BaseModel):
     """Defaults: a ZED 2i on a TurtleBot 2 mast, downscaled to 320x240."""
@@ -81,7 +84,10 @@ def project_points(
 
 
 def projected_box(
-    points: np.ndarray, cam_pos: np.ndarray, cam_mat: np.ndarray, config: CameraConfig,
+    points: np.ndarray,
+    cam_pos: np.ndarray,
+    cam_mat: np.ndarray,
+    config: CameraConfig,
     near: float = 0.05,
 ) -> tuple[float, float, float, float] | None:
     """The image box of a point set, clipped to the image; None when nothing is in view.
@@ -164,8 +170,9 @@ def geom_sample_points(
     boxy = ~round_
     if np.any(boxy):
         local = _BOX_SIGNS[None, :, :] * size[boxy][:, None, :]
-        points.append((pos[boxy][:, None, :] + local @ axes[boxy].transpose(0, 2, 1)).reshape(
-            -1, 3))
+        points.append(
+            (pos[boxy][:, None, :] + local @ axes[boxy].transpose(0, 2, 1)).reshape(-1, 3)
+        )
     return np.concatenate(points, axis=0) if points else np.zeros((0, 3))
 
 
@@ -184,9 +191,14 @@ class Camera:
     def _get_renderer(self) -> mujoco.Renderer:
         if self._renderer is None:
             preload_triton()
-            self._renderer = mujoco.Renderer(
-                self.model, height=self.config.height, width=self.config.width
-            )
+            try:
+                self._renderer = mujoco.Renderer(
+                    self.model, height=self.config.height, width=self.config.width
+                )
+            except ValueError:  # a size the model's offscreen buffer cannot hold: the caller's
+                raise
+            except Exception as exc:  # no usable OpenGL backend: one line naming what to install
+                raise gl.unavailable(exc) from exc
         return self._renderer
 
     def render(self, data: mujoco.MjData) -> np.ndarray:
