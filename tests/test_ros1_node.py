@@ -363,12 +363,41 @@ def test_bad_parameters_stop_the_node_with_a_message(ros_master: dict[str, str])
     )  # fmt: skip
     assert done.returncode == 2
     assert "unknown parameter(s) ['planner/alpah']" in done.stderr + done.stdout
+    # the mistyped parameter is gone from the parameter server: the next start is not
+    # refused for it (it stops on the bad rate instead, naming only that)
+    assert not rospy.has_param("/vsn_bad/planner/alpah")
+    done = subprocess.run(
+        [vsn_ros1(), "__name:=vsn_bad", "_rate_hz:=0"],
+        env=ros_master, capture_output=True, text=True, timeout=NODE_START_S,
+    )  # fmt: skip
+    assert done.returncode == 2 and "alpah" not in done.stderr + done.stdout
+    assert not rospy.has_param("/vsn_bad/rate_hz")
     done = subprocess.run(
         [vsn_ros1(), "__name:=vsn_bad2", "_rate_hz:=0", "_vlm_options/base_url:=http://x"],
         env=ros_master, capture_output=True, text=True, timeout=NODE_START_S,
     )  # fmt: skip
     assert done.returncode == 2
     assert "rate_hz" in done.stderr + done.stdout and "unknown" not in done.stderr + done.stdout
+    errors = [line for line in done.stderr.splitlines() if line.strip()]
+    assert len(errors) == 1 and errors[0].startswith("error: "), done.stderr[-2000:]
+
+
+def test_a_missing_api_key_or_weights_file_is_one_line(
+    ros_master: dict[str, str], tmp_path: Path
+) -> None:
+    env = {k: v for k, v in ros_master.items() if k not in ("OPENAI_API_KEY", "OPENAI_BASE_URL")}
+    for name, params, expected in (
+        ("vsn_nokey", ["_vlm:=openai:gpt-4o", "_detector:=ground_truth"], "OPENAI_API_KEY"),
+        ("vsn_noweights", ["_vlm:=oracle", f"_detector_options/weights:={tmp_path / 'no.pt'}"],
+         "no.pt"),
+    ):  # fmt: skip
+        done = subprocess.run([vsn_ros1(), f"__name:={name}", *params], env=env,
+                              capture_output=True, text=True, timeout=NODE_START_S)  # fmt: skip
+        # (ultralytics may say first that it created its settings file)
+        errors = [line for line in done.stderr.splitlines() if line.startswith("error:")]
+        assert done.returncode == 2, done.stderr[-2000:]
+        assert len(errors) == 1 and expected in errors[0], done.stderr[-2000:]
+        assert done.stderr.rstrip().endswith(errors[0]) and "Traceback" not in done.stderr
 
 
 # -- the simulator plays the robot over real ROS topics ---------------------------------------

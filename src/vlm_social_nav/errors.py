@@ -3,8 +3,8 @@
 - An expected failure, one the user can fix (`is_expected`: bad input, `InputError` and every
   other ValueError, pydantic's ValidationError; a missing, unreadable or misplaced file, every
   OSError; a VLM server that fails, `VLMError`; a missing optional package, ImportError; no
-  ROS master or no renderer, `ExpectedError`), prints ONE line on stderr, `error: ...`, and
-  exits with `EXIT_USAGE` (2).
+  ROS master, `ExpectedError`; no OpenGL, `gl.RenderingUnavailable`), prints ONE line on
+  stderr, `error: ...`, and exits with `EXIT_USAGE` (2).
 - An unexpected one (a bug) prints one line, `internal error: TYPE: MESSAGE; full traceback
   in PATH`, writes the traceback to PATH (`traceback_dir()`) and exits with `EXIT_INTERNAL`
   (1).
@@ -16,7 +16,7 @@ Everything printed or written goes through `secrets.redact`, so no secret enviro
 (an API key) leaves the process this way. A line is folded (`one_line`) and cut at
 `MAX_LINE_CHARS`.
 
-Imports only io and secrets of vlm_social_nav at module level (VLMError lazily).
+Imports only gl, io and secrets of vlm_social_nav at module level (VLMError lazily).
 """
 
 from __future__ import annotations
@@ -30,6 +30,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import NoReturn
 
+from vlm_social_nav.gl import RenderingUnavailable
 from vlm_social_nav.io import write_text_atomic
 from vlm_social_nav.secrets import redact
 
@@ -78,7 +79,8 @@ def is_expected(error: BaseException) -> bool:
 
     if isinstance(error, (RecursionError, MemoryError)):
         return False
-    return isinstance(error, (ValueError, OSError, ImportError, VLMError, ExpectedError))
+    expected = (ValueError, OSError, ImportError, VLMError, ExpectedError, RenderingUnavailable)
+    return isinstance(error, expected)
 
 
 def describe(error: BaseException) -> str:
@@ -136,6 +138,13 @@ def print_line(text: str) -> None:
     print(clip(redact(one_line(text))), file=sys.stderr, flush=True)
 
 
+def print_traceback(error: BaseException) -> None:
+    """`error`'s traceback on stderr, redacted (debug mode)."""
+    inline = traceback.format_exception(type(error), error, error.__traceback__)
+    sys.stderr.write(redact("".join(inline)))
+    sys.stderr.flush()
+
+
 def report(error: BaseException, program: str) -> int:
     """Print what the policy says for `error` (one line; the traceback inline in debug mode,
     else in a file for a bug); the exit code."""
@@ -146,8 +155,7 @@ def report(error: BaseException, program: str) -> int:
         return EXIT_INTERNAL  # `vsn ... | head`: the reader left, nothing to say
     debug = debug_enabled()
     if debug:
-        inline = traceback.format_exception(type(error), error, error.__traceback__)
-        sys.stderr.write(redact("".join(inline)))
+        print_traceback(error)
     if is_expected(error):
         print_line(f"error: {describe(error)}")
         return EXIT_USAGE

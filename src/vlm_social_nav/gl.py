@@ -79,10 +79,12 @@ def choose_backend() -> str:
     return chosen
 
 
-def unavailable(error: BaseException) -> RenderingUnavailable:
-    """The error to raise when creating a renderer failed with `error`."""
+def unavailable(error: BaseException, warnings: list[str] | None = None) -> RenderingUnavailable:
+    """The error to raise when creating a renderer failed with `error` (after `warnings`,
+    whose first line is named when there is one: GLFW's "DISPLAY ... missing")."""
     backend = os.environ.get("MUJOCO_GL", "(unset)")
-    first = str(error).strip().splitlines()[0] if str(error).strip() else type(error).__name__
+    texts = [*(warnings or []), str(error)]
+    first = next((t.strip().splitlines()[0] for t in texts if t.strip()), type(error).__name__)
     return RenderingUnavailable(
         f"offscreen rendering failed (MUJOCO_GL={backend}: {first}): {INSTALL_HINT}"
     )

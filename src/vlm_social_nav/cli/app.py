@@ -72,7 +72,10 @@ one_line = errors.one_line
 
 
 def fail(message: str | BaseException, code: int = errors.EXIT_USAGE) -> NoReturn:
-    """Print a one-line error (no traceback, secrets redacted) and exit non-zero."""
+    """Print a one-line error (no traceback, secrets redacted) and exit non-zero; in debug
+    mode an exception's traceback first."""
+    if isinstance(message, BaseException) and errors.debug_enabled():
+        errors.print_traceback(message)
     text = escape(errors.clip(redact(one_line(message))))
     err_console.print(f"[bold red]error:[/] {text}", highlight=False, soft_wrap=True)
     raise typer.Exit(code)
@@ -83,26 +86,29 @@ def check_out_dir(path: Path, option: str = "--out") -> None:
     below one, and writable. One line and exit 2 otherwise, before anything runs (nothing is
     created here)."""
     if path.exists() and not path.is_dir():
-        fail(
-            f"{option} {str(path)!r} is a file, not a directory: give a directory (made if missing)"
-        )
-    parent = path
-    while not parent.exists() and parent != parent.parent:
-        parent = parent.parent
-    if not parent.is_dir():
-        fail(
-            f"{option} {str(path)!r}: {str(parent)!r} is a file, so no directory can be made there"
-        )
-    if not os.access(parent, os.W_OK | os.X_OK):
-        fail(f"{option} {str(path)!r}: {str(parent)!r} is not writable")
+        fail(f"{option} {str(path)!r} is a file, not a directory: give a directory")
+    check_parent_writable(path, option)
 
 
 def check_out_file(path: Path, option: str = "--out") -> None:
-    """`option` names a file that can be written: not a directory, its folder makeable and
-    writable (`check_out_dir`). One line and exit 2 otherwise."""
+    """`option` names a file that can be written: not a directory, in a folder that is there
+    or can be made, writable. One line and exit 2 otherwise."""
     if path.is_dir():
         fail(f"{option} {str(path)!r} is a directory: give a file path")
-    check_out_dir(path.parent, option)
+    check_parent_writable(path.parent, option, path)
+
+
+def check_parent_writable(folder: Path, option: str, named: Path | None = None) -> None:
+    """The nearest existing folder at or above `folder` is a writable directory (so `folder`
+    can be made there); one line naming `option` and exit 2 otherwise."""
+    given = str(named if named is not None else folder)
+    parent = folder
+    while not parent.exists() and parent != parent.parent:
+        parent = parent.parent
+    if not parent.is_dir():
+        fail(f"{option} {given!r}: {str(parent)!r} is a file, no directory can be made there")
+    if not os.access(parent, os.W_OK | os.X_OK):
+        fail(f"{option} {given!r}: {str(parent)!r} is not writable")
 
 
 def _print_version(value: bool) -> None:

@@ -10,7 +10,15 @@ from typing import TYPE_CHECKING, Annotated
 
 import typer
 
-from vlm_social_nav.cli.app import app, check_out_dir, err_console, fail, one_line
+from vlm_social_nav.cli.app import (
+    app,
+    check_out_dir,
+    check_out_file,
+    check_parent_writable,
+    err_console,
+    fail,
+    one_line,
+)
 from vlm_social_nav.io import write_json_atomic
 from vlm_social_nav.secrets import redact
 
@@ -124,6 +132,8 @@ def run_command(
             fail(f"{flag} applies to --policy {' or '.join(having)} only, not {policy!r}")
     if bag_format not in ("mcap", "sqlite3"):
         fail(f"--bag-format {bag_format!r}: allowed are 'mcap', 'sqlite3'")
+    if bag is not None:
+        check_parent_writable(bag.parent, "--bag", bag)
     if rerun is not None:
         check_rerun_path(rerun)
     world = None
@@ -261,6 +271,7 @@ def check_rerun_path(path: Path) -> None:
         fail(f"--rerun {str(path)!r}: a Rerun recording is a .rrd file (for example run.rrd)")
     if path.is_dir():
         fail(f"--rerun {str(path)!r} is a directory; give a .rrd file path")
+    check_out_file(path, "--rerun")
 
 
 def _default_query_log(

@@ -60,13 +60,16 @@ def _install_fonts(folder: Path) -> None:
 def setup_ultralytics_offline(cache_dir: str | Path | None = None) -> Path:
     """Make ultralytics run offline; return its config dir (holding settings and fonts).
 
-    Forces YOLO_OFFLINE=1 and YOLO_AUTOINSTALL=0. YOLO_CONFIG_DIR is set to
+    Forces YOLO_OFFLINE=1 and YOLO_AUTOINSTALL=0; YOLO_VERBOSE defaults to False (its info
+    lines, "Creating new Ultralytics Settings ...", would come before a command's one error
+    line; its warnings still show). YOLO_CONFIG_DIR is set to
     `<cache>/ultralytics` unless the user has set it already. Safe to call many times. If
     ultralytics was imported before this call, its config dir is fixed by then: the fonts are
     put into that dir instead, and analytics are switched off in its settings.
     """
     os.environ["YOLO_OFFLINE"] = "1"
     os.environ["YOLO_AUTOINSTALL"] = "0"
+    os.environ.setdefault("YOLO_VERBOSE", "False")  # its info lines (a new settings file) off
     if cache_dir is not None or "YOLO_CONFIG_DIR" not in os.environ:
         root = Path(cache_dir) if cache_dir is not None else project_cache_dir()
         os.environ["YOLO_CONFIG_DIR"] = str(root / "ultralytics")

@@ -25,6 +25,7 @@ from typing import Any
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
+from vlm_social_nav.io import InputError
 from vlm_social_nav.perception.base import register_detector
 from vlm_social_nav.perception.gestures import GestureRuleConfig, gesture_boxes
 from vlm_social_nav.perception.offline import import_yolo, require_weights
@@ -141,7 +142,14 @@ class YoloDetector:
     def _load(self, path: Path, role: str, option: str, task: str | None = None) -> Any:
         key = require_weights(path, role, option).resolve()
         if key not in self._loaded:
-            self._loaded[key] = self._yolo(str(key))
+            try:
+                self._loaded[key] = self._yolo(str(key))
+            except Exception as exc:  # a file that is no model (ultralytics: TypeError, ...)
+                first = str(exc).strip().splitlines()[0] if str(exc).strip() else ""
+                raise InputError(
+                    f"{option}: {path} cannot be loaded as {role} weights "
+                    f"({type(exc).__name__}: {first})"
+                ) from exc
         model = self._loaded[key]
         if task is not None and model.task != task:
             raise ValueError(f"{option}: {path} is a {model.task!r} model, not a {task!r} model")

@@ -14,6 +14,7 @@ from __future__ import annotations
 import contextlib
 import math
 import os
+import warnings
 
 import mujoco
 import numpy as np
@@ -191,14 +192,18 @@ class Camera:
     def _get_renderer(self) -> mujoco.Renderer:
         if self._renderer is None:
             preload_triton()
-            try:
-                self._renderer = mujoco.Renderer(
-                    self.model, height=self.config.height, width=self.config.width
-                )
-            except ValueError:  # a size the model's offscreen buffer cannot hold: the caller's
-                raise
-            except Exception as exc:  # no usable OpenGL backend: one line naming what to install
-                raise gl.unavailable(exc) from exc
+            with warnings.catch_warnings(record=True) as caught:  # GLFW warns, then fails
+                warnings.simplefilter("always")
+                try:
+                    self._renderer = mujoco.Renderer(
+                        self.model, height=self.config.height, width=self.config.width
+                    )
+                except ValueError:  # a size the model's offscreen buffer cannot hold
+                    raise
+                except Exception as exc:  # no usable OpenGL: one line naming what to install
+                    raise gl.unavailable(exc, [str(w.message) for w in caught]) from exc
+            for w in caught:  # it worked: pass the warnings on
+                warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
         return self._renderer
 
     def render(self, data: mujoco.MjData) -> np.ndarray:
