@@ -13,6 +13,7 @@ import os
 import socket
 import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -20,7 +21,7 @@ import pytest
 from pydantic import BaseModel, ValidationError
 
 from test_vlm_openai_faults import FaultServer
-from vlm_social_nav import errors
+from vlm_social_nav import errors, gl
 from vlm_social_nav.io import InputError
 from vlm_social_nav.vlm.base import VLMHTTPError, VLMTimeout
 
@@ -488,3 +489,69 @@ def test_vsn_ros1_without_a_master_is_one_line_within_seconds(tmp_path: Path) ->
         f"error: no ROS master at {uri} (ROS_MASTER_URI): start `roscore`, or set "
         "ROS_MASTER_URI to a running master"
     ]
+
+
+def test_a_traceback_goes_to_the_temp_dir_when_the_cache_is_not_writable(
+    capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch, tmp_path: Path
+) -> None:
+    blocker = tmp_path / "cache-is-a-file"
+    blocker.write_text("")
+    monkeypatch.setenv("XDG_CACHE_HOME", str(blocker))
+    monkeypatch.setattr(tempfile, "tempdir", str(tmp_path / "tmp"))
+    monkeypatch.delenv("VSN_DEBUG", raising=False)
+    try:
+        raise KeyError("lost")
+    except KeyError as exc:
+        assert errors.report(exc, "vsn") == 1
+    line = capsys.readouterr().err
+    where = Path(line.rstrip("\n").partition("; full traceback in ")[2])
+    assert line.startswith("internal error: KeyError: 'lost'; full traceback in ")
+    assert where.parent == tmp_path / "tmp" / "vlm-social-nav" / "tracebacks"
+    assert "raise KeyError" in where.read_text()
+
+
+def test_run_main_exits_with_the_entry_points_code_and_passes_system_exit() -> None:
+    with pytest.raises(SystemExit) as done:
+        errors.run_main(lambda: None, "test")
+    assert done.value.code == 0
+    with pytest.raises(SystemExit) as done:
+        errors.run_main(lambda: 3, "test")
+    assert done.value.code == 3
+
+    def exits() -> int:
+        raise SystemExit(7)
+
+    with pytest.raises(SystemExit) as done:
+        errors.run_main(exits, "test")
+    assert done.value.code == 7
+
+
+# -- the rendering backend -------------------------------------------------------------------
+@pytest.mark.parametrize(
+    "given, egl, osmesa, chosen, platform",
+    [
+        (None, True, True, "egl", "egl"),
+        (None, False, True, "osmesa", "osmesa"),
+        (None, False, False, "egl", "egl"),  # nothing works: the first frame says what to install
+        ("osmesa", True, True, "osmesa", "osmesa"),  # the user's choice is kept
+        ("glfw", True, True, "glfw", None),
+    ],
+)
+def test_the_backend_is_egl_then_osmesa_unless_chosen(
+    given: str | None, egl: bool, osmesa: bool, chosen: str, platform: str | None,
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:  # fmt: skip
+    for key in ("MUJOCO_GL", "PYOPENGL_PLATFORM"):
+        monkeypatch.delenv(key, raising=False)
+    if given is not None:
+        monkeypatch.setenv("MUJOCO_GL", given)
+    monkeypatch.setattr(gl, "egl_available", lambda: egl)
+    monkeypatch.setattr(gl, "osmesa_available", lambda: osmesa)
+    assert gl.choose_backend() == chosen
+    assert os.environ["MUJOCO_GL"] == chosen
+    assert os.environ.get("PYOPENGL_PLATFORM") == platform
+
+
+def test_this_machine_has_an_egl_device() -> None:
+    """The tests render through EGL (Mesa's llvmpipe without a GPU): the probe finds it."""
+    assert gl.egl_available()

@@ -117,8 +117,9 @@ def test_ros2_topic_names() -> None:
     assert params.ros2_topic("/cmd_vel") == "/cmd_vel"
 
 
-def test_ros2_node_and_launch_file_without_rclpy() -> None:
-    """rclpy is not installable here: the node module imports, and says what is missing."""
+def test_ros2_node_and_launch_file_without_rclpy(capsys: pytest.CaptureFixture[str]) -> None:
+    """rclpy is not installable here: the node module imports, and says in one line what is
+    missing (exit code 2, docs/errors.md)."""
     import importlib.util
     import sys
     from pathlib import Path
@@ -126,8 +127,12 @@ def test_ros2_node_and_launch_file_without_rclpy() -> None:
     from vlm_social_nav.ros import ros2_node
 
     if importlib.util.find_spec("rclpy") is None:
-        with pytest.raises(ImportError, match="ROS 2"):
-            ros2_node.main([])
+        with pytest.raises(SystemExit) as done:
+            ros2_node.main(["vsn-ros2"])
+        assert done.value.code == 2
+        err = capsys.readouterr().err
+        assert err.startswith("error: rclpy is not importable") and "ROS 2" in err
+        assert err.count("\n") == 1
     assert "rclpy" not in sys.modules or importlib.util.find_spec("rclpy") is not None
     launch = Path(ros2_node.__file__).with_name("vlm_social_nav.launch.py")
     source = launch.read_text()

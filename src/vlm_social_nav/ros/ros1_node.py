@@ -169,14 +169,15 @@ class NoMasterError(ExpectedError):
     """No ROS master answers at $ROS_MASTER_URI."""
 
 
-def check_master(rospy: ModuleType) -> None:
-    """NoMasterError unless the ROS master answers within `MASTER_CHECK_S` (rospy.init_node
-    would wait for it forever)."""
+def check_master(argv: list[str]) -> None:
+    """NoMasterError unless the ROS master (`__master:=` in `argv`, else $ROS_MASTER_URI)
+    answers within `MASTER_CHECK_S` (rospy.init_node would wait for it forever). Call after
+    import_rospy()."""
     import socket
 
     import rosgraph
 
-    uri = rosgraph.get_master_uri()
+    uri = rosgraph.get_master_uri(argv=argv)
     previous = socket.getdefaulttimeout()
     socket.setdefaulttimeout(MASTER_CHECK_S)
     try:
@@ -223,7 +224,7 @@ def run_node(argv: list[str]) -> int:
     argv = take_debug(argv)
     choose_backend()  # before mujoco is imported
     rospy = import_rospy()
-    check_master(rospy)
+    check_master(argv)
     rospy.init_node(NODE_NAME, argv=argv)
     try:
         config = load_config()
