@@ -46,7 +46,13 @@ class CommandGroup(TyperGroup):
             raise typer.Exit(errors.report(exc, "vsn")) from None
 
 
-_PASS_THROUGH = (typer.Exit, typer.Abort, _click.exceptions.NoArgsIsHelpError, BrokenPipeError)
+_PASS_THROUGH = (
+    SystemExit,
+    typer.Exit,
+    typer.Abort,
+    _click.exceptions.NoArgsIsHelpError,
+    BrokenPipeError,
+)
 
 
 def _usage_error(exc: _click.exceptions.ClickException) -> NoReturn:
