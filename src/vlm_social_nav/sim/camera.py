@@ -14,10 +14,13 @@ from __future__ import annotations
 import contextlib
 import math
 import os
+import warnings
 
 import mujoco
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
+
+from vlm_social_nav import gl
 
 
 def preload_triton() -> None:
@@ -32,6 +35,7 @@ def preload_triton() -> None:
         return
     with contextlib.suppress(ImportError):
         import triton  # noqa: F401
+
 
 class CameraConfig(BaseModel):
     """Defaults: a ZED 2i on a TurtleBot 2 mast, downscaled to 320x240."""
@@ -81,7 +85,10 @@ def project_points(
 
 
 def projected_box(
-    points: np.ndarray, cam_pos: np.ndarray, cam_mat: np.ndarray, config: CameraConfig,
+    points: np.ndarray,
+    cam_pos: np.ndarray,
+    cam_mat: np.ndarray,
+    config: CameraConfig,
     near: float = 0.05,
 ) -> tuple[float, float, float, float] | None:
     """The image box of a point set, clipped to the image; None when nothing is in view.
@@ -164,8 +171,9 @@ def geom_sample_points(
     boxy = ~round_
     if np.any(boxy):
         local = _BOX_SIGNS[None, :, :] * size[boxy][:, None, :]
-        points.append((pos[boxy][:, None, :] + local @ axes[boxy].transpose(0, 2, 1)).reshape(
-            -1, 3))
+        points.append(
+            (pos[boxy][:, None, :] + local @ axes[boxy].transpose(0, 2, 1)).reshape(-1, 3)
+        )
     return np.concatenate(points, axis=0) if points else np.zeros((0, 3))
 
 
@@ -184,9 +192,18 @@ class Camera:
     def _get_renderer(self) -> mujoco.Renderer:
         if self._renderer is None:
             preload_triton()
-            self._renderer = mujoco.Renderer(
-                self.model, height=self.config.height, width=self.config.width
-            )
+            with warnings.catch_warnings(record=True) as caught:  # GLFW warns, then fails
+                warnings.simplefilter("always")
+                try:
+                    self._renderer = mujoco.Renderer(
+                        self.model, height=self.config.height, width=self.config.width
+                    )
+                except ValueError:  # a size the model's offscreen buffer cannot hold
+                    raise
+                except Exception as exc:  # no usable OpenGL: one line naming what to install
+                    raise gl.unavailable(exc, [str(w.message) for w in caught]) from exc
+            for w in caught:  # it worked: pass the warnings on
+                warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
         return self._renderer
 
     def render(self, data: mujoco.MjData) -> np.ndarray:
