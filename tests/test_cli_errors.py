@@ -17,6 +17,8 @@ import tempfile
 import time
 from pathlib import Path
 
+import imageio.v3 as iio
+import numpy as np
 import pytest
 from pydantic import BaseModel, ValidationError
 
@@ -63,6 +65,8 @@ def bad(tmp_path_factory: pytest.TempPathFactory) -> Path:
     (d / "bad.json").write_text('{"x":')
     (d / "empty.json").write_text("{}")
     (d / "img.png").write_text("not an image")
+    iio.imwrite(d / "ok.png", np.zeros((8, 8, 3), dtype=np.uint8))
+    (d / "model.bin").write_bytes(b"\x00" * 64)  # no YOLO file: ultralytics failed at predict
     (d / "badbag").mkdir()
     (d / "badbag" / "metadata.yaml").write_text("garbage: [")
     (d / "bc_missing.yaml").write_text(f"bc_weights: {d / 'missing.npz'}\n")
@@ -127,6 +131,7 @@ PROBES = [
     ("metrics-not-a-record", "metrics {d}/empty.json"),
     ("detect-missing", "detect {d}/missing.png"),
     ("detect-weights-missing", "detect {d}/img.png --weights {d}/missing.pt"),
+    ("detect-weights-not-a-model-internal-error", "detect {d}/ok.png --weights {d}/model.bin"),
     ("ask-no-vlm", "ask {d}/img.png"),
     ("ask-not-an-image", "ask {d}/img.png --vlm oracle"),
     ("ask-replay-missing", "ask {d}/img.png --vlm replay:{d}/missing.jsonl"),

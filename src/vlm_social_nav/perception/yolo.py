@@ -31,6 +31,9 @@ from vlm_social_nav.perception.gestures import GestureRuleConfig, gesture_boxes
 from vlm_social_nav.perception.offline import import_yolo, require_weights
 from vlm_social_nav.types import Detection, DetectionKind, Observation
 
+# The model files ultralytics' YOLO() loads and predicts with here (PyTorch, TorchScript, ONNX).
+YOLO_WEIGHT_SUFFIXES = (".pt", ".torchscript", ".onnx")
+
 ClassList = list[int | str]
 
 
@@ -141,6 +144,11 @@ class YoloDetector:
 
     def _load(self, path: Path, role: str, option: str, task: str | None = None) -> Any:
         key = require_weights(path, role, option).resolve()
+        if key.suffix.lower() not in YOLO_WEIGHT_SUFFIXES:  # ultralytics would fail at predict
+            raise InputError(
+                f"{option}: {path} is not a YOLO weights file: allowed suffixes are "
+                f"{', '.join(YOLO_WEIGHT_SUFFIXES)}"
+            )
         if key not in self._loaded:
             try:
                 self._loaded[key] = self._yolo(str(key))
