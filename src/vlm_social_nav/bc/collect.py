@@ -13,14 +13,15 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import ConfigDict, Field
 
 from vlm_social_nav.bc.expert import ExpertConfig, HumanLikeExpert
 from vlm_social_nav.data.bags import BagWriter
+from vlm_social_nav.finite import FiniteModel
 from vlm_social_nav.sim.termination import TERMINATIONS, termination
 
 
-class CollectConfig(BaseModel):
+class CollectConfig(FiniteModel):
     model_config = ConfigDict(extra="forbid", frozen=True)
 
     scenario: str = Field(

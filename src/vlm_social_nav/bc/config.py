@@ -2,15 +2,16 @@
 
 from __future__ import annotations
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import ConfigDict, Field
 
 from vlm_social_nav.bc.features import FeatureConfig
+from vlm_social_nav.finite import FiniteModel
 from vlm_social_nav.types import RobotLimits
 
 _LIMITS = RobotLimits()
 
 
-class BCModelConfig(BaseModel):
+class BCModelConfig(FiniteModel):
     """Network shape, its input features and the output limits."""
 
     model_config = ConfigDict(extra="forbid", frozen=True)

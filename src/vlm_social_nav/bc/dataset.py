@@ -12,13 +12,14 @@ from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import ConfigDict, Field
 
 from vlm_social_nav.bc.features import FeatureConfig, goal_features, scan_features
 from vlm_social_nav.data.bags import TopicMap, read_streams
+from vlm_social_nav.finite import FiniteModel
 
 
-class DatasetConfig(BaseModel):
+class DatasetConfig(FiniteModel):
     model_config = ConfigDict(extra="forbid", frozen=True)
 
     goal_lookahead: float = Field(

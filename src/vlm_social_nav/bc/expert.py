@@ -19,14 +19,15 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import ConfigDict, Field
 
+from vlm_social_nav.finite import FiniteModel
 from vlm_social_nav.types import Command, LaserScan, RobotLimits, RobotState, world_to_robot
 
 _LIMITS = RobotLimits()
 
 
-class ExpertConfig(BaseModel):
+class ExpertConfig(FiniteModel):
     """Gains and comfort limits of the demonstrator."""
 
     model_config = ConfigDict(extra="forbid", frozen=True)

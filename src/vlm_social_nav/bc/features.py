@@ -12,12 +12,13 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import ConfigDict, Field
 
+from vlm_social_nav.finite import FiniteModel
 from vlm_social_nav.types import LaserScan, RobotState, world_to_robot
 
 
-class FeatureConfig(BaseModel):
+class FeatureConfig(FiniteModel):
     """How the scan and the goal are turned into the model's input vector."""
 
     model_config = ConfigDict(extra="forbid", frozen=True)

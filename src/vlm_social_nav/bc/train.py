@@ -8,14 +8,15 @@ from typing import Any
 
 import numpy as np
 import torch
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import ConfigDict, Field
 
 from vlm_social_nav.bc.dataset import DatasetConfig, load_dataset
 from vlm_social_nav.bc.model import BCModelConfig, BCNet, save_model
 from vlm_social_nav.data.bags import TopicMap
+from vlm_social_nav.finite import FiniteModel
 
 
-class TrainConfig(BaseModel):
+class TrainConfig(FiniteModel):
     model_config = ConfigDict(extra="forbid", frozen=True)
 
     epochs: int = Field(40, ge=1, description="passes over the data")

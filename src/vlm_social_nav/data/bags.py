@@ -32,13 +32,14 @@ from pathlib import Path
 from typing import Any, Literal
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import ConfigDict, Field
 from rosbags.highlevel import AnyReader
 from rosbags.interfaces import Nodetype
 
 from vlm_social_nav.data import messages
 from vlm_social_nav.data.clouds import CloudConfig, cloud_msg_to_scan
 from vlm_social_nav.data.msgdefs import ros1_typestore, ros2_typestore
+from vlm_social_nav.finite import FiniteModel
 from vlm_social_nav.io import one_line, partial_path
 from vlm_social_nav.types import Command, LaserScan, RobotState
 
@@ -58,7 +59,7 @@ CLOUD_MSGTYPE = MSGTYPES["cloud"]
 COMPRESSED_IMAGE_MSGTYPE = "sensor_msgs/msg/CompressedImage"
 
 
-class TopicMap(BaseModel):
+class TopicMap(FiniteModel):
     """Topic name of each stream kind in a bag."""
 
     model_config = ConfigDict(extra="forbid", frozen=True)

@@ -10,15 +10,16 @@ import math
 from typing import Any
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import ConfigDict, Field
 
+from vlm_social_nav.finite import FiniteModel
 from vlm_social_nav.types import LaserScan
 
 # sensor_msgs/PointField datatype -> numpy type
 POINT_FIELD_DTYPES = {1: "i1", 2: "u1", 3: "i2", 4: "u2", 5: "i4", 6: "u4", 7: "f4", 8: "f8"}
 
 
-class CloudConfig(BaseModel):
+class CloudConfig(FiniteModel):
     """Flattening a 3D point cloud to a planar scan (points in the base frame)."""
 
     model_config = ConfigDict(extra="forbid")

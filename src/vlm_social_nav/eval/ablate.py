@@ -20,15 +20,16 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import ConfigDict, Field
 
 from vlm_social_nav.eval import suite
 from vlm_social_nav.eval.overrides import assign
 from vlm_social_nav.eval.stats import wilson_ci
+from vlm_social_nav.finite import FiniteModel
 from vlm_social_nav.io import write_json_atomic, write_text_atomic
 
 
-class AblationConfig(BaseModel):
+class AblationConfig(FiniteModel):
     """What `vsn ablate` runs: `bench` once per value of `param`."""
 
     model_config = ConfigDict(extra="forbid", frozen=True)

@@ -4,12 +4,14 @@ from __future__ import annotations
 
 from typing import Literal
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import ConfigDict, Field
+
+from vlm_social_nav.finite import FiniteModel
 
 NearMissRule = Literal["robot_closing", "moving"]
 
 
-class MetricsConfig(BaseModel):
+class MetricsConfig(FiniteModel):
     """Every threshold the judge and the metrics use, with its unit."""
 
     model_config = ConfigDict(extra="forbid", frozen=True)

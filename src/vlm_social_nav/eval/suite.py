@@ -29,7 +29,7 @@ from functools import partial
 from pathlib import Path
 from typing import Any
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import ConfigDict, Field
 
 from vlm_social_nav.eval import episodes as ep
 from vlm_social_nav.eval import metrics as m
@@ -37,6 +37,7 @@ from vlm_social_nav.eval import questionnaire as q
 from vlm_social_nav.eval.config import MetricsConfig
 from vlm_social_nav.eval.judge import collision_step
 from vlm_social_nav.eval.stats import mean_ci, wilson_ci
+from vlm_social_nav.finite import FiniteModel
 from vlm_social_nav.io import write_json_atomic, write_text_atomic
 
 SCENARIOS = ("frontal_approach", "frontal_gesture", "intersection", "narrow_doorway")
@@ -51,7 +52,7 @@ RENDER_ENV = {  # offscreen rendering, no hubs: set in every worker before mujoc
 }
 
 
-class BenchConfig(BaseModel):
+class BenchConfig(FiniteModel):
     """What `vsn bench` runs."""
 
     model_config = ConfigDict(extra="forbid", frozen=True)

@@ -23,15 +23,16 @@ from functools import partial
 from pathlib import Path
 from typing import Any
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import ConfigDict, Field
 
 from vlm_social_nav.eval import episodes, suite
 from vlm_social_nav.eval.config import MetricsConfig
 from vlm_social_nav.eval.stats import mean_ci
+from vlm_social_nav.finite import FiniteModel
 from vlm_social_nav.io import atomic_path, write_text_atomic
 
 
-class SweepConfig(BaseModel):
+class SweepConfig(FiniteModel):
     model_config = ConfigDict(extra="forbid", frozen=True)
 
     scenarios: tuple[str, ...] = Field(suite.SCENARIOS, description="scenario names or paths")

@@ -15,10 +15,11 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import ConfigDict, Field
 
 from vlm_social_nav.eval.judge import judge
 from vlm_social_nav.eval.record import EpisodeRecord, StepRecord
+from vlm_social_nav.finite import FiniteModel
 from vlm_social_nav.io import atomic_path
 from vlm_social_nav.types import DoorZone
 
@@ -27,7 +28,7 @@ PERSON_COLOR = "#7f7f7f"
 GESTURE_COLOR = "#ff7f0e"
 
 
-class VideoConfig(BaseModel):
+class VideoConfig(FiniteModel):
     """Layout and encoding of an episode video."""
 
     model_config = ConfigDict(extra="forbid")

@@ -22,7 +22,9 @@ Pure functions on arrays: no model is needed to test them.
 from __future__ import annotations
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import ConfigDict, Field
+
+from vlm_social_nav.finite import FiniteModel
 
 # COCO keypoint indices (ultralytics pose models)
 NOSE = 0
@@ -36,7 +38,7 @@ ARMS = (  # (shoulder, elbow, wrist) per arm: left, right (the person's own side
 )
 
 
-class GestureRuleConfig(BaseModel):
+class GestureRuleConfig(FiniteModel):
     """Thresholds of the keypoint stop-gesture rule (module docstring)."""
 
     model_config = ConfigDict(extra="forbid")

@@ -24,10 +24,12 @@ neighbourhoods for free.
 from __future__ import annotations
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import ConfigDict, Field
+
+from vlm_social_nav.finite import FiniteModel
 
 
-class ClusterConfig(BaseModel):
+class ClusterConfig(FiniteModel):
     """Segmentation and size filter; defaults for a 1-degree lidar ring at shin height."""
 
     model_config = ConfigDict(extra="forbid", frozen=True)

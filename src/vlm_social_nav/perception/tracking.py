@@ -41,6 +41,7 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 from scipy.optimize import linear_sum_assignment
 
+from vlm_social_nav.finite import FiniteModel
 from vlm_social_nav.io import InputError, format_validation_error
 from vlm_social_nav.perception.scan_clusters import ClusterConfig, person_clusters, scan_points
 from vlm_social_nav.registry import Registry
@@ -106,7 +107,7 @@ def make_tracker(name: str, **options: Any) -> Tracker:
 # -- ground truth --------------------------------------------------------------------------
 
 
-class GroundTruthTrackerConfig(BaseModel):
+class GroundTruthTrackerConfig(FiniteModel):
     model_config = ConfigDict(extra="forbid", frozen=True)
 
     max_range: float = Field(
@@ -194,7 +195,7 @@ def cv_update(x: np.ndarray, p: np.ndarray, z: np.ndarray, r: float) -> None:
 # -- the scan tracker ----------------------------------------------------------------------
 
 
-class ScanTrackerConfig(BaseModel):
+class ScanTrackerConfig(FiniteModel):
     """Defaults: the simulator's lidar (360 beams at 0.45 m, shins) and camera (320 px wide,
     86.07 degrees horizontal: CameraConfig's 70 degree fovy at 4:3), 10 Hz control ticks."""
 

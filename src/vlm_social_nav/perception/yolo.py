@@ -23,8 +23,9 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import ConfigDict, Field
 
+from vlm_social_nav.finite import FiniteModel
 from vlm_social_nav.perception.base import register_detector
 from vlm_social_nav.perception.gestures import GestureRuleConfig, gesture_boxes
 from vlm_social_nav.perception.offline import import_yolo, require_weights
@@ -33,7 +34,7 @@ from vlm_social_nav.types import Detection, DetectionKind, Observation
 ClassList = list[int | str]
 
 
-class YoloConfig(BaseModel):
+class YoloConfig(FiniteModel):
     """Models, classes and thresholds of the YOLO detector. Weights are local file paths."""
 
     model_config = ConfigDict(extra="forbid")

@@ -29,6 +29,7 @@ from pydantic import (
 )
 from pydantic_core import InitErrorDetails, PydanticCustomError
 
+from vlm_social_nav.finite import FiniteModel
 from vlm_social_nav.planner.critics.base import CRITICS, CriticConfig
 from vlm_social_nav.planner.prediction import PREDICTION_MODELS
 from vlm_social_nav.types import RobotLimits
@@ -122,7 +123,7 @@ def _default_critics() -> dict[str, CriticConfig]:
     return critic_configs(DEFAULT_CRITICS)
 
 
-class DWAConfig(BaseModel):
+class DWAConfig(FiniteModel):
     """Configuration of `DWAPlanner`. Unknown fields are an error (catches typos)."""
 
     model_config = ConfigDict(extra="forbid", frozen=True)

@@ -18,14 +18,15 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import ConfigDict, Field
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 
+from vlm_social_nav.finite import FiniteModel
 from vlm_social_nav.types import TrackedPerson
 
 
-class GroupConfig(BaseModel):
+class GroupConfig(FiniteModel):
     """When tracks form a group. Unknown fields are an error."""
 
     model_config = ConfigDict(extra="forbid", frozen=True)

@@ -14,8 +14,9 @@ from __future__ import annotations
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import ConfigDict, Field
 
+from vlm_social_nav.finite import FiniteModel
 from vlm_social_nav.policies.base import register_policy
 from vlm_social_nav.types import Command, Observation, StepInfo
 
@@ -25,7 +26,7 @@ if TYPE_CHECKING:
 DEFAULT_WEIGHTS = Path(__file__).resolve().parent.parent / "bc" / "default_bc.npz"
 
 
-class BCPolicyOptions(BaseModel):
+class BCPolicyOptions(FiniteModel):
     """Options of the `bc` policy (`make_policy("bc", bc_weights="bc.npz")`)."""
 
     model_config = ConfigDict(extra="forbid")

@@ -8,14 +8,15 @@ from __future__ import annotations
 
 from typing import Any
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import ConfigDict, Field
 
+from vlm_social_nav.finite import FiniteModel
 from vlm_social_nav.planner import DWAConfig, DWAPlanner, Plan
 from vlm_social_nav.policies.base import register_policy
 from vlm_social_nav.types import Command, Observation, StepInfo
 
 
-class DWAPolicyOptions(BaseModel):
+class DWAPolicyOptions(FiniteModel):
     """Options of the `dwa` policy (`make_policy("dwa", planner={...})`)."""
 
     model_config = ConfigDict(extra="forbid")

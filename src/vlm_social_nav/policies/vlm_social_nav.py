@@ -23,8 +23,9 @@ from __future__ import annotations
 
 from typing import Any, Literal, get_args
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import ConfigDict, Field
 
+from vlm_social_nav.finite import FiniteModel
 from vlm_social_nav.perception.base import make_detector
 from vlm_social_nav.perception.tracking import make_tracker
 from vlm_social_nav.planner import DWAConfig, DWAPlanner, Plan
@@ -35,7 +36,7 @@ from vlm_social_nav.types import Command, Observation, StepInfo
 from vlm_social_nav.vlm.base import backend_options_model, make_backend
 
 
-class VLMSocialNavOptions(BaseModel):
+class VLMSocialNavOptions(FiniteModel):
     """Options of the `vlm_social_nav` policy (`make_policy("vlm_social_nav", vlm=..., ...)`).
 
     Names and configs; the physical settings, each with its unit, are the fields of

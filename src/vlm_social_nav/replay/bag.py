@@ -39,7 +39,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import ConfigDict, Field
 
 from vlm_social_nav.data.bags import (
     COMPRESSED_IMAGE_MSGTYPE,
@@ -50,6 +50,7 @@ from vlm_social_nav.data.bags import (
     read_streams,
 )
 from vlm_social_nav.data.clouds import CloudConfig
+from vlm_social_nav.finite import FiniteModel
 from vlm_social_nav.io import write_json_atomic, write_lines_atomic
 from vlm_social_nav.policies.base import Policy
 from vlm_social_nav.types import SPEEDS, Command, LaserScan, Observation, RobotState, robot_to_world
@@ -63,7 +64,7 @@ IMAGE_MSGTYPES = (MSGTYPES["image"], COMPRESSED_IMAGE_MSGTYPE)  # raw and compre
 STAMP_EPS_S = 1e-6  # a message stamped within this of a tick belongs to it [s]
 
 
-class BagReplayConfig(BaseModel):
+class BagReplayConfig(FiniteModel):
     """Ticking, goals and agreement thresholds of a bag replay."""
 
     model_config = ConfigDict(extra="forbid")

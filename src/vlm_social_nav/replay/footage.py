@@ -23,8 +23,9 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import ConfigDict, Field
 
+from vlm_social_nav.finite import FiniteModel
 from vlm_social_nav.io import write_lines_atomic
 from vlm_social_nav.perception.base import Detector
 from vlm_social_nav.replay.annotate import draw_detections
@@ -35,7 +36,7 @@ from vlm_social_nav.types import Advice, Observation, QueryEvent, RobotLimits, R
 from vlm_social_nav.vlm.base import VLMBackend
 
 
-class FootageConfig(BaseModel):
+class FootageConfig(FiniteModel):
     """How a video is stepped through and what the prompt assumes of the (absent) robot."""
 
     model_config = ConfigDict(extra="forbid")

@@ -24,13 +24,14 @@ import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
 from vlm_social_nav.data.clouds import CloudConfig
+from vlm_social_nav.finite import FiniteModel
 from vlm_social_nav.io import format_validation_error
 from vlm_social_nav.planner import DWAConfig
 from vlm_social_nav.policies.base import policy_options_model
 from vlm_social_nav.social.advisor import AdvisorConfig
 
 
-class TopicsConfig(BaseModel):
+class TopicsConfig(FiniteModel):
     model_config = ConfigDict(extra="forbid")
 
     image: str = Field("/camera/rgb/image_raw", description="sensor_msgs/Image, camera frames")
@@ -54,14 +55,14 @@ class TopicsConfig(BaseModel):
     )
 
 
-class FramesConfig(BaseModel):
+class FramesConfig(FiniteModel):
     model_config = ConfigDict(extra="forbid")
 
     world: str = Field("odom", description="frame of odometry poses and goals")
     base: str = Field("base_footprint", description="robot base frame of scans and clouds")
 
 
-class RosNodeConfig(BaseModel):
+class RosNodeConfig(FiniteModel):
     """Everything the ROS node reads from ROS parameters, with the package's defaults."""
 
     model_config = ConfigDict(extra="forbid")

@@ -17,7 +17,9 @@ import os
 
 import mujoco
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import ConfigDict, Field
+
+from vlm_social_nav.finite import FiniteModel
 
 
 def preload_triton() -> None:
@@ -33,7 +35,7 @@ def preload_triton() -> None:
     with contextlib.suppress(ImportError):
         import triton  # noqa: F401
 
-class CameraConfig(BaseModel):
+class CameraConfig(FiniteModel):
     """Defaults: a ZED 2i on a TurtleBot 2 mast, downscaled to 320x240."""
 
     model_config = ConfigDict(extra="forbid", frozen=True)

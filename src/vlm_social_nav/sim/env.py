@@ -40,8 +40,9 @@ from typing import Any, ClassVar
 import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import ConfigDict, Field
 
+from vlm_social_nav.finite import FiniteModel
 from vlm_social_nav.sim.scenario import Scenario, load_scenario
 from vlm_social_nav.sim.termination import Termination, termination
 from vlm_social_nav.sim.world import World, WorldConfig
@@ -50,7 +51,7 @@ from vlm_social_nav.types import Command, Observation, world_to_robot
 ENV_ID = "VlmSocialNav-v0"
 
 
-class EnvConfig(BaseModel):
+class EnvConfig(FiniteModel):
     """Observation content and reward weights of SocialNavEnv (see the module docstring)."""
 
     model_config = ConfigDict(extra="forbid")

@@ -70,12 +70,14 @@ def placement_problem(
     body_radius: float,
     walls: Sequence[tuple[Sequence[float], float]],
     boxes: Sequence[tuple[Point, Point, float]],
+    bounds: bool = True,
 ) -> str | None:
     """Why members at `points` (n, 2) cannot stand there, or None.
 
     `walls`: (segment, thickness) per wall; `boxes`: (center, size, yaw) per box. A member
     must keep its body clear of every wall and box, stay inside the walls' bounding box, and
-    not overlap another member (centres >= 2 x body_radius apart).
+    not overlap another member (centres >= 2 x body_radius apart). `bounds`: whether the
+    walls' bounding box applies (a single pedestrian may start outside it and walk in).
     """
     for k, p in enumerate(points):
         where = f"member {k} at ({p[0]:.2f}, {p[1]:.2f})"
@@ -93,7 +95,7 @@ def placement_problem(
                     f"{where} is inside box map.boxes.{j} ({gap:.2f} m from its surface, a "
                     f"body needs {body_radius:.2f} m)"
                 )
-    if walls:
+    if walls and bounds:
         ends = np.array([seg for seg, _ in walls], dtype=float).reshape(-1, 2)
         low, high = ends.min(axis=0), ends.max(axis=0)
         for k, p in enumerate(points):

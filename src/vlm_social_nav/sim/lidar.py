@@ -11,12 +11,13 @@ import math
 
 import mujoco
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import ConfigDict, Field
 
+from vlm_social_nav.finite import FiniteModel
 from vlm_social_nav.types import LaserScan
 
 
-class LidarConfig(BaseModel):
+class LidarConfig(FiniteModel):
     """Defaults: a Velodyne VLP-16's horizontal ring on a TurtleBot 2's top plate."""
 
     model_config = ConfigDict(extra="forbid", frozen=True)

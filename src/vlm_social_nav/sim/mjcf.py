@@ -13,13 +13,14 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import ConfigDict, Field
 
+from vlm_social_nav.finite import FiniteModel
 from vlm_social_nav.sim.humanoid import humanoid_xml
 from vlm_social_nav.sim.scenario import Scenario
 
 
-class GeometryConfig(BaseModel):
+class GeometryConfig(FiniteModel):
     """How the scenario's map is turned into solid geometry."""
 
     model_config = ConfigDict(extra="forbid", frozen=True)

@@ -42,13 +42,14 @@ from dataclasses import dataclass, field
 import numpy as np
 from navground import core
 from navground.core.behaviors.social_force import SocialForceBehavior
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import ConfigDict, Field
 
+from vlm_social_nav.finite import FiniteModel
 from vlm_social_nav.sim.humanoid import STRIDE
 from vlm_social_nav.types import PedestrianEvent
 
 
-class PedestrianConfig(BaseModel):
+class PedestrianConfig(FiniteModel):
     """How simulated people walk (shared by all pedestrians of a world)."""
 
     model_config = ConfigDict(extra="forbid", frozen=True)

@@ -23,7 +23,6 @@ from typing import Annotated, Any, Literal, get_args
 
 import numpy as np
 from pydantic import (
-    BaseModel,
     BeforeValidator,
     ConfigDict,
     Field,
@@ -31,8 +30,10 @@ from pydantic import (
     model_validator,
 )
 
+from vlm_social_nav.finite import FiniteModel
 from vlm_social_nav.io import InputError, load_yaml, validate_model
 from vlm_social_nav.sim.groups import abreast_paths, circle_offsets, placement_problem
+from vlm_social_nav.types import RobotLimits
 
 SCENARIO_DIR = Path(__file__).parent / "scenarios"
 PEDESTRIAN_BEHAVIORS = ("SocialForce", "ORCA")
@@ -58,6 +59,7 @@ SUITES: tuple[str, ...] = get_args(Suite)
 # francis together; the "other" scenes are demonstrations, not benchmark cells).
 BENCH_SUITES: tuple[str, ...] = ("paper", "francis", "all")
 EVENT_ACTIONS = ("wait", "gesture", "wave")
+ROBOT_RADIUS = RobotLimits().radius  # [m], the footprint a pedestrian must not start on
 
 
 def _as_range(value: Any) -> Any:
@@ -81,17 +83,25 @@ def _check_range(value: tuple[float, float]) -> tuple[float, float]:
 
 
 Range = Annotated[tuple[float, float], BeforeValidator(_as_range)]
-Point = tuple[float, float]
+# Every number of a scenario is finite (the `FiniteModel` base rejects NaN and inf); positions
+# also stay within COORDINATE_LIMIT of the origin, where float32 observations keep millimetres
+# and squared distances cannot overflow.
+COORDINATE_LIMIT = 1.0e4  # [m]
+Coordinate = Annotated[float, Field(ge=-COORDINATE_LIMIT, le=COORDINATE_LIMIT)]
+Length = Annotated[float, Field(ge=0.0, le=2 * COORDINATE_LIMIT)]
+Point = tuple[Coordinate, Coordinate]
 
 
-class _Spec(BaseModel):
+class _Spec(FiniteModel):
     model_config = ConfigDict(extra="forbid", frozen=True)
 
 
 class WallSpec(_Spec):
     """A straight wall: a box of `thickness` centred on the segment (x1, y1) - (x2, y2)."""
 
-    segment: tuple[float, float, float, float] = Field(description="x1, y1, x2, y2 [m]")
+    segment: tuple[Coordinate, Coordinate, Coordinate, Coordinate] = Field(
+        description="x1, y1, x2, y2 [m]"
+    )
     thickness: float = Field(0.1, gt=0.0, le=2.0, description="wall thickness [m]")
 
     @field_validator("segment")
@@ -106,7 +116,7 @@ class BoxSpec(_Spec):
     """A box obstacle (a pillar, a table, a cabinet), standing on the floor."""
 
     center: Point = Field(description="x, y [m]")
-    size: tuple[float, float] = Field(description="full length along x, y before yaw [m]")
+    size: tuple[Length, Length] = Field(description="full length along x, y before yaw [m]")
     yaw: float = Field(0.0, description="rotation about z [rad]")
     height: float = Field(1.0, gt=0.0, le=5.0, description="[m]")
 
@@ -140,9 +150,20 @@ class MapSpec(_Spec):
 
 
 class RobotSpec(_Spec):
-    start: tuple[float, float, float] = Field(description="x [m], y [m], theta [rad]")
+    start: tuple[Coordinate, Coordinate, float] = Field(description="x [m], y [m], theta [rad]")
     goal: Point = Field(description="x, y [m]")
     goal_tolerance: float = Field(0.3, gt=0.0, le=2.0, description="[m]")
+
+    @model_validator(mode="after")
+    def _goal_away(self) -> RobotSpec:
+        gap = math.hypot(self.goal[0] - self.start[0], self.goal[1] - self.start[1])
+        if gap <= self.goal_tolerance:
+            raise ValueError(
+                f"goal is {gap:.2f} m from the start, within goal_tolerance "
+                f"({self.goal_tolerance:.2f} m): the episode would end at once; put the goal "
+                "farther than goal_tolerance from the start"
+            )
+        return self
 
 
 class TriggerSpec(_Spec):
@@ -226,7 +247,9 @@ class CrowdSpec(_Spec):
     """Randomised pedestrians added per seed (open-crowd scenes for demonstration data)."""
 
     count: tuple[int, int] = Field(description="number of pedestrians, [low, high] inclusive")
-    area: tuple[float, float, float, float] = Field(description="xmin, ymin, xmax, ymax [m]")
+    area: tuple[Coordinate, Coordinate, Coordinate, Coordinate] = Field(
+        description="xmin, ymin, xmax, ymax [m]"
+    )
     speed: Range = Field((0.7, 1.3), description="[m/s]")
     waypoints: int = Field(4, ge=1, le=20, description="random waypoints per pedestrian, looped")
     min_separation: float = Field(
@@ -342,13 +365,13 @@ GroupSpec = Annotated[StandingGroupSpec | WalkingGroupSpec, Field(discriminator=
 
 
 class RandomizationSpec(_Spec):
-    robot_start_jitter: tuple[float, float, float] = Field(
+    robot_start_jitter: tuple[Length, Length, float] = Field(
         (0.0, 0.0, 0.0), description="uniform +- on x [m], y [m], theta [rad]"
     )
-    robot_goal_jitter: tuple[float, float] = Field(
+    robot_goal_jitter: tuple[Length, Length] = Field(
         (0.0, 0.0), description="uniform +- on the goal's x, y [m]"
     )
-    pedestrian_start_jitter: tuple[float, float] = Field(
+    pedestrian_start_jitter: tuple[Length, Length] = Field(
         (0.0, 0.0), description="uniform +- on each pedestrian's start x, y [m]"
     )
 
@@ -395,11 +418,41 @@ def parse_scenario(data: Any, source: str = "<scenario>") -> Scenario:
     """Validate a mapping as a scenario; ValueError names `source`, the field and the rule
     (and, for a group that cannot stand where it is put, the group and what it hits)."""
     scenario = validate_model(Scenario, data, source)
+    for i, pedestrian in enumerate(scenario.pedestrians):
+        problem = pedestrian_problem(scenario, i)
+        if problem is not None:
+            raise InputError(f"{source}: field 'pedestrians.{i}.start': {problem}")
     for i, group in enumerate(scenario.groups):
         problem = group_problem(scenario.map, group)
         if problem is not None:
             raise InputError(f"{source}: field 'groups.{i}': {problem}")
     return scenario
+
+
+def pedestrian_problem(scenario: Scenario, index: int) -> str | None:
+    """Why the listed pedestrian `index` cannot start where the scenario puts it (its body in
+    a wall or a box, on the robot's footprint or on an earlier pedestrian), or None."""
+    spec = scenario.pedestrians[index]
+    start = np.asarray(spec.start, dtype=float)
+    walls = [(w.segment, w.thickness) for w in scenario.map.walls]
+    boxes = [(b.center, b.size, b.yaw) for b in scenario.map.boxes]
+    problem = placement_problem(start[None, :], spec.radius, walls, boxes, bounds=False)
+    if problem is not None:
+        return problem.replace("member 0", "the pedestrian", 1)
+    robot_gap = float(np.hypot(*(start - scenario.robot.start[:2])))
+    if robot_gap < spec.radius + ROBOT_RADIUS:
+        return (
+            f"the pedestrian starts {robot_gap:.2f} m from the robot's start, on its footprint "
+            f"(bodies need >= {spec.radius + ROBOT_RADIUS:.2f} m)"
+        )
+    for k, other in enumerate(scenario.pedestrians[:index]):
+        gap = float(np.hypot(*(start - other.start)))
+        if gap < spec.radius + other.radius:
+            return (
+                f"the pedestrian overlaps pedestrians.{k} at the start: centres {gap:.2f} m "
+                f"apart, bodies need >= {spec.radius + other.radius:.2f} m"
+            )
+    return None
 
 
 def group_formations(group: StandingGroupSpec | WalkingGroupSpec) -> list[np.ndarray]:

@@ -27,8 +27,9 @@ from functools import partial
 
 import mujoco
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import ConfigDict, Field
 
+from vlm_social_nav.finite import FiniteModel
 from vlm_social_nav.sim import humanoid
 from vlm_social_nav.sim.build import (
     Footprints,
@@ -59,7 +60,7 @@ from vlm_social_nav.types import (
 PARKED_Z = -50.0  # unused pedestrian figures wait below the floor, out of every ray [m]
 
 
-class WorldConfig(BaseModel):
+class WorldConfig(FiniteModel):
     """Everything about the simulator that is not the scenario."""
 
     model_config = ConfigDict(extra="forbid", frozen=True)

@@ -38,8 +38,9 @@ from functools import partial
 from typing import Any, Literal
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pydantic import ConfigDict, Field, model_validator
 
+from vlm_social_nav.finite import FiniteModel
 from vlm_social_nav.social.execution import (
     Execution,
     Query,
@@ -67,7 +68,7 @@ AdvisorMode = Literal["thread", "simulated"]
 FAILURE_KINDS = ("timeout", "http_error", "connection_error", "unparseable", "error")
 
 
-class AdvisorConfig(BaseModel):
+class AdvisorConfig(FiniteModel):
     """Gating, timing and logging of the VLM queries."""
 
     model_config = ConfigDict(extra="forbid")

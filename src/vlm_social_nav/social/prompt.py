@@ -21,8 +21,9 @@ from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, PrivateAttr, model_validator
+from pydantic import ConfigDict, Field, PrivateAttr, model_validator
 
+from vlm_social_nav.finite import FiniteModel
 from vlm_social_nav.io import load_yaml
 from vlm_social_nav.types import DIRECTIONS, SPEEDS, RobotState, TrackedPerson, world_to_robot
 
@@ -75,7 +76,7 @@ def load_rules(rules: str, _seen: tuple[str, ...] = ()) -> list[str]:
     return load_rules(base, (*_seen, str(path.resolve()))) + lines
 
 
-class PromptConfig(BaseModel):
+class PromptConfig(FiniteModel):
     """What goes into the prompt besides the live ego state."""
 
     model_config = ConfigDict(extra="forbid")

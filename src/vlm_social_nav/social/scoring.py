@@ -13,15 +13,16 @@ means `v_h = 0`. The paper gives no numbers for the tables; the defaults below a
 from __future__ import annotations
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, field_validator
+from pydantic import ConfigDict, Field, field_validator
 
+from vlm_social_nav.finite import FiniteModel
 from vlm_social_nav.types import DIRECTIONS, SPEEDS, Behavior, RobotLimits
 
 # The speeds that are deltas on v_t; "stop" is absolute (v_h = 0).
 DELTA_SPEEDS: tuple[str, ...] = tuple(s for s in SPEEDS if s != "stop")
 
 
-class ScoringConfig(BaseModel):
+class ScoringConfig(FiniteModel):
     """The delta tables of eq. 3 (paper, section III-C)."""
 
     model_config = ConfigDict(extra="forbid", frozen=True)

@@ -44,8 +44,9 @@ from types import ModuleType
 from typing import Any
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import ConfigDict, Field
 
+from vlm_social_nav.finite import FiniteModel
 from vlm_social_nav.io import InputError, atomic_path
 from vlm_social_nav.types import Command, Detection, DoorZone, Observation, QueryEvent
 
@@ -64,7 +65,7 @@ CLEARED_EACH_TICK = (  # per-tick entities cleared at a tick that has none
 GREY = (160, 160, 160)
 
 
-class RerunConfig(BaseModel):
+class RerunConfig(FiniteModel):
     """How a recording looks and how big it gets."""
 
     model_config = ConfigDict(extra="forbid")

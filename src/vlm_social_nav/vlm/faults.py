@@ -22,8 +22,9 @@ import time
 from typing import Any
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import ConfigDict, Field
 
+from vlm_social_nav.finite import FiniteModel
 from vlm_social_nav.types import DIRECTIONS, SPEEDS
 from vlm_social_nav.vlm.base import (
     VLMBackend,
@@ -50,7 +51,7 @@ NONSENSE_ANSWERS: tuple[str, ...] = (
 VALID_ANSWERS: tuple[str, ...] = tuple(f"Move {d} with {s}" for d in DIRECTIONS for s in SPEEDS)
 
 
-class FaultConfig(BaseModel):
+class FaultConfig(FiniteModel):
     """What to inject; rates are probabilities per query."""
 
     model_config = ConfigDict(extra="forbid")

@@ -15,12 +15,13 @@ import time
 from pathlib import Path
 from typing import Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import ConfigDict, Field
 
+from vlm_social_nav.finite import FiniteModel
 from vlm_social_nav.vlm.base import VLMError, VLMReply, VLMRequest, register_backend
 
 
-class HFConfig(BaseModel):
+class HFConfig(FiniteModel):
     """Options of the `hf:` backend."""
 
     model_config = ConfigDict(extra="forbid")

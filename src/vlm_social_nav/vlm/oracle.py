@@ -84,15 +84,16 @@ import re
 from typing import Literal
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import ConfigDict, Field
 from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import connected_components
 
+from vlm_social_nav.finite import FiniteModel
 from vlm_social_nav.types import Behavior, DoorState, PersonState, SceneDescription
 from vlm_social_nav.vlm.base import VLMError, VLMReply, VLMRequest, register_backend
 
 
-class OracleConfig(BaseModel):
+class OracleConfig(FiniteModel):
     """Thresholds of the oracle's rules (see the module docstring)."""
 
     model_config = ConfigDict(extra="forbid")

@@ -23,8 +23,9 @@ from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any, ClassVar
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import ConfigDict, Field
 
+from vlm_social_nav.finite import FiniteModel
 from vlm_social_nav.planner.distance import ObstacleField
 from vlm_social_nav.planner.groups import Group, GroupConfig, detect_groups
 from vlm_social_nav.planner.navigation import NavigationCache, NavigationFunction
@@ -48,7 +49,7 @@ def weight_field(default: float) -> Any:
     )
 
 
-class CriticConfig(BaseModel):
+class CriticConfig(FiniteModel):
     """A critic's settings. Subclass it beside the critic; unknown fields are an error."""
 
     model_config = ConfigDict(extra="forbid", frozen=True)
