@@ -38,9 +38,9 @@ def _not_nan(value: float) -> float:
 InfOrFinite = Annotated[float, Field(allow_inf_nan=True), AfterValidator(_not_nan)]
 
 
-def finite_number(value: Any, name: str) -> float:
-    """`value` as a float: a Python or numpy number or a 0-d array, finite; ValueError naming
-    `name` otherwise (booleans are not numbers)."""
+def finite_number(value: Any, name: str, limit: float | None = None) -> float:
+    """`value` as a float: a Python or numpy number or a 0-d array, finite (and within
+    +-`limit` when given); ValueError naming `name` otherwise (booleans are not numbers)."""
     if isinstance(value, np.ndarray) and value.ndim == 0:
         value = value.item()
     if isinstance(value, bool | np.bool_) or not isinstance(value, numbers.Real):
@@ -48,12 +48,20 @@ def finite_number(value: Any, name: str) -> float:
     number = float(value)
     if not math.isfinite(number):
         raise ValueError(f"{name}: expected a finite number, got {number}")
+    if limit is not None and abs(number) > limit:
+        raise ValueError(f"{name}: expected a number in [-{limit:g}, {limit:g}], got {number:g}")
     return number
 
 
-def finite_array(value: Any, name: str, shape: tuple[int | None, ...] | None = None) -> np.ndarray:
-    """`value` as a float64 array of `shape` (None: any length there), all finite; ValueError
-    naming `name`, the expected shape and the first bad index otherwise."""
+def finite_array(
+    value: Any,
+    name: str,
+    shape: tuple[int | None, ...] | None = None,
+    limit: float | None = None,
+) -> np.ndarray:
+    """`value` as a float64 array of `shape` (None: any length there), all finite (and within
+    +-`limit` when given); ValueError naming `name`, the expected shape or the first bad index
+    otherwise."""
     try:
         array = np.asarray(value, dtype=float)
     except (TypeError, ValueError):
@@ -71,6 +79,15 @@ def finite_array(value: Any, name: str, shape: tuple[int | None, ...] | None = N
     bad = ~np.isfinite(array)
     if bad.any():
         index = tuple(int(i) for i in np.argwhere(bad)[0])
-        where = f"[{', '.join(map(str, index))}]" if index else ""
-        raise ValueError(f"{name}{where}: expected a finite number, got {array[bad].flat[0]}")
+        raise ValueError(f"{name}{_at(index)}: expected a finite number, got {array[index]}")
+    if limit is not None and array.size and np.abs(array).max() > limit:
+        index = tuple(int(i) for i in np.argwhere(np.abs(array) > limit)[0])
+        raise ValueError(
+            f"{name}{_at(index)}: expected a number in [-{limit:g}, {limit:g}], "
+            f"got {array[index]:g}"
+        )
     return array
+
+
+def _at(index: tuple[int, ...]) -> str:
+    return f"[{', '.join(map(str, index))}]" if index else ""

@@ -37,12 +37,12 @@ brakes as hard, and turns toward free space only where it must): safety wins ove
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
+from vlm_social_nav.finite import finite_array, finite_number
 from vlm_social_nav.planner.config import DWAConfig
 from vlm_social_nav.planner.critics import CRITICS, Critic, PlanContext
 from vlm_social_nav.planner.critics.obstacle import people_clearance_samples, people_in_reach
@@ -121,7 +121,7 @@ class DWAPlanner:
         (world frame; None: people are only the obstacle points they leave in the scan).
         """
         cfg = self.config
-        _check_state(state)
+        state = _check_state(state)
         goal_xy = _check_goal(goal)
         points = _check_obstacles(obstacles)
         _check_advice(advice)
@@ -255,23 +255,32 @@ def braking_mask(candidates: np.ndarray) -> np.ndarray:
     return mask
 
 
-def _check_state(state: RobotState) -> None:
-    values = {"x": state.x, "y": state.y, "theta": state.theta, "v": state.v, "w": state.w}
-    bad = [name for name, value in values.items() if not math.isfinite(value)]
-    if bad:
-        raise ValueError(f"DWAPlanner.plan: state.{bad[0]}={values[bad[0]]!r} must be finite")
+# |x|, |y| [m] of every position plan() takes: far beyond any map, near enough that squared
+# distances and grid indices cannot overflow
+POSITION_LIMIT = 1.0e6
+
+
+def _check_state(state: RobotState) -> RobotState:
+    """The state with plain floats (numpy scalars and 0-d arrays are numbers); ValueError
+    naming the field otherwise."""
+    if not isinstance(state, RobotState):
+        raise ValueError(f"DWAPlanner.plan: state must be a RobotState, got {type(state).__name__}")
+    values = {
+        name: finite_number(getattr(state, name), f"DWAPlanner.plan: state.{name}", limit)
+        for name, limit in (
+            ("x", POSITION_LIMIT),
+            ("y", POSITION_LIMIT),
+            ("theta", None),
+            ("v", None),
+            ("w", None),
+        )
+    }
+    return RobotState(**values)
 
 
 def _check_goal(goal: Sequence[float] | np.ndarray) -> np.ndarray:
-    try:
-        goal_xy = np.asarray(goal, dtype=float)
-    except (TypeError, ValueError) as exc:
-        raise ValueError(f"DWAPlanner.plan: goal must be (x, y) in metres, got {goal!r}") from exc
-    if goal_xy.shape != (2,) or not np.all(np.isfinite(goal_xy)):
-        raise ValueError(
-            f"DWAPlanner.plan: goal must be two finite numbers (x, y) [m], got {goal!r}"
-        )
-    return goal_xy
+    """(x, y) [m] as a float array; ValueError naming the goal's bad element otherwise."""
+    return finite_array(goal, "DWAPlanner.plan: goal", (2,), POSITION_LIMIT)
 
 
 def _check_obstacles(obstacles: np.ndarray | None) -> np.ndarray:
@@ -292,16 +301,25 @@ def _check_obstacles(obstacles: np.ndarray | None) -> np.ndarray:
     if not np.all(finite):
         rows = np.flatnonzero(~finite)[:5].tolist()
         raise ValueError(f"DWAPlanner.plan: obstacles contain NaN or inf at rows {rows}")
+    far = np.any(np.abs(points) > POSITION_LIMIT, axis=1)
+    if np.any(far):
+        rows = np.flatnonzero(far)[:5].tolist()
+        raise ValueError(
+            f"DWAPlanner.plan: obstacles at rows {rows} are farther than {POSITION_LIMIT:g} m "
+            "from the origin; allowed: |x|, |y| <= that"
+        )
     return points
 
 
 def _check_advice(advice: Advice | None) -> None:
     if advice is None:
         return
+    if not isinstance(advice, Advice):
+        raise ValueError(
+            f"DWAPlanner.plan: advice must be an Advice or None, got {type(advice).__name__}"
+        )
     for name in ("v_h", "w_h", "weight"):
-        value = getattr(advice, name)
-        if not (isinstance(value, (int, float)) and math.isfinite(value)):
-            raise ValueError(f"DWAPlanner.plan: advice.{name}={value!r} must be a finite number")
+        finite_number(getattr(advice, name), f"DWAPlanner.plan: advice.{name}")
     if not 0.0 <= advice.weight <= 1.0:
         raise ValueError(f"DWAPlanner.plan: advice.weight={advice.weight!r} must be in [0, 1]")
 
@@ -315,11 +333,14 @@ def _check_people(people: Sequence[TrackedPerson] | None) -> tuple[TrackedPerson
             raise ValueError(
                 f"DWAPlanner.plan: people must be TrackedPerson values, got {type(person).__name__}"
             )
-        values = (person.x, person.y, person.vx, person.vy, person.radius, person.position_std)
-        if not all(math.isfinite(v) for v in values) or person.radius <= 0:
+        for name in ("x", "y", "vx", "vy", "radius", "position_std", "velocity_std"):
+            limit = POSITION_LIMIT if name in ("x", "y") else None
+            finite_number(
+                getattr(person, name), f"DWAPlanner.plan: person {person.id}: {name}", limit
+            )
+        if person.radius <= 0:
             raise ValueError(
-                f"DWAPlanner.plan: person {person.id} has a non-finite position, velocity or "
-                "position_std, or a radius <= 0"
+                f"DWAPlanner.plan: person {person.id}: radius={person.radius!r}; allowed: > 0"
             )
         if person.position_std < 0:
             raise ValueError(

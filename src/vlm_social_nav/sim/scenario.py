@@ -88,7 +88,7 @@ Range = Annotated[tuple[float, float], BeforeValidator(_as_range)]
 # and squared distances cannot overflow.
 COORDINATE_LIMIT = 1.0e4  # [m]
 Coordinate = Annotated[float, Field(ge=-COORDINATE_LIMIT, le=COORDINATE_LIMIT)]
-Length = Annotated[float, Field(ge=0.0, le=2 * COORDINATE_LIMIT)]
+Length = Annotated[float, Field(le=2 * COORDINATE_LIMIT)]  # its sign is checked where used
 Point = tuple[Coordinate, Coordinate]
 
 
@@ -418,7 +418,7 @@ def parse_scenario(data: Any, source: str = "<scenario>") -> Scenario:
     """Validate a mapping as a scenario; ValueError names `source`, the field and the rule
     (and, for a group that cannot stand where it is put, the group and what it hits)."""
     scenario = validate_model(Scenario, data, source)
-    for i, pedestrian in enumerate(scenario.pedestrians):
+    for i in range(len(scenario.pedestrians)):
         problem = pedestrian_problem(scenario, i)
         if problem is not None:
             raise InputError(f"{source}: field 'pedestrians.{i}.start': {problem}")
