@@ -118,12 +118,14 @@ def run_command(
         check_rerun_path(rerun)
     world = None
     if world_config is not None:
+        from vlm_social_nav.io import validate_model
         from vlm_social_nav.sim.world import WorldConfig
 
+        mapping = yaml_mapping(world_config, "--world-config")
         try:
-            world = WorldConfig(**yaml_mapping(world_config, "--world-config"))
-        except (TypeError, ValueError) as exc:
-            fail(f"--world-config {str(world_config)!r}: {one_line(exc)}")
+            world = validate_model(WorldConfig, mapping, f"--world-config {world_config}")
+        except ValueError as exc:
+            fail(exc)
     options = yaml_mapping(policy_config, "--policy-config") if policy_config else {}
     if vlm is not None:
         options["vlm"] = vlm

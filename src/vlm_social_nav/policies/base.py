@@ -23,10 +23,11 @@ from typing import Any, Protocol, runtime_checkable
 
 from pydantic import BaseModel, ValidationError
 
+from vlm_social_nav.finite import finite_array, finite_number
 from vlm_social_nav.io import format_validation_error
 from vlm_social_nav.planner.config import DWAConfig
 from vlm_social_nav.registry import Registry
-from vlm_social_nav.types import Command, Observation, StepInfo
+from vlm_social_nav.types import Command, Observation, RobotState, StepInfo
 
 
 @runtime_checkable
@@ -50,6 +51,35 @@ class Policy(Protocol):
 
     def close(self) -> None:
         """Release threads, models, files."""
+
+
+def checked_observation(obs: Observation, where: str) -> Observation:
+    """`obs`, its time, state and goal set to plain floats (numpy scalars and 0-d arrays are
+    numbers) and its obstacles to an (N, 2) float array, in place (so a frame it renders stays
+    cached for the caller); ValueError naming `where` and the field when one is not finite or
+    has the wrong shape. Scan ranges are not checked: NaN and inf are legal there (REP 117:
+    no return, out of range)."""
+    if not isinstance(obs, Observation):
+        raise ValueError(f"{where}: obs must be an Observation, got {type(obs).__name__}")
+    if not isinstance(obs.state, RobotState):
+        raise ValueError(f"{where}: obs.state must be a RobotState, got {type(obs.state).__name__}")
+    state = RobotState(
+        **{
+            name: finite_number(getattr(obs.state, name), f"{where}: obs.state.{name}")
+            for name in ("x", "y", "theta", "v", "w")
+        }
+    )
+    goal = finite_array(obs.goal, f"{where}: obs.goal", (2,))
+    obstacles = finite_array(obs.obstacles, f"{where}: obs.obstacles")
+    if obstacles.size == 0:
+        obstacles = obstacles.reshape(0, 2)
+    elif obstacles.ndim != 2 or obstacles.shape[1] != 2:
+        raise ValueError(f"{where}: obs.obstacles: expected shape (N, 2), got {obstacles.shape}")
+    obs.t = finite_number(obs.t, f"{where}: obs.t")
+    obs.state = state
+    obs.goal = (float(goal[0]), float(goal[1]))
+    obs.obstacles = obstacles
+    return obs
 
 
 PolicyFactory = Callable[[Any], Policy]  # called with the validated options model

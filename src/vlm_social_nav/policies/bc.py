@@ -17,7 +17,7 @@ from typing import TYPE_CHECKING, Any
 from pydantic import ConfigDict, Field
 
 from vlm_social_nav.finite import FiniteModel
-from vlm_social_nav.policies.base import register_policy
+from vlm_social_nav.policies.base import checked_observation, register_policy
 from vlm_social_nav.types import Command, Observation, StepInfo
 
 if TYPE_CHECKING:
@@ -58,6 +58,7 @@ class BCPolicy:
         self._last = {}
 
     def act(self, obs: Observation) -> Command:
+        obs = checked_observation(obs, "BCPolicy.act")
         from vlm_social_nav.bc.features import features
 
         x = features(obs.state, obs.goal, obs.scan, obs.obstacles, self.features)

@@ -12,7 +12,7 @@ from pydantic import ConfigDict, Field
 
 from vlm_social_nav.finite import FiniteModel
 from vlm_social_nav.planner import DWAConfig, DWAPlanner, Plan
-from vlm_social_nav.policies.base import register_policy
+from vlm_social_nav.policies.base import checked_observation, register_policy
 from vlm_social_nav.types import Command, Observation, StepInfo
 
 
@@ -45,6 +45,7 @@ class DWAPolicy:
         self.planner.reset()
 
     def act(self, obs: Observation) -> Command:
+        obs = checked_observation(obs, "DWAPolicy.act")
         self.last_plan = self.planner.plan(obs.state, obs.goal, obs.obstacles, advice=None)
         return self.last_plan.command
 

@@ -29,7 +29,7 @@ from vlm_social_nav.finite import FiniteModel
 from vlm_social_nav.perception.base import make_detector
 from vlm_social_nav.perception.tracking import make_tracker
 from vlm_social_nav.planner import DWAConfig, DWAPlanner, Plan
-from vlm_social_nav.policies.base import register_policy
+from vlm_social_nav.policies.base import checked_observation, register_policy
 from vlm_social_nav.social.advisor import AdvisorConfig, SocialAdvisor
 from vlm_social_nav.social.prompt import PromptConfig
 from vlm_social_nav.types import Command, Observation, StepInfo
@@ -151,6 +151,7 @@ class VLMSocialNavPolicy:
         self._info = StepInfo()
 
     def act(self, obs: Observation) -> Command:
+        obs = checked_observation(obs, "VLMSocialNavPolicy.act")
         detections = self.detector.detect(obs)
         people = None if self.tracker is None else self.tracker.update(obs, detections)
         advice = self.advisor.observe(obs, detections, obs.state, people)

@@ -42,7 +42,8 @@ import numpy as np
 from gymnasium import spaces
 from pydantic import ConfigDict, Field
 
-from vlm_social_nav.finite import FiniteModel
+from vlm_social_nav.finite import FiniteModel, finite_array
+from vlm_social_nav.io import validate_model
 from vlm_social_nav.sim.scenario import Scenario, load_scenario
 from vlm_social_nav.sim.termination import Termination, termination
 from vlm_social_nav.sim.world import World, WorldConfig
@@ -101,9 +102,11 @@ class SocialNavEnv(gym.Env):
         self.render_mode = render_mode
         self.scenario = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
         if isinstance(world_config, dict):
-            world_config = WorldConfig(**world_config)
+            world_config = validate_model(WorldConfig, world_config, "SocialNavEnv world_config")
         self.world_config = world_config or WorldConfig()
-        self.config = config if isinstance(config, EnvConfig) else EnvConfig(**(config or {}))
+        if not isinstance(config, EnvConfig):
+            config = validate_model(EnvConfig, config or {}, "SocialNavEnv config")
+        self.config = config
         self.world = World(self.scenario, self.world_config)
         self.metadata = {**self.metadata, "render_fps": round(1.0 / self.world_config.dt)}
 
@@ -146,7 +149,7 @@ class SocialNavEnv(gym.Env):
         if self._obs is None:
             raise RuntimeError("call reset() before step()")
         low, high = self.action_space.low, self.action_space.high
-        v, w = np.clip(np.asarray(action, dtype=float).reshape(2), low, high)
+        v, w = np.clip(finite_array(action, "SocialNavEnv.step: action (v, w)", (2,)), low, high)
         self._obs = self.world.step(Command(float(v), float(w)))
         distance = self._goal_distance()
         c = self.config

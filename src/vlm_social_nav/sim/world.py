@@ -29,7 +29,7 @@ import mujoco
 import numpy as np
 from pydantic import ConfigDict, Field
 
-from vlm_social_nav.finite import FiniteModel
+from vlm_social_nav.finite import FiniteModel, finite_number
 from vlm_social_nav.sim import humanoid
 from vlm_social_nav.sim.build import (
     Footprints,
@@ -102,6 +102,13 @@ class World:
     """A scenario running in MuJoCo; see the module docstring for one tick."""
 
     def __init__(self, scenario: Scenario, config: WorldConfig | None = None) -> None:
+        if not isinstance(scenario, Scenario):
+            raise ValueError(
+                f"World: scenario must be a Scenario (sim.scenario.load_scenario), "
+                f"got {type(scenario).__name__}"
+            )
+        if config is not None and not isinstance(config, WorldConfig):
+            raise ValueError(f"World: config must be a WorldConfig, got {type(config).__name__}")
         self.scenario = scenario
         self.config = config = config or WorldConfig()
         self.dt = config.dt
@@ -165,8 +172,12 @@ class World:
         """Advance one control period under `command`; returns the new observation."""
         if self._crowd is None:
             raise RuntimeError("World.step() before reset(seed)")
-        if not (math.isfinite(command.v) and math.isfinite(command.w)):
-            raise ValueError(f"command must be finite, got v={command.v}, w={command.w}")
+        if not isinstance(command, Command):
+            raise ValueError(f"World.step: command must be a Command, got {type(command).__name__}")
+        command = Command(
+            v=finite_number(command.v, "World.step: command.v"),
+            w=finite_number(command.w, "World.step: command.w"),
+        )
         dt = self.dt
         before = self._robot
         executed = limit_command(before, command, self.config.limits, dt)
