@@ -45,8 +45,10 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from pydantic import ConfigDict, Field, ValidationError
 
-from vlm_social_nav.io import atomic_path
+from vlm_social_nav.finite import FiniteModel
+from vlm_social_nav.io import InputError, atomic_path, format_validation_error
 from vlm_social_nav.vlm.base import (
     VLMConnectionError,
     VLMError,
@@ -146,28 +148,57 @@ class QueryLog:
         self._file.close()
 
 
+class ReplayRecord(FiniteModel):
+    """The fields of a query record that replay reads (the others are kept as they are)."""
+
+    model_config = ConfigDict(extra="allow")
+
+    key: str = Field(description="query_key(prompt, image_sha256)")
+    answer: str | None = Field(description="the raw answer text, null when none came back")
+    latency_s: float | None = Field(None, ge=0.0, description="reported latency [s], or null")
+    error: str | None = Field(None, description="the failure kind, or null")
+    message: str | None = Field(None, description="the failure's one-line message, or null")
+
+
 def read_log(path: str | os.PathLike[str]) -> list[dict[str, Any]]:
-    """The records of a query log; a truncated last line (a crash mid-write) is skipped."""
+    """The records of a query log; a truncated last line (a crash mid-write) is skipped.
+
+    Every other line must be one JSON object with the `ReplayRecord` fields (finite numbers);
+    InputError naming the file, the line number and the field otherwise."""
     path = Path(path)
     try:
-        lines = path.read_text(encoding="utf-8").splitlines()
+        lines = path.read_bytes().splitlines()
     except OSError as exc:
-        raise ValueError(f"replay log {str(path)!r} cannot be read: {exc}") from exc
+        raise InputError(
+            f"replay log {str(path)!r} cannot be read: {exc.strerror or exc}"
+        ) from None
     records = []
-    for number, line in enumerate(lines, start=1):
-        if not line.strip():
+    for number, raw in enumerate(lines, start=1):
+        where = f"replay log {str(path)!r} line {number}"
+        if not raw.strip():
             continue
         try:
-            record = json.loads(line)
-        except json.JSONDecodeError:
+            record = json.loads(raw.decode("utf-8"))
+        except UnicodeDecodeError:
+            raise InputError(f"{where}: not UTF-8 text") from None
+        except (json.JSONDecodeError, RecursionError):
             if number == len(lines):
                 break
-            raise ValueError(f"replay log {str(path)!r} line {number}: not valid JSON") from None
-        if not isinstance(record, dict) or "answer" not in record or "key" not in record:
-            raise ValueError(
-                f"replay log {str(path)!r} line {number}: a query record needs the fields "
-                "'key' and 'answer' (see vlm_social_nav.vlm.replay)"
+            raise InputError(f"{where}: not valid JSON (or nested too deeply)") from None
+        if not isinstance(record, dict):
+            raise InputError(
+                f"{where}: expected a JSON object (a query record), got {type(record).__name__}"
             )
+        missing = [name for name in ("key", "answer") if name not in record]
+        if missing:
+            raise InputError(
+                f"{where}: field '{missing[0]}': required field is missing (a query record "
+                "needs the fields 'key' and 'answer', see vlm_social_nav.vlm.replay)"
+            )
+        try:
+            ReplayRecord.model_validate(record)
+        except ValidationError as exc:
+            raise InputError(format_validation_error(where, exc, ReplayRecord)) from None
         records.append(record)
     return records
 
