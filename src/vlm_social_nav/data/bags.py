@@ -40,7 +40,7 @@ from vlm_social_nav.data import messages
 from vlm_social_nav.data.clouds import CloudConfig, cloud_msg_to_scan
 from vlm_social_nav.data.msgdefs import ros1_typestore, ros2_typestore
 from vlm_social_nav.finite import FiniteModel
-from vlm_social_nav.io import one_line, partial_path
+from vlm_social_nav.io import InputError, one_line, partial_path
 from vlm_social_nav.types import Command, LaserScan, RobotState
 
 BagVersion = Literal["ros2", "ros1"]
@@ -417,7 +417,8 @@ def read_bag(
         reader = AnyReader(bag_paths, default_typestore=ros2_typestore())
         reader.open()
     except Exception as exc:  # rosbags raises its own error types for unreadable bags
-        raise ValueError(f"cannot read bag(s) {[str(p) for p in bag_paths]}: {exc}") from exc
+        where = [str(p) for p in bag_paths]
+        raise InputError(f"cannot read bag(s) {where}: {one_line(str(exc))}") from exc
     try:
         kinds_of = {conn.topic: topics.kind_of(conn.topic) for conn in reader.connections}
         selected = [conn for conn in reader.connections if kinds_of[conn.topic] in wanted]
@@ -427,18 +428,30 @@ def read_bag(
         for conn in selected:
             check_definition(reader.typestore, reference, conn.msgtype, _bag_of(conn, bag_paths))
         messages_in = reader.messages(connections=selected)
+        counts: dict[str, int] = {}
         while True:
-            try:  # a file cut short or a message that does not decode: a ValueError naming it
+            try:  # a file cut short: an InputError naming the bag
                 item = next(messages_in, None)
-                if item is None:
-                    return
-                conn, stamp, raw = item
-                kind = kinds_of[conn.topic]
+            except Exception as exc:  # rosbags raises its own error types
+                read = sum(counts.values())
+                raise InputError(
+                    f"cannot read bag(s) {[str(p) for p in bag_paths]} after {read} message(s): "
+                    f"{one_line(str(exc))}"
+                ) from exc
+            if item is None:
+                return
+            conn, stamp, raw = item
+            kind = kinds_of[conn.topic]
+            index = counts.get(conn.topic, 0)
+            counts[conn.topic] = index + 1
+            try:  # a message that does not decode or holds NaN: an InputError naming it
                 msg = reader.deserialize(raw, conn.msgtype)
                 data = _convert(kind, conn.msgtype, msg, cloud, lazy_images)
             except Exception as exc:  # rosbags and the decoders raise their own error types
-                where = [str(p) for p in bag_paths]
-                raise ValueError(f"cannot read bag(s) {where}: {one_line(str(exc))}") from exc
+                raise InputError(
+                    f"bag {_bag_of(conn, bag_paths)}: topic {conn.topic} message {index} "
+                    f"(counted from 0, t={stamp * 1e-9:.3f} s): {one_line(str(exc))}"
+                ) from exc
             yield BagMessage(t=stamp * 1e-9, topic=conn.topic, kind=kind, data=data)
     finally:
         reader.close()

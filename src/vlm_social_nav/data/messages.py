@@ -14,7 +14,7 @@ Incoming, and what each conversion decides:
     nav_msgs/Odometry          state_from_odom     pose (odometry frame), yaw from the quaternion,
                                                    twist (base frame: linear.x, angular.z)
     geometry_msgs/Twist        command_from_twist  linear.x, angular.z
-    geometry_msgs/PoseStamped  goal_from_pose      (x, y) [m]; also Pose or Point; must be finite
+    geometry_msgs/PoseStamped  goal_from_pose      (x, y) [m]; also Pose or Point
     sensor_msgs/Image          image_from_msg      HxWx3 uint8 RGB from IMAGE_ENCODINGS
     sensor_msgs/CompressedImage image_from_compressed  JPEG or PNG -> HxWx3 uint8 RGB
     std_msgs/String            text_from_string
@@ -24,6 +24,11 @@ Scan ranges follow REP 117: below `range_min` or above `range_max` is not a meas
 range of 0 is what many drivers write for "no return". All of these become inf, the package's
 "nothing hit", so they place no obstacle; -inf is dropped too because no position can be
 given to it.
+
+Every number a conversion reads must be finite (scan ranges excepted, see above), a scan must
+have ranges and a raw image's data must be `height * step` bytes: otherwise an InputError
+names the message field; the bag reader adds the bag, topic and message index, the live nodes
+drop the message with a throttled warning naming the topic.
 
 Frames: odometry and goals are in the world frame (usually `odom`); scans and clouds are in
 the robot's base frame (x forward, y left), as the planner expects.
@@ -37,6 +42,7 @@ from typing import Any
 
 import numpy as np
 
+from vlm_social_nav.io import InputError
 from vlm_social_nav.types import Command, LaserScan, RobotState
 
 # sensor_msgs/Image encodings decoded -> (bytes per pixel, channel indices giving R, G, B).
@@ -81,9 +87,25 @@ def yaw_to_quaternion(yaw: float) -> tuple[float, float, float, float]:
 
 
 # -- incoming messages -------------------------------------------------------------------------
+def _finite(value: Any, field: str) -> float:
+    """`value` as a float; InputError naming the message field when it is not finite."""
+    number = float(value)
+    if not math.isfinite(number):
+        raise InputError(f"field '{field}': expected a finite number, got {number}")
+    return number
+
+
 def scan_from_msg(msg: Any) -> LaserScan:
-    """sensor_msgs/LaserScan -> LaserScan; ranges that are not a measurement -> inf (see above)."""
+    """sensor_msgs/LaserScan -> LaserScan; ranges that are not a measurement -> inf (see above).
+
+    InputError naming the field for a scan without ranges or with a non-finite angle_min,
+    angle_increment or range_max (NaN and inf ranges are legal, REP 117)."""
+    angle_min = _finite(msg.angle_min, "angle_min")
+    angle_increment = _finite(msg.angle_increment, "angle_increment")
+    range_max = _finite(msg.range_max, "range_max")
     ranges = np.asarray(msg.ranges, dtype=float).copy()
+    if ranges.size == 0:
+        raise InputError("field 'ranges': the scan has no ranges")
     with np.errstate(invalid="ignore"):  # NaN compares False: it is caught by isfinite
         hit = (
             np.isfinite(ranges)
@@ -94,37 +116,40 @@ def scan_from_msg(msg: Any) -> LaserScan:
     ranges[~hit] = np.inf
     return LaserScan(
         ranges=ranges,
-        angle_min=float(msg.angle_min),
-        angle_increment=float(msg.angle_increment),
-        range_max=float(msg.range_max),
+        angle_min=angle_min,
+        angle_increment=angle_increment,
+        range_max=range_max,
     )
 
 
 def state_from_odom(msg: Any) -> RobotState:
-    """nav_msgs/Odometry -> RobotState (pose in the odometry frame, twist in the base frame)."""
+    """nav_msgs/Odometry -> RobotState (pose in the odometry frame, twist in the base frame);
+    InputError naming the field when a value it reads is not finite."""
     p, q, twist = msg.pose.pose.position, msg.pose.pose.orientation, msg.twist.twist
+    for name in ("x", "y", "z", "w"):
+        _finite(getattr(q, name), f"pose.pose.orientation.{name}")
     return RobotState(
-        x=float(p.x),
-        y=float(p.y),
+        x=_finite(p.x, "pose.pose.position.x"),
+        y=_finite(p.y, "pose.pose.position.y"),
         theta=quaternion_to_yaw(q),
-        v=float(twist.linear.x),
-        w=float(twist.angular.z),
+        v=_finite(twist.linear.x, "twist.twist.linear.x"),
+        w=_finite(twist.angular.z, "twist.twist.angular.z"),
     )
 
 
 def command_from_twist(msg: Any) -> Command:
-    """geometry_msgs/Twist -> Command (a differential drive uses linear.x and angular.z)."""
-    return Command(v=float(msg.linear.x), w=float(msg.angular.z))
+    """geometry_msgs/Twist -> Command (a differential drive uses linear.x and angular.z);
+    InputError naming the field when one is not finite."""
+    return Command(v=_finite(msg.linear.x, "linear.x"), w=_finite(msg.angular.z, "angular.z"))
 
 
 def goal_from_pose(msg: Any) -> tuple[float, float]:
-    """geometry_msgs/PoseStamped (or Pose, or Point) -> (x, y) [m]; ValueError if not finite."""
+    """geometry_msgs/PoseStamped (or Pose, or Point) -> (x, y) [m]; InputError naming the
+    field when one is not finite."""
     pose = getattr(msg, "pose", msg)
     position = getattr(pose, "position", pose)
-    x, y = float(position.x), float(position.y)
-    if not (math.isfinite(x) and math.isfinite(y)):
-        raise ValueError(f"goal position must be finite, got ({x}, {y})")
-    return x, y
+    prefix = ("pose." if pose is not msg else "") + ("position." if position is not pose else "")
+    return _finite(position.x, f"{prefix}x"), _finite(position.y, f"{prefix}y")
 
 
 def text_from_string(msg: Any) -> str:
@@ -140,17 +165,28 @@ def check_image_encoding(encoding: str) -> None:
         )
 
 
+def check_image_size(msg: Any) -> None:
+    """InputError naming the fields unless a raw image's `data` holds `height` rows of `step`
+    bytes (sensor_msgs/Image: size is step * rows) and a row holds `width` pixels."""
+    check_image_encoding(msg.encoding)
+    channels = IMAGE_ENCODINGS[msg.encoding][0]
+    height, width, step = int(msg.height), int(msg.width), int(msg.step)
+    size = len(msg.data)
+    if height <= 0 or width <= 0 or step < width * channels or size != height * step:
+        raise InputError(
+            f"fields 'height', 'width', 'step', 'data': a {msg.encoding} image {width}x{height} "
+            f"with step {step} needs step >= {width * channels} and height * step = "
+            f"{height * step} data bytes, "
+            f"got {size}"
+        )
+
+
 def image_from_msg(msg: Any) -> np.ndarray:
     """sensor_msgs/Image (8-bit, rows padded to `step`) -> HxWx3 uint8 RGB."""
-    check_image_encoding(msg.encoding)
+    check_image_size(msg)
     channels, order = IMAGE_ENCODINGS[msg.encoding]
     height, width, step = int(msg.height), int(msg.width), int(msg.step)
     raw = np.frombuffer(bytes(msg.data), dtype=np.uint8)
-    if step < width * channels or raw.size < height * step:
-        raise ValueError(
-            f"{msg.encoding} image {width}x{height}: step {step} and {raw.size} data bytes do "
-            f"not hold {channels} byte(s) per pixel"
-        )
     rows = raw[: height * step].reshape(height, step)[:, : width * channels]
     pixels = rows.reshape(height, width, channels)
     if order == (0, 1, 2) and channels == 3:  # rgb8: the bytes are the frame, one copy
@@ -195,13 +231,13 @@ def image_decoder(msg: Any) -> Callable[[], np.ndarray]:
     """A function decoding `msg` (Image or CompressedImage) to HxWx3 RGB when it is called.
 
     Decoding costs milliseconds and most ticks never look at the camera, so frames are stored
-    undecoded (`Observation.render`). A raw image's encoding is checked now: an unsupported
+    undecoded (`Observation.render`). A raw image's encoding and size are checked now: a bad
     one raises ValueError here, not later inside a control tick.
     """
     if is_compressed_image(msg):
         payload, image_format = bytes(msg.data), str(msg.format)
         return lambda: decode_compressed(payload, image_format)
-    check_image_encoding(msg.encoding)
+    check_image_size(msg)
     return lambda: image_from_msg(msg)
 
 
