@@ -240,7 +240,7 @@ def test_unsupported_image_encoding_is_one_line_naming_the_allowed_ones() -> Non
 
 def test_short_image_data_is_a_clear_error() -> None:
     msg = Image(height=2, width=2, encoding="rgb8", step=6, data=bytes(7))
-    with pytest.raises(ValueError, match="rgb8 image 2x2: step 6 and 7 data bytes"):
+    with pytest.raises(ValueError, match=r"rgb8 image 2x2 with step 6 .* = 12 data bytes, got 7"):
         messages.image_from_msg(msg)
 
 
