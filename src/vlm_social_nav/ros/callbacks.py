@@ -8,13 +8,17 @@ and provides `_now()` (its clock) and `_warn()` (its logger).
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import Any
 
 from vlm_social_nav.data import messages
 from vlm_social_nav.data.clouds import cloud_msg_to_scan
+from vlm_social_nav.io import one_line
 from vlm_social_nav.ros import convert
 from vlm_social_nav.ros.adapter import PolicyAdapter
 from vlm_social_nav.ros.params import RosNodeConfig
+
+DROP_WARN_S = 10.0  # [s] at most one "message dropped" warning per call site this often
 
 
 class SensorCallbacks:
@@ -31,26 +35,46 @@ class SensorCallbacks:
         """Log a warning, at most once per `throttle_s` when given."""
         raise NotImplementedError
 
+    def _convert(self, topic: str, convert: Callable[[Any], Any], msg: Any) -> Any:
+        """`convert(msg)`, or None with a throttled warning naming the topic and the field
+        when the message is malformed (NaN or inf odometry, an empty scan, a wrong-size
+        image, ...): it is dropped, so the data ages and the adapter's safety logic stops the
+        robot once it is stale. Scan ranges that are NaN or inf are legal (REP 117)."""
+        try:
+            return convert(msg)
+        except (ValueError, TypeError, AttributeError) as exc:
+            self._warn(f"{topic}: message dropped: {one_line(str(exc))}", throttle_s=DROP_WARN_S)
+            return None
+
     def _on_scan(self, msg: Any) -> None:
-        self.adapter.on_scan(messages.scan_from_msg(msg), self._now())
+        scan = self._convert(self.config.topics.scan, messages.scan_from_msg, msg)
+        if scan is not None:
+            self.adapter.on_scan(scan, self._now())
 
     def _on_cloud(self, msg: Any) -> None:
-        self.adapter.on_scan(cloud_msg_to_scan(msg, self.config.cloud), self._now())
+        scan = self._convert(
+            self.config.topics.cloud, lambda m: cloud_msg_to_scan(m, self.config.cloud), msg
+        )
+        if scan is not None:
+            self.adapter.on_scan(scan, self._now())
 
     def _on_odom(self, msg: Any) -> None:
-        self.adapter.on_odom(messages.state_from_odom(msg), self._now())
+        state = self._convert(self.config.topics.odom, messages.state_from_odom, msg)
+        if state is not None:
+            self.adapter.on_odom(state, self._now())
 
     def _on_image(self, msg: Any) -> None:
-        try:  # the encoding is checked now: decoding would fail inside a tick
-            decode = messages.image_decoder(msg)
-        except ValueError as exc:
-            self._warn(f"camera frame dropped: {exc}", throttle_s=10.0)
-            return
-        self.adapter.on_image(decode, self._now())
+        # the encoding and size are checked now: decoding would fail inside a tick
+        decode = self._convert(self.config.topics.image, messages.image_decoder, msg)
+        if decode is not None:
+            self.adapter.on_image(decode, self._now())
 
     def _on_truth(self, msg: Any) -> None:
-        scene, detections = convert.truth_from_json(msg.data)
-        self.adapter.on_truth(scene, detections, self._now())
+        truth = self._convert(
+            self.config.topics.truth, lambda m: convert.truth_from_json(m.data), msg
+        )
+        if truth is not None:
+            self.adapter.on_truth(*truth, self._now())
 
     def _on_goal(self, msg: Any) -> None:
         frame = msg.header.frame_id.lstrip("/")
@@ -60,7 +84,6 @@ class SensorCallbacks:
                 f"{self.config.frames.world!r} (no tf lookup)"
             )
             return
-        try:
-            self.adapter.on_goal(messages.goal_from_pose(msg))
-        except ValueError as exc:
-            self._warn(f"goal ignored: {exc}")
+        goal = self._convert(self.config.topics.goal, messages.goal_from_pose, msg)
+        if goal is not None:
+            self.adapter.on_goal(goal)

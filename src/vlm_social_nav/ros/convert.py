@@ -16,6 +16,7 @@ from typing import Any
 import numpy as np
 
 from vlm_social_nav.data.messages import fill_stamp
+from vlm_social_nav.io import InputError
 from vlm_social_nav.types import (
     Advice,
     Detection,
@@ -75,10 +76,20 @@ def truth_to_json(scene: SceneDescription | None, detections: Sequence[Detection
     )
 
 
+def _no_constant(name: str) -> float:
+    raise ValueError(f"{name} is not a finite number")
+
+
 def truth_from_json(text: str) -> tuple[SceneDescription | None, list[Detection]]:
-    data = json.loads(text)
-    scene = None if data.get("scene") is None else _scene_from_dict(data["scene"])
-    detections = [Detection.from_dict(d) for d in data.get("detections", [])]
+    """The `truth` topic's JSON (`truth_to_json`); InputError for text that is not that (bad
+    JSON, NaN or Infinity, a missing or mistyped field)."""
+    try:
+        data = json.loads(text, parse_constant=_no_constant)
+        scene = None if data.get("scene") is None else _scene_from_dict(data["scene"])
+        detections = [Detection.from_dict(d) for d in data.get("detections", [])]
+    except (AttributeError, KeyError, TypeError, ValueError, RecursionError) as exc:
+        kind = "missing field" if isinstance(exc, KeyError) else type(exc).__name__
+        raise InputError(f"truth JSON is not truth_to_json's: {kind}: {exc}") from None
     return scene, detections
 
 
