@@ -34,6 +34,7 @@ runs; `reset()` without a seed draws the next episode seed from the env's `np_ra
 from __future__ import annotations
 
 import math
+import operator
 from pathlib import Path
 from typing import Any, ClassVar
 
@@ -81,6 +82,17 @@ def nearest_person_gap(world: World) -> float:
         for p in world.pedestrians
     ]
     return min(gaps, default=math.inf)
+
+
+def _seed(seed: Any) -> int:
+    """A seed as a Python int (numpy integers and 0-d integer arrays included); ValueError
+    naming the argument otherwise."""
+    try:
+        return operator.index(seed)
+    except TypeError:
+        raise ValueError(
+            f"SocialNavEnv.reset: seed must be an integer, got {type(seed).__name__}"
+        ) from None
 
 
 class SocialNavEnv(gym.Env):
@@ -137,6 +149,8 @@ class SocialNavEnv(gym.Env):
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
+        if seed is not None:
+            seed = _seed(seed)
         super().reset(seed=seed)
         episode_seed = int(self.np_random.integers(2**31 - 1)) if seed is None else int(seed)
         self._obs = self.world.reset(episode_seed)
