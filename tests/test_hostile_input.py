@@ -24,7 +24,6 @@ from typer.testing import CliRunner
 import vlm_social_nav
 from vlm_social_nav.cli import app
 from vlm_social_nav.data.bags import BagWriter, read_streams
-from vlm_social_nav.finite import FiniteModel
 from vlm_social_nav.io import InputError, load_yaml, validate_model
 from vlm_social_nav.sim.scenario import SCENARIO_DIR, load_scenario
 from vlm_social_nav.types import Advice, Command, LaserScan, RobotState, TrackedPerson
@@ -168,6 +167,8 @@ NOT_FINITE_MODELS = {"Results", "Cell", "OpenAIConfig"}
 
 
 def test_every_config_model_rejects_nan_and_inf() -> None:
+    from vlm_social_nav.finite import FiniteModel
+
     models = [m for m in _config_models() if m.__name__ not in NOT_FINITE_MODELS]
     assert len(models) > 30  # the scan found the package's models
     lax = [
