@@ -257,7 +257,7 @@ def braking_mask(candidates: np.ndarray) -> np.ndarray:
 
 # |x|, |y| [m] of every position plan() takes: far beyond any map, near enough that squared
 # distances and grid indices cannot overflow
-POSITION_LIMIT = 1.0e6
+POSITION_LIMIT = 1.0e9
 
 
 def _check_state(state: RobotState) -> RobotState:
