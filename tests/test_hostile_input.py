@@ -97,10 +97,8 @@ def test_scenario_numbers_must_be_finite(tmp_path: Path, field: str, value: floa
 
 DEGENERATE = [
     ("zero-length wall", "map.walls.0.segment", [1.0, 1.0, 1.0, 1.0], "map.walls.0.segment"),
-    ("goal at the start", "robot.goal", [0.0, 0.0], "robot"),
     ("negative radius", "pedestrians.0.radius", -0.25, "pedestrians.0.radius"),
     ("pedestrian in a wall", "pedestrians.0.start", [13.5, 1.4], "pedestrians.0.start"),
-    ("pedestrian on the robot", "pedestrians.0.start", [0.1, 0.0], "pedestrians.0.start"),
     ("no waypoints", "pedestrians.0.waypoints", [], "pedestrians.0.waypoints"),
     ("huge coordinate", "robot.goal.0", 1e300, "robot.goal.0"),
     ("huge wall end", "map.walls.0.segment.2", -1e300, "map.walls.0.segment.2"),
@@ -116,6 +114,30 @@ def test_degenerate_scenarios_are_one_line_errors(tmp_path, what, field, value, 
     with pytest.raises(InputError) as info:
         load_scenario(file)
     _one_line_naming(str(info.value), str(file), f"field '{reported}")
+
+
+@pytest.mark.parametrize(
+    ("what", "field", "value", "end"),
+    [
+        ("goal at the start", "robot.goal", [0.0, 0.0], "goal"),
+        ("pedestrian on the robot", "pedestrians.0.start", [0.1, 0.0], "collision"),
+        ("waypoint at the start", "pedestrians.0.waypoints", [[13.5, 0.0]], None),
+    ],
+)
+def test_degenerate_but_meaningful_scenarios_run_correctly(tmp_path, what, field, value, end):
+    """An episode that is over at once is a correct run: the record has only finite numbers."""
+    file = tmp_path / "odd.yaml"
+    data = _set(load_yaml(BASE_SCENARIO), field, value)
+    data["timeout"] = 3.0
+    file.write_text(yaml.safe_dump(data))
+    out = tmp_path / "out"
+    result = _cli(["run", "--scenario", str(file), "--out", str(out)])
+    assert result.exit_code == 0, result.output
+    text = (out / "episode.json").read_text()
+    assert "NaN" not in text and "Infinity" not in text
+    record = json.loads(text)
+    if end is not None:
+        assert record["termination"] == end, record["termination"]
 
 
 def test_two_pedestrians_on_one_spot_are_an_error(tmp_path: Path) -> None:

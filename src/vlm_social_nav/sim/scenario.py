@@ -33,7 +33,6 @@ from pydantic import (
 from vlm_social_nav.finite import FiniteModel
 from vlm_social_nav.io import InputError, load_yaml, validate_model
 from vlm_social_nav.sim.groups import abreast_paths, circle_offsets, placement_problem
-from vlm_social_nav.types import RobotLimits
 
 SCENARIO_DIR = Path(__file__).parent / "scenarios"
 PEDESTRIAN_BEHAVIORS = ("SocialForce", "ORCA")
@@ -59,7 +58,6 @@ SUITES: tuple[str, ...] = get_args(Suite)
 # francis together; the "other" scenes are demonstrations, not benchmark cells).
 BENCH_SUITES: tuple[str, ...] = ("paper", "francis", "all")
 EVENT_ACTIONS = ("wait", "gesture", "wave")
-ROBOT_RADIUS = RobotLimits().radius  # [m], the footprint a pedestrian must not start on
 
 
 def _as_range(value: Any) -> Any:
@@ -153,17 +151,6 @@ class RobotSpec(_Spec):
     start: tuple[Coordinate, Coordinate, float] = Field(description="x [m], y [m], theta [rad]")
     goal: Point = Field(description="x, y [m]")
     goal_tolerance: float = Field(0.3, gt=0.0, le=2.0, description="[m]")
-
-    @model_validator(mode="after")
-    def _goal_away(self) -> RobotSpec:
-        gap = math.hypot(self.goal[0] - self.start[0], self.goal[1] - self.start[1])
-        if gap <= self.goal_tolerance:
-            raise ValueError(
-                f"goal is {gap:.2f} m from the start, within goal_tolerance "
-                f"({self.goal_tolerance:.2f} m): the episode would end at once; put the goal "
-                "farther than goal_tolerance from the start"
-            )
-        return self
 
 
 class TriggerSpec(_Spec):
@@ -431,7 +418,8 @@ def parse_scenario(data: Any, source: str = "<scenario>") -> Scenario:
 
 def pedestrian_problem(scenario: Scenario, index: int) -> str | None:
     """Why the listed pedestrian `index` cannot start where the scenario puts it (its body in
-    a wall or a box, on the robot's footprint or on an earlier pedestrian), or None."""
+    a wall or a box, or on an earlier pedestrian), or None. On the robot is allowed: the
+    episode is then a collision at its first tick."""
     spec = scenario.pedestrians[index]
     start = np.asarray(spec.start, dtype=float)
     walls = [(w.segment, w.thickness) for w in scenario.map.walls]
@@ -439,12 +427,6 @@ def pedestrian_problem(scenario: Scenario, index: int) -> str | None:
     problem = placement_problem(start[None, :], spec.radius, walls, boxes, bounds=False)
     if problem is not None:
         return problem.replace("member 0", "the pedestrian", 1)
-    robot_gap = float(np.hypot(*(start - scenario.robot.start[:2])))
-    if robot_gap < spec.radius + ROBOT_RADIUS:
-        return (
-            f"the pedestrian starts {robot_gap:.2f} m from the robot's start, on its footprint "
-            f"(bodies need >= {spec.radius + ROBOT_RADIUS:.2f} m)"
-        )
     for k, other in enumerate(scenario.pedestrians[:index]):
         gap = float(np.hypot(*(start - other.start)))
         if gap < spec.radius + other.radius:
