@@ -751,3 +751,18 @@ def test_world_step_names_a_bad_command(env: Any, command: Any, field: str) -> N
     with pytest.raises(ValueError) as info:
         env.world.step(command)
     _one_line_naming(str(info.value), "World.step", field)
+
+
+@pytest.mark.parametrize(
+    ("spec", "options", "field"),
+    [
+        ("faulty:oracle?latency_s=nan", {}, "field 'latency_s'"),
+        ("faulty:oracle", {"error_rate": INF}, "field 'error_rate'"),
+    ],
+)
+def test_vlm_backend_options_must_be_finite(spec: str, options: dict, field: str) -> None:
+    from vlm_social_nav.policies.base import make_policy
+
+    with pytest.raises(ValueError) as info:
+        make_policy("vlm_social_nav", vlm=spec, vlm_options=options)
+    _one_line_naming(str(info.value), spec.split("?")[0], field, "finite")

@@ -5,8 +5,9 @@
   tuples and lists included, reject NaN and inf (YAML's `.nan`, `.inf`, a `--set` value
   "nan"); pydantic's error ("Input should be a finite number") is folded into one line naming
   the file and the field by `vlm_social_nav.io.format_validation_error`.
-- `InfOrFinite`: a float field where inf is meaningful ("no limit"); NaN is still rejected.
-  Such a field says so in its description.
+- A field where inf would be meaningful ("no limit") would opt out with
+  `Field(allow_inf_nan=True)` and say so in its description; none does today (a missing limit
+  is `None`).
 - `finite_number`, `finite_array`: the same rule for arguments of the public API (numpy
   scalars and 0-d arrays are numbers); the ValueError names the argument and the field.
 
@@ -17,25 +18,16 @@ from __future__ import annotations
 
 import math
 import numbers
-from typing import Annotated, Any
+from typing import Any
 
 import numpy as np
-from pydantic import AfterValidator, BaseModel, ConfigDict, Field
+from pydantic import BaseModel, ConfigDict
 
 
 class FiniteModel(BaseModel):
     """A pydantic model whose float fields accept finite numbers only (see the module doc)."""
 
     model_config = ConfigDict(allow_inf_nan=False)
-
-
-def _not_nan(value: float) -> float:
-    if math.isnan(value):
-        raise ValueError("NaN is not a number here; give a number or inf")
-    return value
-
-
-InfOrFinite = Annotated[float, Field(allow_inf_nan=True), AfterValidator(_not_nan)]
 
 
 def finite_number(value: Any, name: str, limit: float | None = None) -> float:

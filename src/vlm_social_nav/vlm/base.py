@@ -20,8 +20,9 @@ from dataclasses import dataclass
 from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
-from pydantic import BaseModel
+from pydantic import BaseModel, ValidationError
 
+from vlm_social_nav.io import InputError, format_validation_error
 from vlm_social_nav.registry import Registry
 from vlm_social_nav.types import SceneDescription
 
@@ -138,9 +139,16 @@ def backend_options_model(spec: str) -> type[BaseModel] | None:
 def make_backend(spec: str, **options: Any) -> VLMBackend:
     """Build the backend named by `spec` ("scheme" or "scheme:arg").
 
-    Raises ValueError naming the allowed schemes for an unknown or malformed spec.
+    Raises ValueError naming the allowed schemes for an unknown or malformed spec, and an
+    InputError naming the spec and the field for options its model rejects (NaN, a typo).
     """
-    return BACKENDS.get(_scheme(spec))(spec.partition(":")[2], **options)
+    factory = BACKENDS.get(_scheme(spec))
+    try:
+        return factory(spec.partition(":")[2], **options)
+    except ValidationError as exc:
+        model = backend_options_model(spec)  # lists the allowed keys when it is the one
+        model = model if model is not None and model.__name__ == exc.title else None
+        raise InputError(format_validation_error(f"VLM {spec!r}", exc, model)) from None
 
 
 def _scheme(spec: str) -> str:
