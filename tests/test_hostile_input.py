@@ -26,7 +26,14 @@ from vlm_social_nav.cli import app
 from vlm_social_nav.data.bags import BagWriter, read_streams
 from vlm_social_nav.io import InputError, load_yaml, validate_model
 from vlm_social_nav.sim.scenario import SCENARIO_DIR, load_scenario
-from vlm_social_nav.types import Advice, Command, LaserScan, RobotState, TrackedPerson
+from vlm_social_nav.types import (
+    Advice,
+    Command,
+    LaserScan,
+    RobotLimits,
+    RobotState,
+    TrackedPerson,
+)
 
 NAN, INF = math.nan, math.inf
 BASE_SCENARIO = SCENARIO_DIR / "frontal_approach.yaml"
@@ -766,3 +773,19 @@ def test_vlm_backend_options_must_be_finite(spec: str, options: dict, field: str
     with pytest.raises(ValueError) as info:
         make_policy("vlm_social_nav", vlm=spec, vlm_options=options)
     _one_line_naming(str(info.value), spec.split("?")[0], field, "finite")
+
+
+@pytest.mark.parametrize(
+    ("field", "value"),
+    [("max_speed", 1e300), ("max_accel", INF), ("radius", 1e300), ("min_speed", -1e300),
+     ("max_yaw_rate", NAN), ("height", "tall")],
+)  # fmt: skip
+def test_robot_limits_stay_physical(field: str, value: Any) -> None:
+    with pytest.raises(ValueError) as info:
+        RobotLimits(**{field: value})
+    _one_line_naming(str(info.value), f"RobotLimits.{field}", "allowed")
+
+
+def test_robot_limits_take_numpy_scalars() -> None:
+    limits = RobotLimits(max_speed=np.float32(0.5), radius=np.int64(1))
+    assert (limits.max_speed, limits.radius) == (0.5, 1.0) and type(limits.radius) is float

@@ -10,6 +10,7 @@ frame is x forward, y left. Angular velocity w > 0 turns left.
 from __future__ import annotations
 
 import math
+import numbers
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any, Literal, Protocol, runtime_checkable
@@ -90,22 +91,38 @@ class RobotLimits:
     height: float = 0.42  # body height [m] (used by the simulator)
 
     def __post_init__(self) -> None:
-        checks = {
-            "max_speed": self.max_speed > 0,
-            "max_yaw_rate": self.max_yaw_rate > 0,
-            "max_accel": self.max_accel > 0,
-            "max_yaw_accel": self.max_yaw_accel > 0,
-            "radius": self.radius > 0,
-            "height": self.height > 0,
-            "min_speed": self.min_speed <= self.max_speed,
-        }
-        for name, ok in checks.items():
+        for name in ("max_speed", "min_speed", "max_yaw_rate", "max_accel", "max_yaw_accel",
+                     "radius", "height"):  # fmt: skip
             value = getattr(self, name)
-            if not (ok and math.isfinite(value)):
+            if isinstance(value, numbers.Real) and not isinstance(value, bool):
+                object.__setattr__(self, name, float(value))  # numpy scalars are numbers
+        # (low, high] per field; beyond these no ground robot goes, and the rollouts' squared
+        # distances would overflow
+        ranges = {
+            "max_speed": (0.0, 100.0),  # [m/s]
+            "max_yaw_rate": (0.0, 100.0),  # [rad/s]
+            "max_accel": (0.0, 1000.0),  # [m/s^2]
+            "max_yaw_accel": (0.0, 1000.0),  # [rad/s^2]
+            "radius": (0.0, 10.0),  # [m]
+            "height": (0.0, 10.0),  # [m]
+        }
+        for name, (low, high) in ranges.items():
+            value = getattr(self, name)
+            if not (isinstance(value, float) and low < value <= high):
                 raise ValueError(
-                    f"RobotLimits.{name}={value!r} is invalid: speeds, rates, accelerations, "
-                    "radius and height must be finite and > 0, and min_speed <= max_speed"
+                    f"RobotLimits.{name}={value!r} is invalid: allowed is a number in "
+                    f"({low:g}, {high:g}]"
                 )
+        if not (isinstance(self.min_speed, float) and self.min_speed >= -100.0):
+            raise ValueError(
+                f"RobotLimits.min_speed={self.min_speed!r} is invalid: allowed is a number in "
+                "[-100, max_speed]"
+            )
+        if self.min_speed > self.max_speed:
+            raise ValueError(
+                f"RobotLimits.min_speed={self.min_speed!r} is invalid: allowed is at most "
+                f"max_speed={self.max_speed!r}"
+            )
 
 
 @dataclass(frozen=True)
