@@ -260,6 +260,28 @@ def test_set_overrides_must_be_finite(tmp_path: Path, assignment: str, field: st
     assert not out.exists()
 
 
+@pytest.mark.parametrize(
+    ("option", "value"),
+    [("--latencies", "nan"), ("--latencies", "inf"), ("--wrong-rates", "nan")],
+)
+def test_sweep_numbers_must_be_finite(tmp_path: Path, option: str, value: str) -> None:
+    out = tmp_path / "sweep"
+    result = _cli(["sweep", "--scenarios", "frontal_approach", "--runs", "1", option, value,
+                   "--out", str(out)])  # fmt: skip
+    _assert_one_error_line(result, option)
+    assert not out.exists()
+
+
+def test_sweep_config_numbers_are_bounded() -> None:
+    from vlm_social_nav.eval.sweep import SweepConfig
+
+    for data, field in (({"latencies": [1.0, -1.0]}, "latencies.1"),
+                        ({"wrong_rates": [2.0]}, "wrong_rates.0")):  # fmt: skip
+        with pytest.raises(InputError) as info:
+            validate_model(SweepConfig, data, "sweep.yaml")
+        _one_line_naming(str(info.value), "sweep.yaml", f"field '{field}'")
+
+
 # -- replay logs -----------------------------------------------------------------------------
 GOOD_RECORD = {"t": 0.0, "key": "k", "answer": "Move right with slow down", "latency_s": 1.0}
 BAD_LINES = [

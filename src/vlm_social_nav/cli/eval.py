@@ -338,8 +338,8 @@ def sweep_command(
     sc = _scenario_list(suite, scenarios)
     _check_names(sc, None)
     lat, rates = _floats(latencies, "--latencies"), _floats(wrong_rates, "--wrong-rates")
-    if any(v < 0 for v in lat):
-        fail(f"--latencies={latencies!r}: latencies must be >= 0")
+    if any(not 0 <= v <= 3600 for v in lat):  # NaN fails every comparison
+        fail(f"--latencies={latencies!r}: latencies must be numbers in [0, 3600] s")
     if any(not 0 <= r <= 1 for r in rates):
         fail(f"--wrong-rates={wrong_rates!r}: rates must be in [0, 1]")
     options, world = settings(("vlm_social_nav",), policy_config, world_config, assignments)

@@ -21,7 +21,7 @@ import time
 from collections.abc import Callable
 from functools import partial
 from pathlib import Path
-from typing import Any
+from typing import Annotated, Any
 
 from pydantic import ConfigDict, Field
 
@@ -36,8 +36,12 @@ class SweepConfig(FiniteModel):
     model_config = ConfigDict(extra="forbid", frozen=True)
 
     scenarios: tuple[str, ...] = Field(suite.SCENARIOS, description="scenario names or paths")
-    latencies: tuple[float, ...] = Field((0.0, 1.0, 2.0, 3.0, 5.0), description="VLM latency [s]")
-    wrong_rates: tuple[float, ...] = Field((0.0, 0.1, 0.3), description="wrong answers per query")
+    latencies: tuple[Annotated[float, Field(ge=0.0, le=3600.0)], ...] = Field(
+        (0.0, 1.0, 2.0, 3.0, 5.0), description="VLM latency [s], each in [0, 3600]"
+    )
+    wrong_rates: tuple[Annotated[float, Field(ge=0.0, le=1.0)], ...] = Field(
+        (0.0, 0.1, 0.3), description="wrong answers per query, each in [0, 1]"
+    )
     runs: int = Field(10, ge=1, description="seeds 0..runs-1 per cell and scenario")
     inner: str = Field("oracle", description="the VLM spec the faults wrap")
     jobs: int = Field(0, ge=0, description="worker processes; 0 = one per CPU core")

@@ -6,6 +6,7 @@ temporary file that is renamed at the end, so no half-written video is left behi
 
 from __future__ import annotations
 
+import math
 from collections.abc import Iterator
 from pathlib import Path
 from types import TracebackType
@@ -82,8 +83,8 @@ def read_frames(path: str | Path, every_s: float = 0.0) -> Iterator[tuple[int, f
     if not p.is_file():
         raise ValueError(f"video file not found: {p}")
     _check_suffix(p, VIDEO_SUFFIXES, "video")
-    if every_s < 0:
-        raise ValueError(f"every must be >= 0 seconds, got {every_s}")
+    if not (math.isfinite(every_s) and every_s >= 0):
+        raise ValueError(f"--every must be a finite number >= 0 (seconds), got {every_s}")
     fps = video_fps(p)
     next_t = 0.0
     with imageio.get_reader(p) as reader:
