@@ -282,6 +282,15 @@ def test_sweep_config_numbers_are_bounded() -> None:
         _one_line_naming(str(info.value), "sweep.yaml", f"field '{field}'")
 
 
+@pytest.mark.parametrize(
+    ("option", "value"),
+    [("--velocity", "nan"), ("--angular", "inf"), ("--timeout", "nan"), ("--timeout", "-1")],
+)
+def test_vsn_ask_numbers_must_be_finite(tmp_path: Path, option: str, value: str) -> None:
+    result = _cli(["ask", str(tmp_path / "frame.png"), "--vlm", "openai:gpt-4o", option, value])
+    _assert_one_error_line(result, option)
+
+
 # -- replay logs -----------------------------------------------------------------------------
 GOOD_RECORD = {"t": 0.0, "key": "k", "answer": "Move right with slow down", "latency_s": 1.0}
 BAD_LINES = [

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 import warnings
 from pathlib import Path
 from typing import Annotated, Any, Optional
@@ -137,6 +138,12 @@ def ask(
 
     if not vlm:
         fail("--vlm SPEC is required, e.g. --vlm openai:gpt-4o (schemes: openai, hf, replay, ...)")
+    numbers = {"--velocity": velocity, "--angular": angular, "--every": every}
+    for flag, value in {**numbers, "--timeout": timeout_s}.items():
+        if value is not None and not math.isfinite(value):
+            fail(f"{flag} {value}: expected a finite number")
+    if timeout_s is not None and timeout_s <= 0:
+        fail(f"--timeout {timeout_s}: expected a number of seconds > 0")
     if image is None and video is None:
         fail("an IMAGE file is required (a camera frame, e.g. frame.png), or --video FILE")
     frame = read_image(image) if video is None else None
