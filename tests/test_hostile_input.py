@@ -170,6 +170,19 @@ def test_vsn_run_on_a_non_finite_scenario_exits_2(tmp_path: Path, field: str, va
     assert not out.exists()
 
 
+def test_a_yaml_alias_bomb_is_refused_at_once(tmp_path: Path) -> None:
+    """Nine levels of nine aliases: 387 million values once expanded, a few lines on disk."""
+    lines = ["a0: &a0 [" + ", ".join(["1.0"] * 9) + "]"]
+    lines += [f"a{i}: &a{i} [" + ", ".join([f"*a{i - 1}"] * 9) + "]" for i in range(1, 9)]
+    file = tmp_path / "bomb.yaml"
+    file.write_text("\n".join(lines) + "\n")
+    start = time.monotonic()
+    with pytest.raises(InputError) as info:
+        load_scenario(file)
+    assert time.monotonic() - start < 10.0  # a hang guard, not a timing test
+    _one_line_naming(str(info.value), str(file), "more than 1000000 values")
+
+
 # -- config files and --set ------------------------------------------------------------------
 def _config_models() -> list[type[BaseModel]]:
     """Every pydantic model the package defines (all its modules imported)."""

@@ -7,7 +7,8 @@
   an exception leaves no file under the final name and no temp file behind. A folder written
   in place (a rosbag2) is staged at `partial_path(target)`, `.STEM.partial.SUFFIX`.
 - YAML: `load_yaml_mapping(path, what)` reads one mapping; every failure is an `InputError`
-  whose message is one line naming the file.
+  whose message is one line naming the file. A document whose aliases expand to more than
+  MAX_YAML_VALUES values (a "billion laughs" file) is refused before it is built.
 - Validation: `format_validation_error(source, error, model)` folds a pydantic error into one
   line per problem, naming the source, the field and, for an unknown key, the allowed keys.
 
@@ -125,9 +126,42 @@ def load_yaml(path: str | Path, what: str = "file") -> Any:
     except OSError as exc:
         raise InputError(f"{path}: cannot read the {what} ({exc.strerror or exc})") from None
     try:
-        return yaml.safe_load(text)
+        loader = yaml.SafeLoader(text)
+        try:
+            node = loader.get_single_node()
+            if node is not None and _expanded_size(node, {}) > MAX_YAML_VALUES:
+                raise InputError(
+                    f"{path}: the YAML expands to more than {MAX_YAML_VALUES} values "
+                    f"(aliases of aliases): not a {what}"
+                )
+            return None if node is None else loader.construct_document(node)
+        finally:
+            loader.dispose()
     except yaml.YAMLError as exc:
         raise InputError(f"{path}: not valid YAML: {one_line(str(exc))}") from None
+
+
+MAX_YAML_VALUES = 1_000_000  # a config file's values once aliases are expanded
+
+
+def _expanded_size(node: Any, sizes: dict[int, int]) -> int:
+    """How many values `node` holds with its aliases expanded (each node counted once per
+    reference; linear in the distinct nodes, so a 'billion laughs' file costs nothing)."""
+    import yaml
+
+    key = id(node)
+    if key not in sizes:
+        sizes[key] = 0  # a recursive alias counts nothing more
+        if isinstance(node, yaml.SequenceNode):
+            size = 1 + sum(_expanded_size(child, sizes) for child in node.value)
+        elif isinstance(node, yaml.MappingNode):
+            size = 1 + sum(
+                _expanded_size(k, sizes) + _expanded_size(v, sizes) for k, v in node.value
+            )
+        else:
+            size = 1
+        sizes[key] = size
+    return sizes[key]
 
 
 def load_yaml_mapping(path: str | Path, what: str = "file") -> dict[str, Any]:
