@@ -725,6 +725,7 @@ OBS_BAD = [
     ("goal one number", {"goal": (1.0,)}, "obs.goal"),
     ("obstacles nan", {"obstacles": np.array([[0.0, NAN]])}, "obs.obstacles[0, 1]"),
     ("obstacles flat", {"obstacles": np.zeros(3)}, "obs.obstacles"),
+    ("scan nan angle", {"scan": LaserScan(np.ones(4), NAN, 0.1, 5.0)}, "obs.scan.angle_min"),
 ]
 
 
@@ -776,6 +777,14 @@ def test_env_step_names_a_bad_action(env: Any, action: tuple, field: str) -> Non
 def test_env_step_takes_numpy_scalars(env: Any) -> None:
     obs, reward, *_ = env.step([np.float32(0.1), np.int64(0)])
     assert np.isfinite(reward) and all(np.isfinite(v).all() for v in obs.values())
+
+
+def test_env_constructor_names_a_bad_scenario() -> None:
+    from vlm_social_nav.sim.env import SocialNavEnv
+
+    with pytest.raises(ValueError) as info:
+        SocialNavEnv(scenario=123)  # type: ignore[arg-type]
+    _one_line_naming(str(info.value), "SocialNavEnv: scenario", "int")
 
 
 @pytest.mark.parametrize(

@@ -57,8 +57,8 @@ def checked_observation(obs: Observation, where: str) -> Observation:
     """`obs`, its time, state and goal set to plain floats (numpy scalars and 0-d arrays are
     numbers) and its obstacles to an (N, 2) float array, in place (so a frame it renders stays
     cached for the caller); ValueError naming `where` and the field when one is not finite or
-    has the wrong shape. Scan ranges are not checked: NaN and inf are legal there (REP 117:
-    no return, out of range)."""
+    has the wrong shape (the scan's angles and range_max too). Scan ranges are not checked: NaN
+    and inf are legal there (REP 117: no return, out of range)."""
     if not isinstance(obs, Observation):
         raise ValueError(f"{where}: obs must be an Observation, got {type(obs).__name__}")
     if not isinstance(obs.state, RobotState):
@@ -75,6 +75,9 @@ def checked_observation(obs: Observation, where: str) -> Observation:
         obstacles = obstacles.reshape(0, 2)
     elif obstacles.ndim != 2 or obstacles.shape[1] != 2:
         raise ValueError(f"{where}: obs.obstacles: expected shape (N, 2), got {obstacles.shape}")
+    if obs.scan is not None:
+        for name in ("angle_min", "angle_increment", "range_max"):
+            finite_number(getattr(obs.scan, name), f"{where}: obs.scan.{name}")
     obs.t = finite_number(obs.t, f"{where}: obs.t")
     obs.state = state
     obs.goal = (float(goal[0]), float(goal[1]))

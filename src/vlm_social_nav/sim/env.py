@@ -112,6 +112,11 @@ class SocialNavEnv(gym.Env):
                 f"render_mode={render_mode!r}: allowed are {self.metadata['render_modes']}"
             )
         self.render_mode = render_mode
+        if not isinstance(scenario, Scenario | str | Path):
+            raise ValueError(
+                "SocialNavEnv: scenario must be a Scenario, a packaged scenario's name or a "
+                f"YAML path, got {type(scenario).__name__}"
+            )
         self.scenario = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
         if isinstance(world_config, dict):
             world_config = validate_model(WorldConfig, world_config, "SocialNavEnv world_config")
