@@ -23,19 +23,20 @@ from __future__ import annotations
 
 from typing import Any, Literal, get_args
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import ConfigDict, Field
 
+from vlm_social_nav.finite import FiniteModel
 from vlm_social_nav.perception.base import make_detector
 from vlm_social_nav.perception.tracking import make_tracker
 from vlm_social_nav.planner import DWAConfig, DWAPlanner, Plan
-from vlm_social_nav.policies.base import register_policy
+from vlm_social_nav.policies.base import checked_observation, register_policy
 from vlm_social_nav.social.advisor import AdvisorConfig, SocialAdvisor
 from vlm_social_nav.social.prompt import PromptConfig
 from vlm_social_nav.types import Command, Observation, StepInfo
 from vlm_social_nav.vlm.base import backend_options_model, make_backend
 
 
-class VLMSocialNavOptions(BaseModel):
+class VLMSocialNavOptions(FiniteModel):
     """Options of the `vlm_social_nav` policy (`make_policy("vlm_social_nav", vlm=..., ...)`).
 
     Names and configs; the physical settings, each with its unit, are the fields of
@@ -150,6 +151,7 @@ class VLMSocialNavPolicy:
         self._info = StepInfo()
 
     def act(self, obs: Observation) -> Command:
+        obs = checked_observation(obs, "VLMSocialNavPolicy.act")
         detections = self.detector.detect(obs)
         people = None if self.tracker is None else self.tracker.update(obs, detections)
         advice = self.advisor.observe(obs, detections, obs.state, people)

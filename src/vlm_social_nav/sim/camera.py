@@ -18,9 +18,10 @@ import warnings
 
 import mujoco
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import ConfigDict, Field
 
 from vlm_social_nav import gl
+from vlm_social_nav.finite import FiniteModel
 
 
 def preload_triton() -> None:
@@ -37,7 +38,7 @@ def preload_triton() -> None:
         import triton  # noqa: F401
 
 
-class CameraConfig(BaseModel):
+class CameraConfig(FiniteModel):
     """Defaults: a ZED 2i on a TurtleBot 2 mast, downscaled to 320x240."""
 
     model_config = ConfigDict(extra="forbid", frozen=True)

@@ -34,14 +34,17 @@ runs; `reset()` without a seed draws the next episode seed from the env's `np_ra
 from __future__ import annotations
 
 import math
+import operator
 from pathlib import Path
 from typing import Any, ClassVar
 
 import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import ConfigDict, Field
 
+from vlm_social_nav.finite import FiniteModel, finite_array
+from vlm_social_nav.io import validate_model
 from vlm_social_nav.sim.scenario import Scenario, load_scenario
 from vlm_social_nav.sim.termination import Termination, termination
 from vlm_social_nav.sim.world import World, WorldConfig
@@ -50,7 +53,7 @@ from vlm_social_nav.types import Command, Observation, world_to_robot
 ENV_ID = "VlmSocialNav-v0"
 
 
-class EnvConfig(BaseModel):
+class EnvConfig(FiniteModel):
     """Observation content and reward weights of SocialNavEnv (see the module docstring)."""
 
     model_config = ConfigDict(extra="forbid")
@@ -81,6 +84,17 @@ def nearest_person_gap(world: World) -> float:
     return min(gaps, default=math.inf)
 
 
+def _seed(seed: Any) -> int:
+    """A seed as a Python int (numpy integers and 0-d integer arrays included); ValueError
+    naming the argument otherwise."""
+    try:
+        return operator.index(seed)
+    except TypeError:
+        raise ValueError(
+            f"SocialNavEnv.reset: seed must be an integer, got {type(seed).__name__}"
+        ) from None
+
+
 class SocialNavEnv(gym.Env):
     """One scenario of the simulator as a gymnasium environment (see the module docstring)."""
 
@@ -98,11 +112,18 @@ class SocialNavEnv(gym.Env):
                 f"render_mode={render_mode!r}: allowed are {self.metadata['render_modes']}"
             )
         self.render_mode = render_mode
+        if not isinstance(scenario, Scenario | str | Path):
+            raise ValueError(
+                "SocialNavEnv: scenario must be a Scenario, a packaged scenario's name or a "
+                f"YAML path, got {type(scenario).__name__}"
+            )
         self.scenario = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
         if isinstance(world_config, dict):
-            world_config = WorldConfig(**world_config)
+            world_config = validate_model(WorldConfig, world_config, "SocialNavEnv world_config")
         self.world_config = world_config or WorldConfig()
-        self.config = config if isinstance(config, EnvConfig) else EnvConfig(**(config or {}))
+        if not isinstance(config, EnvConfig):
+            config = validate_model(EnvConfig, config or {}, "SocialNavEnv config")
+        self.config = config
         self.world = World(self.scenario, self.world_config)
         self.metadata = {**self.metadata, "render_fps": round(1.0 / self.world_config.dt)}
 
@@ -133,6 +154,8 @@ class SocialNavEnv(gym.Env):
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
+        if seed is not None:
+            seed = _seed(seed)
         super().reset(seed=seed)
         episode_seed = int(self.np_random.integers(2**31 - 1)) if seed is None else int(seed)
         self._obs = self.world.reset(episode_seed)
@@ -145,7 +168,7 @@ class SocialNavEnv(gym.Env):
         if self._obs is None:
             raise RuntimeError("call reset() before step()")
         low, high = self.action_space.low, self.action_space.high
-        v, w = np.clip(np.asarray(action, dtype=float).reshape(2), low, high)
+        v, w = np.clip(finite_array(action, "SocialNavEnv.step: action (v, w)", (2,)), low, high)
         self._obs = self.world.step(Command(float(v), float(w)))
         distance = self._goal_distance()
         c = self.config
