@@ -203,9 +203,8 @@ def _config_models() -> list[type[BaseModel]]:
     return sorted(models, key=lambda m: f"{m.__module__}.{m.__qualname__}")
 
 
-# Models whose floats are not physics inputs: results.json may hold NaN (an undefined metric),
-# and the OpenAI-compatible backend's options are another helper's file (issue 15, item 3).
-NOT_FINITE_MODELS = {"Results", "Cell", "OpenAIConfig"}
+# Models whose floats are not physics inputs: results.json may hold NaN (an undefined metric).
+NOT_FINITE_MODELS = {"Results", "Cell"}
 
 
 def test_every_config_model_rejects_nan_and_inf() -> None:

@@ -11,6 +11,7 @@ vlm_social_nav:
       failure_backoff_s: 2.0
       half_life_s: 2.5
       log_images: false
+      max_answer_chars: 4096
       min_interval_s: 1.0
       min_person_height_px: 80.0
       min_score: 0.25

@@ -39,8 +39,9 @@ from dataclasses import dataclass
 from typing import Any, Literal
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import ConfigDict, Field
 
+from vlm_social_nav.finite import FiniteModel
 from vlm_social_nav.secrets import redact
 from vlm_social_nav.vlm.base import (
     VLMConnectionError,
@@ -55,7 +56,7 @@ from vlm_social_nav.vlm.base import (
 LOCAL_PLACEHOLDER_KEY = "not-needed"  # servers like vLLM or `transformers serve` ignore the key
 
 
-class OpenAIConfig(BaseModel):
+class OpenAIConfig(FiniteModel):
     """Options of the `openai:` backend."""
 
     model_config = ConfigDict(extra="forbid")
