@@ -137,6 +137,8 @@ PROBES = [
     ("ask-replay-missing", "ask {d}/img.png --vlm replay:{d}/missing.jsonl"),
     ("replay-bag-missing", "replay-bag {d}/missing"),
     ("replay-bag-corrupt", "replay-bag {d}/badbag --list"),
+    ("replay-bag-dt-nan", "replay-bag {d}/badbag --vlm oracle --weights {d}/afile --dt nan"),
+    ("replay-bag-start-inf", "replay-bag {d}/badbag --vlm oracle --weights {d}/afile --start inf"),
     ("bc-collect-out-is-file (traceback)", "bc collect --out {d}/afile --episodes 1"),
     ("bc-collect-episodes-zero (usage box)", "bc collect --out {d}/o --episodes 0"),
     ("bc-train-corrupt-bag", "bc train {d}/badbag --out {d}/w.npz"),

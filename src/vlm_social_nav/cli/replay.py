@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import contextlib
+import math
 from pathlib import Path
 from typing import Annotated
 
@@ -96,6 +97,10 @@ def replay_bag_command(
     try:
         spec = ",".join(s for s in (SCAND_JACKAL_TOPICS if scand else "", topics or "") if s)
         topic_map = TopicMap.parse(spec or None)
+        options = {"--dt": dt, "--lookahead": lookahead, "--start": start, "--duration": duration}
+        for option, value in options.items():
+            if value is not None and not math.isfinite(value):
+                fail(f"{option} {value}: must be a finite number of seconds")
         config = BagReplayConfig(
             dt=dt, goal_lookahead_s=lookahead, start_s=start, duration_s=duration
         )
