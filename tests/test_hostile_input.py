@@ -303,6 +303,55 @@ def test_vsn_ask_numbers_must_be_finite(tmp_path: Path, option: str, value: str)
     _assert_one_error_line(result, option)
 
 
+# -- episode records (vsn metrics, the bench's --resume) -------------------------------------
+def _episode_dict() -> dict[str, Any]:
+    from vlm_social_nav.eval.record import EpisodeRecord, PedestrianStep, StepRecord
+
+    steps = [
+        StepRecord(
+            t=0.1 * k, x=0.05 * k, y=0.0, theta=0.0, v=0.5, w=0.0, cmd_v=0.5, cmd_w=0.0,
+            pedestrians=[PedestrianStep(id=1, x=3.0, y=1.0, vx=0.0, vy=0.0, radius=0.3)],
+        )
+        for k in range(5)
+    ]  # fmt: skip
+    record = EpisodeRecord(
+        scenario="straight", seed=0, policy="dwa", termination="goal", dt=0.1,
+        robot_radius=0.2, start=(0.0, 0.0), goal=(0.2, 0.0), goal_tolerance=0.05,
+        timeout=10.0, expected="none", walls=[(0.0, 1.0, 4.0, 1.0)], steps=steps,
+    )  # fmt: skip
+    return record.to_dict()
+
+
+# (field path in the JSON, bad value, how the error must name the field)
+RECORD_NUMBERS = [
+    ("dt", NAN, "dt"), ("dt", 0.0, "dt"), ("robot_radius", -0.2, "robot_radius"),
+    ("goal_tolerance", INF, "goal_tolerance"), ("timeout", NAN, "timeout"),
+    ("start.0", NAN, "start"), ("goal.1", INF, "goal"), ("walls.0.2", NAN, "walls[0]"),
+    ("steps.2.x", NAN, "steps[2].x"), ("steps.2.theta", INF, "steps[2].theta"),
+    ("steps.3.cmd_w", NAN, "steps[3].cmd_w"), ("steps.1.t", "abc", "steps[1].t"),
+    ("steps.4.t", 0.05, "steps[4].t"),  # time going back
+    ("steps.2.pedestrians.0.vy", INF, "steps[2].pedestrians[0].vy"),
+    ("steps.2.pedestrians.0.radius", 0.0, "steps[2].pedestrians[0].radius"),
+]  # fmt: skip
+
+
+@pytest.mark.parametrize(("field", "value", "named"), RECORD_NUMBERS)
+def test_an_episode_record_with_a_bad_number_names_file_and_field(
+    tmp_path: Path, field: str, value: Any, named: str
+) -> None:
+    from vlm_social_nav.eval.record import EpisodeRecord
+
+    good = tmp_path / "good.json"
+    good.write_text(json.dumps(_episode_dict()))
+    EpisodeRecord.load(good)  # the unmodified record loads
+    path = tmp_path / "episode.json"
+    path.write_text(json.dumps(_set(_episode_dict(), field, value)))
+    with pytest.raises(InputError) as err:
+        EpisodeRecord.load(path)
+    _one_line_naming(str(err.value), f"{path}: {named} must be")
+    _assert_one_error_line(_cli(["metrics", str(path)]), f"{path}: {named} must be")
+
+
 # -- replay logs -----------------------------------------------------------------------------
 GOOD_RECORD = {"t": 0.0, "key": "k", "answer": "Move right with slow down", "latency_s": 1.0}
 BAD_LINES = [

@@ -20,6 +20,7 @@ def episode_report(path: Path) -> dict[str, Any]:
     from vlm_social_nav.eval.judge import judge
     from vlm_social_nav.eval.record import EpisodeRecord
     from vlm_social_nav.eval.suite import csv_columns, episode_row
+    from vlm_social_nav.io import InputError
 
     try:
         record = EpisodeRecord.load(path)
@@ -27,6 +28,8 @@ def episode_report(path: Path) -> dict[str, Any]:
         raise ValueError(f"{path}: no such file") from None
     except IsADirectoryError:
         raise ValueError(f"{path}: is a folder, expected an episode.json") from None
+    except InputError:
+        raise  # names the file and the field already
     except json.JSONDecodeError as exc:
         raise ValueError(f"{path}: not valid JSON ({exc.msg}, line {exc.lineno})") from None
     except (KeyError, TypeError, ValueError, AttributeError) as exc:

@@ -13,13 +13,14 @@ step's advice in full) is read too.
 from __future__ import annotations
 
 import json
+import math
 from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from vlm_social_nav.io import write_json_atomic
+from vlm_social_nav.io import InputError, write_json_atomic
 from vlm_social_nav.sim.termination import Termination
 from vlm_social_nav.types import (
     Advice,
@@ -187,4 +188,46 @@ class EpisodeRecord:
 
     @classmethod
     def load(cls, path: str | Path) -> EpisodeRecord:
-        return cls.from_dict(json.loads(Path(path).read_text()))
+        """Read an episode.json; InputError naming the file and field if a number is bad."""
+        record = cls.from_dict(json.loads(Path(path).read_text()))
+        check_record(record, str(path))
+        return record
+
+
+def _number(value: object) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
+
+
+def check_record(record: EpisodeRecord, source: str) -> None:
+    """InputError (one line naming `source` and the field) unless every number the metrics
+    read is finite, the periods, radii and tolerances are positive and time never goes back."""
+
+    def bad(where: str, allowed: str, value: object) -> InputError:
+        return InputError(f"{source}: {where} must be {allowed} (got {value!r})")
+
+    for name in ("dt", "robot_radius", "goal_tolerance", "timeout"):
+        value = getattr(record, name)
+        if not (_number(value) and value > 0):
+            raise bad(name, "a finite number > 0", value)
+    for name in ("start", "goal"):
+        value = getattr(record, name)
+        if len(value) != 2 or not all(_number(v) for v in value):
+            raise bad(name, "two finite numbers [x, y]", value)
+    for i, wall in enumerate(record.walls):
+        if len(wall) != 4 or not all(_number(v) for v in wall):
+            raise bad(f"walls[{i}]", "four finite numbers [x1, y1, x2, y2]", wall)
+    last_t = -math.inf
+    for i, step in enumerate(record.steps):
+        for name in ("t", "x", "y", "theta", "v", "w", "cmd_v", "cmd_w"):
+            value = getattr(step, name)
+            if not _number(value):
+                raise bad(f"steps[{i}].{name}", "a finite number", value)
+        if step.t < last_t:
+            raise bad(f"steps[{i}].t", f"at least the previous step's t = {last_t}", step.t)
+        last_t = step.t
+        for j, person in enumerate(step.pedestrians):
+            for name in ("x", "y", "vx", "vy", "radius"):
+                value = getattr(person, name)
+                if not _number(value) or (name == "radius" and value <= 0):
+                    allowed = "a finite number > 0" if name == "radius" else "a finite number"
+                    raise bad(f"steps[{i}].pedestrians[{j}].{name}", allowed, value)
