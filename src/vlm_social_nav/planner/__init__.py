@@ -17,6 +17,7 @@ from vlm_social_nav.planner.critics import (
     weight_field,
 )
 from vlm_social_nav.planner.dwa import DWAPlanner, Plan
+from vlm_social_nav.planner.speed_limit import SocialSpeedLimitConfig, social_speed_cap
 from vlm_social_nav.planner.window import DynamicWindow, dynamic_window, sample_window
 
 __all__ = [
@@ -28,8 +29,10 @@ __all__ = [
     "DynamicWindow",
     "Plan",
     "PlanContext",
+    "SocialSpeedLimitConfig",
     "dynamic_window",
     "register_critic",
     "sample_window",
+    "social_speed_cap",
     "weight_field",
 ]

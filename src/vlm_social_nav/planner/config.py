@@ -32,6 +32,7 @@ from pydantic_core import InitErrorDetails, PydanticCustomError
 from vlm_social_nav.finite import FiniteModel
 from vlm_social_nav.planner.critics.base import CRITICS, CriticConfig
 from vlm_social_nav.planner.prediction import PREDICTION_MODELS
+from vlm_social_nav.planner.speed_limit import SocialSpeedLimitConfig
 from vlm_social_nav.types import RobotLimits
 
 DEFAULT_CRITICS: tuple[str, ...] = (
@@ -217,6 +218,13 @@ class DWAConfig(FiniteModel):
         description="scan points within a tracked person's radius plus this of its current "
         "position are the person's, left out of the static obstacles (a track lags its "
         "person by about one period: 0.12 m at 1.2 m/s) [m]",
+    )
+    social_speed_limit: SocialSpeedLimitConfig | None = Field(
+        None,
+        description="near tracked people the top linear speed drops with the clearance to the "
+        "nearest (planner.speed_limit: v_min_social within d_near, max_speed beyond d_far, "
+        "linear between; never more braking than max_accel); default None: off, the plain "
+        "DWA (the vlm_social_nav policy turns it on, docs/planner.md)",
     )
     firm_stop_weight: float = Field(
         0.25,

@@ -25,6 +25,10 @@ candidate's pose at step k with each person's centre predicted at step k
 (`DWAConfig.prediction`); the safe stop counts people as well. Without people every step is
 what it was.
 
+Social speed limit (`DWAConfig.social_speed_limit`, off by default): near tracked people the
+window's top linear speed is capped by the clearance to the nearest person
+(planner.speed_limit), never below the window's lowest speed (no braking beyond max_accel).
+
 Big clouds: a cloud of many points is first cut to the square around the robot that the plan's
 distance queries can see (planner.clouds): exact, every distance, cost and command stays the
 whole cloud's; the navigation grid keeps the whole cloud.
@@ -56,6 +60,11 @@ from vlm_social_nav.planner.critics.proxemics import ProxemicsConfig
 from vlm_social_nav.planner.groups import standing_group_walls
 from vlm_social_nav.planner.navigation import NavigationCache
 from vlm_social_nav.planner.rollout import Trajectories, rollout_grid, slowest
+from vlm_social_nav.planner.speed_limit import (
+    cap_window,
+    nearest_person_clearance,
+    social_speed_cap,
+)
 from vlm_social_nav.planner.window import DynamicWindow, dynamic_window, window_samples
 from vlm_social_nav.types import Advice, Command, RobotState, TrackedPerson
 
@@ -134,6 +143,10 @@ class DWAPlanner:
         tracked = _check_people(people)
 
         window = dynamic_window(state, cfg.limits, cfg.dt)
+        if cfg.social_speed_limit is not None and tracked:
+            clearance = nearest_person_clearance(state, tracked, cfg.limits.radius)
+            cap = social_speed_cap(clearance, cfg.limits.max_speed, cfg.social_speed_limit)
+            window = cap_window(window, cap)
         v_values, w_values = window_samples(window, cfg.v_samples, cfg.w_samples)
         trajectories = rollout_grid(state, v_values, w_values, cfg.dt, cfg.steps)
         candidates = trajectories.candidates

@@ -23,12 +23,12 @@ from __future__ import annotations
 
 from typing import Any, Literal, get_args
 
-from pydantic import ConfigDict, Field
+from pydantic import ConfigDict, Field, field_validator
 
 from vlm_social_nav.finite import FiniteModel
 from vlm_social_nav.perception.base import make_detector
 from vlm_social_nav.perception.tracking import make_tracker
-from vlm_social_nav.planner import DWAConfig, DWAPlanner, Plan
+from vlm_social_nav.planner import DWAConfig, DWAPlanner, Plan, SocialSpeedLimitConfig
 from vlm_social_nav.policies.base import checked_observation, register_policy
 from vlm_social_nav.social.advisor import AdvisorConfig, SocialAdvisor
 from vlm_social_nav.social.prompt import PromptConfig
@@ -86,9 +86,11 @@ class VLMSocialNavOptions(FiniteModel):
         "(the advisor's)",
     )
     planner: DWAConfig = Field(
-        default_factory=DWAConfig,
+        default_factory=lambda: DWAConfig(social_speed_limit=SocialSpeedLimitConfig()),
         description="the DWA planner with the social critic: a DWAConfig or a mapping of its "
-        "fields; default DWAConfig()",
+        "fields; default DWAConfig() with social_speed_limit on at SocialSpeedLimitConfig()'s "
+        "defaults (a mapping without the key gets them too; social_speed_limit: null turns it "
+        "off; a DWAConfig object is taken as it is)",
     )
     mode: Literal["simulated", "thread"] = Field(
         "simulated",
@@ -96,6 +98,14 @@ class VLMSocialNavOptions(FiniteModel):
         "latency_s of simulated time later, deterministic) or 'thread' (a worker thread, on "
         "a robot)",
     )
+
+    @field_validator("planner", mode="before")
+    @classmethod
+    def _speed_limit_on(cls, value: Any) -> Any:
+        """A mapping of DWAConfig fields that leaves out social_speed_limit gets it on."""
+        if isinstance(value, dict) and "social_speed_limit" not in value:
+            return {**value, "social_speed_limit": SocialSpeedLimitConfig()}
+        return value
 
 
 @register_policy("vlm_social_nav", options=VLMSocialNavOptions)
