@@ -24,6 +24,17 @@ def _floats(value: str, option: str) -> tuple[float, ...]:
         fail(f"{option}={value!r}: expected comma-separated numbers, e.g. 0,1,2")
 
 
+REFLEX_SETTINGS = {"on": True, "off": False}
+
+
+def _reflexes_axis(value: str) -> tuple[bool, ...]:
+    """--reflexes on|off|on,off -> the settings, in the order given, each once."""
+    names = _split(value, "--reflexes")
+    if any(n not in REFLEX_SETTINGS for n in names) or len(set(names)) != len(names):
+        fail(f"--reflexes={value!r}: allowed: on, off or on,off (each once)")
+    return tuple(REFLEX_SETTINGS[n] for n in names)
+
+
 def _scenario_list(suite: str, scenarios: str | None) -> tuple[str, ...]:
     """The scenarios a bench or sweep runs: an explicit --scenarios list, else the suite's
     packaged scenarios (`sim.scenario.suite_scenarios`); an unknown suite is one line."""
@@ -317,11 +328,24 @@ def sweep_command(
         typer.Option("--scenarios", help="comma-separated scenarios (default: --suite's)"),
     ] = None,
     latencies: Annotated[
-        str, typer.Option("--latencies", help="VLM latencies [s], comma-separated")
+        str,
+        typer.Option(
+            "--latencies",
+            help="VLM latencies, comma-separated: seconds, lognormal:MEDIAN_S:SIGMA or "
+            "uniform:LO_S:HI_S (drawn per query), e.g. 3,lognormal:2.5:0.4",
+        ),
     ] = "0,1,2,3,5",
     wrong_rates: Annotated[
         str, typer.Option("--wrong-rates", help="wrong-answer rates in [0, 1], comma-separated")
     ] = "0,0.1,0.3",
+    reflexes: Annotated[
+        str | None,
+        typer.Option(
+            "--reflexes",
+            help="the reflexes axis: on, off or on,off (the policy option `reflexes` per "
+            "cell); default: no axis, the policy's own default",
+        ),
+    ] = None,
     runs: Annotated[int, typer.Option("--runs", min=1, help="seeds per cell and scenario")] = 10,
     vlm: Annotated[str, typer.Option("--vlm", help="the VLM spec the faults wrap")] = "oracle",
     jobs: Annotated[int, typer.Option("--jobs", min=0, help="processes; 0 = CPU cores")] = 0,
@@ -334,14 +358,17 @@ def sweep_command(
 ) -> None:
     """vlm_social_nav's success and collision versus VLM latency and wrong-answer rate:
     OUT/sweep.json, sweep.csv, sweep.md, sweep.png."""
-    from vlm_social_nav.eval.sweep import SweepConfig, run_sweep
+    from vlm_social_nav.eval.sweep import SweepConfig, canonical_latency, run_sweep
 
     check_out_dir(out)
     sc = _scenario_list(suite, scenarios)
     _check_names(sc, None)
-    lat, rates = _floats(latencies, "--latencies"), _floats(wrong_rates, "--wrong-rates")
-    if any(not 0 <= v <= 3600 for v in lat):  # NaN fails every comparison
-        fail(f"--latencies={latencies!r}: latencies must be numbers in [0, 3600] s")
+    try:
+        lat = tuple(canonical_latency(v) for v in _split(latencies, "--latencies"))
+    except ValueError as exc:
+        fail(f"--latencies={latencies!r}: {exc}")
+    rates = _floats(wrong_rates, "--wrong-rates")
+    axis = None if reflexes is None else _reflexes_axis(reflexes)
     if any(not 0 <= r <= 1 for r in rates):
         fail(f"--wrong-rates={wrong_rates!r}: rates must be in [0, 1]")
     options, world = settings(("vlm_social_nav",), policy_config, world_config, assignments)
@@ -350,6 +377,7 @@ def sweep_command(
         scenarios=sc,
         latencies=lat,
         wrong_rates=rates,
+        reflexes=axis,
         runs=runs,
         inner=vlm,
         jobs=jobs,
