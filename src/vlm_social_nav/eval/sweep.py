@@ -29,7 +29,7 @@ from functools import partial
 from pathlib import Path
 from typing import Annotated, Any
 
-from pydantic import ConfigDict, Field, field_validator
+from pydantic import BeforeValidator, ConfigDict, Field
 
 from vlm_social_nav.eval import episodes, suite
 from vlm_social_nav.eval.config import MetricsConfig
@@ -38,11 +38,15 @@ from vlm_social_nav.finite import FiniteModel
 from vlm_social_nav.io import atomic_path, write_text_atomic
 
 
+def _canonical(value: Any) -> float | str:
+    return canonical_latency(value)  # defined below, read when a config is validated
+
+
 class SweepConfig(FiniteModel):
     model_config = ConfigDict(extra="forbid", frozen=True)
 
     scenarios: tuple[str, ...] = Field(suite.SCENARIOS, description="scenario names or paths")
-    latencies: tuple[float | str, ...] = Field(
+    latencies: tuple[Annotated[float | str, BeforeValidator(_canonical)], ...] = Field(
         (0.0, 1.0, 2.0, 3.0, 5.0),
         description="VLM latencies: seconds in [0, 3600], or a distribution spec "
         "lognormal:MEDIAN_S:SIGMA or uniform:LO_S:HI_S (vlm.faults.parse_latency), drawn per "
@@ -78,13 +82,6 @@ class SweepConfig(FiniteModel):
     ray_address: str | None = Field(
         None, description="HOST:PORT of a Ray head (executor ray); None: a local head"
     )
-
-    @field_validator("latencies", mode="before")
-    @classmethod
-    def _latency_specs(cls, value: Any) -> Any:
-        if isinstance(value, str) or not isinstance(value, list | tuple):
-            return value  # the field's own type check names it
-        return tuple(canonical_latency(item) for item in value)
 
 
 def canonical_latency(value: Any) -> float | str:
