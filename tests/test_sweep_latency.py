@@ -192,6 +192,7 @@ def _cli(args: list[str]) -> Any:
         ("--latencies", "0,weibull:1:2", "'weibull:1:2'"),
         ("--reflexes", "maybe", "on, off or on,off"),
         ("--reflexes", "on,on", "on, off or on,off"),
+        ("--latencies", "3,3.0", "names a value twice"),
     ],
 )
 def test_cli_bad_axis_is_one_line_exit_2(

@@ -368,6 +368,12 @@ def sweep_command(
     except ValueError as exc:
         fail(f"--latencies={latencies!r}: {exc}")
     rates = _floats(wrong_rates, "--wrong-rates")
+    for option, given, values in (
+        ("--latencies", latencies, lat),
+        ("--wrong-rates", wrong_rates, rates),
+    ):
+        if len(set(values)) != len(values):
+            fail(f"{option}={given!r}: names a value twice")
     axis = None if reflexes is None else _reflexes_axis(reflexes)
     if any(not 0 <= r <= 1 for r in rates):
         fail(f"--wrong-rates={wrong_rates!r}: rates must be in [0, 1]")

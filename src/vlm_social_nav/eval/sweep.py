@@ -29,7 +29,7 @@ from functools import partial
 from pathlib import Path
 from typing import Annotated, Any
 
-from pydantic import BeforeValidator, ConfigDict, Field
+from pydantic import BeforeValidator, ConfigDict, Field, model_validator
 
 from vlm_social_nav.eval import episodes, suite
 from vlm_social_nav.eval.config import MetricsConfig
@@ -82,6 +82,14 @@ class SweepConfig(FiniteModel):
     ray_address: str | None = Field(
         None, description="HOST:PORT of a Ray head (executor ray); None: a local head"
     )
+
+    @model_validator(mode="after")
+    def _each_once(self) -> SweepConfig:
+        for name in ("latencies", "wrong_rates", "reflexes"):
+            values = getattr(self, name) or ()
+            if len(set(values)) != len(values):
+                raise ValueError(f"{name} {list(values)} names a value twice")
+        return self
 
 
 def canonical_latency(value: Any) -> float | str:
