@@ -94,7 +94,9 @@ def test_no_cue_no_query_and_no_rendering():
 
 def test_simulated_release_after_latency_with_query_time_velocity():
     backend = ScriptedVLM(["Move right with slow down"], latency_s=2.0)
-    advisor = SocialAdvisor(backend, AdvisorConfig(refresh_after_s=None), mode="simulated")
+    # the paper's advisor (reflexes off): eq. 3 from the velocity when asked
+    config = AdvisorConfig(refresh_after_s=None, reflexes=False)
+    advisor = SocialAdvisor(backend, config, mode="simulated")
     results = []
     for t in ticks(0, 2.5):
         v = 0.5 if t == 0 else 0.2  # the velocity when asked is the one that counts
@@ -379,12 +381,13 @@ def test_a_tracked_person_near_the_robot_keeps_the_advice_beyond_the_camera_view
         return out
 
     people_at = lambda t: near if t <= 2.0 else far  # noqa: E731
-    tracked = advise(AdvisorConfig(), people_at)
+    # reflexes off: the person walking at the robot would start the approach reflex
+    tracked = advise(AdvisorConfig(reflexes=False), people_at)
     assert tracked[1.5] is not None and tracked[2.0] is not None
     # the last cue is the track at t = 2.0; the advice ends cue_lost_s = 0.5 s later
     assert tracked[2.5] is not None
     assert tracked[2.6] is None
-    camera_only = advise(AdvisorConfig(track_cue_range=None), people_at)
+    camera_only = advise(AdvisorConfig(track_cue_range=None, reflexes=False), people_at)
     assert camera_only[1.5] is not None  # last camera cue at t = 1.0, + cue_lost_s 0.5 s
     assert camera_only[1.6] is None
 

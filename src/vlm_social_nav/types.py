@@ -23,7 +23,12 @@ DetectionKind = Literal["person", "gesture", "door"]
 
 PedestrianEventKind = Literal["walk", "resume", "arrived", "wait", "gesture", "wave"]
 QueryEventKind = Literal[
-    "query_started", "query_answered", "query_failed", "advice_expired", "advice_dropped"
+    "query_started",
+    "query_answered",
+    "query_failed",
+    "query_superseded",
+    "advice_expired",
+    "advice_dropped",
 ]
 
 DIRECTIONS: tuple[Direction, ...] = ("left", "straight", "right")
@@ -41,6 +46,7 @@ QUERY_EVENT_KINDS: tuple[QueryEventKind, ...] = (
     "query_started",
     "query_answered",
     "query_failed",
+    "query_superseded",
     "advice_expired",
     "advice_dropped",
 )
@@ -206,10 +212,13 @@ class Advice:
     issued_at: float = 0.0  # clock time the answer arrived [s]
     age: float = 0.0  # seconds since issued_at, at the tick that returned it [s]
     latency_s: float | None = None  # how long the VLM took to answer [s]
+    # who gave it: "vlm" (an answer), or "reflex:NAME" (social.reflexes, before any answer)
+    source: str = "vlm"
 
     def to_dict(self) -> dict[str, Any]:
-        """Plain JSON values, every field present (behavior as {direction, speed} or None)."""
-        return {
+        """Plain JSON values, every field present (behavior as {direction, speed} or None),
+        except `source`, present only when not "vlm" (so older records read the same)."""
+        data = {
             "v_h": float(self.v_h),
             "w_h": float(self.w_h),
             "weight": float(self.weight),
@@ -219,6 +228,9 @@ class Advice:
             "age": float(self.age),
             "latency_s": None if self.latency_s is None else float(self.latency_s),
         }
+        if self.source != "vlm":
+            data["source"] = self.source
+        return data
 
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> Advice:
@@ -233,6 +245,7 @@ class Advice:
             issued_at=float(data.get("issued_at", 0.0)),
             age=float(data.get("age", 0.0)),
             latency_s=None if latency is None else float(latency),
+            source=str(data.get("source", "vlm")),
         )
 
 

@@ -85,6 +85,12 @@ class VLMSocialNavOptions(FiniteModel):
         "PromptConfig or a mapping of its fields, e.g. {rules: left-hand}; default None "
         "(the advisor's)",
     )
+    reflexes: bool | None = Field(
+        None,
+        description="shorthand for advisor.reflexes (the fast layer, beyond the paper: "
+        "reflexes, pre-emption, eq. 3 at the answer's arrival): true, false (the paper's "
+        "advisor exactly); default None (the advisor's, on)",
+    )
     planner: DWAConfig = Field(
         default_factory=DWAConfig,
         description="the DWA planner with the social critic: a DWAConfig or a mapping of its "
@@ -112,6 +118,10 @@ class VLMSocialNavPolicy:
         self.advisor_config: AdvisorConfig = options.advisor
         if options.prompt is not None:  # shorthand for advisor={"prompt": ...}
             self.advisor_config = self.advisor_config.model_copy(update={"prompt": options.prompt})
+        if options.reflexes is not None:  # shorthand for advisor={"reflexes": ...}
+            self.advisor_config = self.advisor_config.model_copy(
+                update={"reflexes": options.reflexes}
+            )
         self.planner = DWAPlanner(self.planner_config)
         self.detector = make_detector(options.detector, **options.detector_options)
         self.tracker = (

@@ -20,6 +20,24 @@ order:
    older than `refresh_after_s`, or the cues changed kind since it was asked.
 5. Return the advice with weight 0.5 ** (age / half_life_s).
 
+The fast layer (beyond the paper; `reflexes`, on by default; off gives the steps above
+exactly):
+
+- Reflexes (`social.reflexes`): each tick every rule in `reflex_rules` checks its cue; the
+  acting reflex (of those active, the one asking the lowest preferred speed: a stop is the
+  safe side) is returned as an `Advice` with source "reflex:NAME", weight 1, its preferred
+  action computed by eq. 3 from the speed at the cue's onset, while no VLM advice is in force,
+  or, for a rule with `overrides_vlm` (the gesture), while the advice in force was asked
+  before the cue appeared. A VLM answer asked after the onset always wins.
+- Pre-emption: a tick whose urgency (the cue kinds' and the firing rules', gesture 3 >
+  approach 2 > door 1 > person 0) is above that of every query in flight starts a query at
+  once (no `min_interval_s` wait), while fewer than `max_in_flight` are in flight; the older
+  ones are superseded: their answers are dropped when they arrive (event
+  `query_superseded`, query log error "superseded"). An answer from a query older than the
+  advice in force is dropped the same way (a newer answer always wins).
+- Eq. 3's v_t is `scoring.velocity_at`: the speed when the answer arrives (default with
+  reflexes) or when the question was asked (the paper; the default without).
+
 Modes. "thread" (robots) and "simulated" (the simulator, reproducible) are two strategies of
 `social.execution` (`ThreadExecution`, `SimulatedExecution`): where the backend runs and when
 its outcome becomes visible. Everything above is the same in both. The JSONL query log is
@@ -51,6 +69,13 @@ from vlm_social_nav.social.execution import (
 )
 from vlm_social_nav.social.prompt import PromptConfig, build_prompt, describe_people
 from vlm_social_nav.social.querylog import AdvisorQueryLog
+from vlm_social_nav.social.reflexes import (
+    CUE_URGENCY,
+    DEFAULT_REFLEXES,
+    ReflexContext,
+    ReflexRule,
+    make_reflexes,
+)
 from vlm_social_nav.social.scoring import ScoringConfig, preferred_action
 from vlm_social_nav.types import (
     DETECTION_KINDS,
@@ -117,6 +142,19 @@ class AdvisorConfig(FiniteModel):
         description="a tracked person this close to the robot is a 'person' cue, in the "
         "camera's view or not (beyond the paper) [m]; None: camera cues only (the paper)",
     )
+    reflexes: bool = Field(
+        True,
+        description="the fast layer (beyond the paper): reflexes, pre-emption, eq. 3 at the "
+        "answer's arrival; False: the paper's advisor exactly",
+    )
+    reflex_rules: dict[str, dict[str, Any]] = Field(
+        default_factory=lambda: {k: dict(v) for k, v in DEFAULT_REFLEXES.items()},
+        description="the reflex rules (social.reflexes): name -> mapping of its config's "
+        "fields; default gesture, approach, door with their defaults",
+    )
+    max_in_flight: int = Field(
+        2, ge=1, le=8, description="at most this many queries in flight (with reflexes)"
+    )
     prompt: PromptConfig = Field(default_factory=PromptConfig, description="the prompt")
     scoring: ScoringConfig = Field(default_factory=ScoringConfig, description="eq. 3 tables")
     log_path: str | None = Field(
@@ -133,6 +171,7 @@ class AdvisorConfig(FiniteModel):
             raise ValueError(
                 f"AdvisorConfig.cue_kinds has {bad}; allowed are {list(DETECTION_KINDS)}"
             )
+        make_reflexes(self.reflex_rules, "AdvisorConfig.reflex_rules")
         return self
 
 
@@ -147,6 +186,18 @@ class _Current:
     v_h: float
     w_h: float
     cues: frozenset[str]
+    t_start: float = -math.inf  # when its query started [s]
+
+
+@dataclass
+class _Reflex:
+    """A reflex rule's cue: since when it fires, when it was last seen, its preferred action."""
+
+    rule: ReflexRule
+    onset: float
+    last_seen: float
+    v_h: float
+    w_h: float
 
 
 @dataclass
@@ -159,6 +210,8 @@ class QueryStats:
     latencies: list[float] = field(default_factory=list)  # of the replies [s]
     ticks: int = 0
     active_ticks: int = 0  # ticks with advice in force
+    superseded: int = 0  # answers dropped: a newer, more urgent query was asked
+    reflex_ticks: int = 0  # ticks whose advice was a reflex
 
 
 def cue_kinds(detections: Sequence[Detection], config: AdvisorConfig) -> frozenset[str]:
@@ -220,12 +273,21 @@ class SocialAdvisor:
             max_answer_chars=self.config.max_answer_chars,
         )
         timeout = self.config.query_timeout_s
+        fast = self.config.reflexes
+        self._max_in_flight = self.config.max_in_flight if fast else 1
         self._execution: Execution = (
             SimulatedExecution(run, timeout)
             if mode == "simulated"
-            else ThreadExecution(run, timeout)
+            else ThreadExecution(run, timeout, workers=self._max_in_flight)
         )
-        self._query: Query | None = None
+        self._rules_fast = (
+            make_reflexes(self.config.reflex_rules, "AdvisorConfig.reflex_rules") if fast else []
+        )
+        self._side = "left" if self.config.prompt.rules == "left-hand" else "right"
+        velocity_at = self.config.scoring.velocity_at
+        self._velocity_at = velocity_at or ("answer" if fast else "query")
+        self._reflexes: dict[str, _Reflex] = {}
+        self._queries: list[Query] = []  # in flight, oldest first
         self._current: _Current | None = None
         self._last_query_t = -math.inf
         self._last_failure_t = -math.inf
@@ -239,8 +301,9 @@ class SocialAdvisor:
     def reset(self) -> None:
         """Forget the advice, the query in flight (abandoned), the statistics and the events."""
         self._log_in_flight()
-        self._execution.reset(abandon=self._query is not None)
-        self._query = None
+        self._execution.reset(abandon=bool(self._queries))
+        self._queries = []
+        self._reflexes = {}
         self._current = None
         self._last_query_t = self._last_failure_t = self._last_cue_t = -math.inf
         self._events = []
@@ -251,7 +314,7 @@ class SocialAdvisor:
     def close(self) -> None:
         """Flush the query log. A query still in flight is abandoned (and logged as such)."""
         self._log_in_flight()
-        self._query = None
+        self._queries = []
         self._execution.close()
         if self._log is not None:
             self._log.close()
@@ -274,14 +337,33 @@ class SocialAdvisor:
         if cues:
             self._last_cue_t = t
         self._stats.ticks += 1
+        urgency = self._update_reflexes(t, detections, state, cues)
 
-        self._collect(t)
+        self._collect(t, state.v)
         self._expire(t)
-        if cues and self._should_ask(t, cues):
-            self._ask(t, obs, state, cues)
-            self._collect(t)  # simulated mode: an instant answer is usable at once
+        if cues and self._should_ask(t, cues, urgency):
+            self._ask(t, obs, state, cues, urgency)
+            self._collect(t, state.v)  # simulated mode: an instant answer is usable at once
 
         current = self._current
+        reflex = self._acting_reflex(t)
+        if reflex is not None and (
+            current is None or (reflex.rule.config.overrides_vlm and current.t_start < reflex.onset)
+        ):
+            self._stats.active_ticks += 1
+            self._stats.reflex_ticks += 1
+            behavior = reflex.rule.behavior(self._side)
+            return Advice(
+                v_h=reflex.v_h,
+                w_h=reflex.w_h,
+                weight=1.0,
+                behavior=behavior,
+                answer=None,
+                issued_at=reflex.onset,
+                age=t - reflex.onset,
+                latency_s=None,
+                source=f"reflex:{reflex.rule.name}",
+            )
         if current is None:
             return None
         self._stats.active_ticks += 1
@@ -297,10 +379,51 @@ class SocialAdvisor:
             latency_s=current.latency_s,
         )
 
-    def _should_ask(self, t: float, cues: frozenset[str]) -> bool:
+    # -- reflexes ----------------------------------------------------------------------------
+    def _update_reflexes(
+        self,
+        t: float,
+        detections: Sequence[Detection],
+        state: RobotState,
+        cues: frozenset[str],
+    ) -> int:
+        """Check every reflex rule; this tick's urgency (cue kinds' and firing rules')."""
+        urgency = max((CUE_URGENCY.get(k, 0) for k in cues), default=-1)
+        if not self._rules_fast:
+            return urgency
+        context = ReflexContext(detections, self._people or (), state, self.config.min_score)
+        for rule in self._rules_fast:
+            active = self._reflexes.get(rule.name)
+            if active is not None and t - active.last_seen > rule.config.hold_s:
+                del self._reflexes[rule.name]
+                active = None
+            if not rule.fires(context):
+                continue
+            urgency = max(urgency, rule.urgency)
+            if active is None:
+                behavior = rule.behavior(self._side)
+                v_h, w_h = preferred_action(behavior, state.v, self.limits, self.config.scoring)
+                self._reflexes[rule.name] = _Reflex(rule, t, t, v_h, w_h)
+            else:
+                active.last_seen = t
+        return urgency
+
+    def _acting_reflex(self, t: float) -> _Reflex | None:
+        """Of the active reflexes, the one asking the lowest speed (then the most urgent)."""
+        active = [r for r in self._reflexes.values() if t - r.last_seen <= r.rule.config.hold_s]
+        if not active:
+            return None
+        return min(active, key=lambda r: (r.v_h, -r.rule.urgency))
+
+    # -- asking, when ------------------------------------------------------------------------
+    def _should_ask(self, t: float, cues: frozenset[str], urgency: int) -> bool:
         c = self.config
-        if self._query is not None:
+        if len(self._queries) >= self._max_in_flight:
             return False
+        live = [q.urgency for q in self._queries if not q.superseded]
+        if live:
+            # pre-emption (reflexes on): a cue more urgent than any query in flight asks now
+            return urgency > max(live)
         if t - self._last_query_t < c.min_interval_s or t - self._last_failure_t < (
             c.failure_backoff_s
         ):
@@ -324,7 +447,9 @@ class SocialAdvisor:
             self._events.append(QueryEvent(t=t, event="advice_dropped", reason="cues_gone"))
 
     # -- asking ------------------------------------------------------------------------------
-    def _ask(self, t: float, obs: Observation, state: RobotState, cues: frozenset[str]) -> None:
+    def _ask(
+        self, t: float, obs: Observation, state: RobotState, cues: frozenset[str], urgency: int
+    ) -> None:
         config = self.config.prompt
         people = None if self._people is None else describe_people(self._people, state, config)
         prompt = build_prompt(state.v, state.w, config, rules=self._rules, people=people)
@@ -336,8 +461,12 @@ class SocialAdvisor:
             simulated=self._execution.simulated,
             timeout_s=self.config.query_timeout_s,  # a backend need not wait longer
         )
-        query = Query(t_start=t, prompt=prompt, v_t=state.v, cues=cues, request=request)
-        self._query = query
+        query = Query(
+            t_start=t, prompt=prompt, v_t=state.v, cues=cues, request=request, urgency=urgency
+        )
+        for older in self._queries:
+            older.superseded = True  # only a more urgent query is asked beside others
+        self._queries.append(query)
         self._last_query_t = t
         self._stats.queries += 1
         self._events.append(
@@ -346,19 +475,38 @@ class SocialAdvisor:
         self._execution.submit(query)
 
     # -- collecting --------------------------------------------------------------------------
-    def _collect(self, t: float) -> None:
-        query = self._query
-        if query is None:
-            return
-        done = self._execution.poll(query, t)
-        if done is None:
-            return
-        if done.timeout is not None:
-            self._finish_failed(query, done.t, "timeout", done.timeout)
-        else:
-            self._finish(query, done.t)
+    def _collect(self, t: float, v_now: float) -> None:
+        for query in list(self._queries):
+            done = self._execution.poll(query, t)
+            if done is None:
+                continue
+            self._queries.remove(query)
+            current = self._current
+            if query.superseded or (current is not None and query.t_start < current.t_start):
+                self._drop_superseded(query, done.t)
+            elif done.timeout is not None:
+                self._finish_failed(query, done.t, "timeout", done.timeout)
+            else:
+                self._finish(query, done.t, v_now)
 
-    def _finish(self, query: Query, t_done: float) -> None:
+    def _drop_superseded(self, query: Query, t_done: float) -> None:
+        self._stats.superseded += 1
+        reply = query.reply
+        latency = None if reply is None else reply.latency_s
+        self._events.append(
+            QueryEvent(
+                t=t_done,
+                event="query_superseded",
+                t_start=query.t_start,
+                answer=None if reply is None else reply.text,
+                latency_s=latency,
+                reason="a newer, more urgent query was asked",
+            )
+        )
+        if self._log is not None:
+            self._log.write(query, t_done, None, "superseded", "a newer query was asked")
+
+    def _finish(self, query: Query, t_done: float, v_now: float) -> None:
         if query.error is not None:
             error = query.error
             kind = error.kind if isinstance(error, VLMError) else "error"
@@ -376,11 +524,11 @@ class SocialAdvisor:
         if behavior is None:
             self._finish_failed(query, t_done, "unparseable", "no single 'Move X with Y' answer")
             return
-        v_h, w_h = preferred_action(behavior, query.v_t, self.limits, self.config.scoring)
+        v_t = query.v_t if self._velocity_at == "query" else v_now
+        v_h, w_h = preferred_action(behavior, v_t, self.limits, self.config.scoring)
         self._current = _Current(
-            behavior, reply.text, t_done, reply.latency_s, v_h, w_h, query.cues
+            behavior, reply.text, t_done, reply.latency_s, v_h, w_h, query.cues, query.t_start
         )
-        self._query = None
         self._stats.answered += 1
         self._events.append(
             QueryEvent(
@@ -398,7 +546,6 @@ class SocialAdvisor:
             self._log.write(query, t_done, behavior, None, None)
 
     def _finish_failed(self, query: Query, t_done: float, kind: str, message: str) -> None:
-        self._query = None
         self._last_failure_t = t_done
         self._stats.failures[kind] += 1
         reply = query.reply
@@ -421,8 +568,9 @@ class SocialAdvisor:
 
         In simulated mode its answer is already known and is logged with it.
         """
-        query = self._query
-        if query is not None and self._log is not None:
+        if self._log is None:
+            return
+        for query in self._queries:
             t_end = query.release_t if math.isfinite(query.release_t) else query.t_start
             self._log.write(query, t_end, None, "in_flight", "cut off by reset() or close()")
 
@@ -435,13 +583,19 @@ class SocialAdvisor:
     def stats(self) -> dict[str, Any]:
         """Counts, failures by kind, latency percentiles and the fraction of advised ticks."""
         s = self._stats
+        fast = (
+            {"superseded": s.superseded, "reflex_fraction": s.reflex_ticks / s.ticks if s.ticks else 0.0}
+            if self.config.reflexes
+            else {}
+        )
         return {
             "queries": s.queries,
             "answered": s.answered,
             "failures": dict(s.failures),
-            "in_flight": self._query is not None,
+            "in_flight": bool(self._queries),
             "latency_p50_s": _percentile(s.latencies, 50),
             "latency_p95_s": _percentile(s.latencies, 95),
             "ticks": s.ticks,
             "active_fraction": s.active_ticks / s.ticks if s.ticks else 0.0,
+            **fast,
         }

@@ -48,6 +48,8 @@ class Query:
     release_t: float = math.inf  # simulated: when the outcome becomes visible
     image_hash: str | None = None  # for the query log, computed by the worker
     behavior: Behavior | None = None  # the parsed reply, parsed by the worker
+    urgency: int = 0  # of the cues when asked (social.reflexes.CUE_URGENCY, the rules')
+    superseded: bool = False  # a newer, more urgent query was asked: its answer is dropped
 
 
 @dataclass(frozen=True)
@@ -128,40 +130,63 @@ class _Worker:
 
 
 class ThreadExecution:
-    """Queries on a worker thread, timed by the caller's clock; see the module docstring."""
+    """Queries on worker threads, timed by the caller's clock; see the module docstring.
+
+    `workers` threads are started ahead of time, one per query that may be in flight at once
+    (the advisor's `max_in_flight` with reflexes, else 1); a query goes to an idle one.
+    """
 
     simulated = False
 
-    def __init__(self, run: Callable[[Query], None], timeout_s: float) -> None:
+    def __init__(self, run: Callable[[Query], None], timeout_s: float, workers: int = 1) -> None:
         self._run = run
         self.timeout_s = timeout_s
-        self._worker: _Worker | None = _Worker(run)
+        self._workers = max(1, int(workers))
+        self._idle: list[_Worker] = [_Worker(run) for _ in range(self._workers)]
+        self._busy: dict[int, _Worker] = {}  # id(query) -> its worker
+        self._closed = False
 
     def submit(self, query: Query) -> None:
-        if self._worker is None:  # only after close()
-            self._worker = _Worker(self._run)
-        self._worker.submit(query)
+        if self._closed:  # only after close()
+            self._idle = [_Worker(self._run) for _ in range(self._workers)]
+            self._closed = False
+        # an idle worker, or a new one (the advisor bounds how many are in flight)
+        worker = self._idle.pop() if self._idle else _Worker(self._run)
+        self._busy[id(query)] = worker
+        worker.submit(query)
 
     def poll(self, query: Query, t: float) -> Done | None:
         if query.done.is_set():
+            self._release(query, retire=False)
             return Done(t)
         if t - query.t_start > self.timeout_s:
-            self._replace_worker()  # it may stay stuck in this query
+            self._release(query, retire=True)  # it may stay stuck in this query
             return Done(t, timeout=f"no answer within {self.timeout_s:g} s")
         return None
 
     def reset(self, abandon: bool) -> None:
-        if abandon or self._worker is None:
-            self._replace_worker()
+        if abandon or self._closed:
+            self.close()
+            self._idle = [_Worker(self._run) for _ in range(self._workers)]
+            self._closed = False
 
     def close(self) -> None:
-        if self._worker is not None:
-            self._worker.retire()
-            self._worker = None
+        for worker in (*self._idle, *self._busy.values()):
+            worker.retire()
+        self._idle, self._busy = [], {}
+        self._closed = True
 
-    def _replace_worker(self) -> None:
-        self.close()
-        self._worker = _Worker(self._run)
+    def _release(self, query: Query, retire: bool) -> None:
+        worker = self._busy.pop(id(query), None)
+        if worker is None:
+            return
+        if retire:
+            worker.retire()
+            worker = _Worker(self._run)
+        if len(self._idle) < self._workers:
+            self._idle.append(worker)
+        else:
+            worker.retire()
 
 
 class SimulatedExecution:

@@ -13,6 +13,8 @@ means `v_h = 0`. The paper gives no numbers for the tables; the defaults below a
 from __future__ import annotations
 
 import numpy as np
+from typing import Literal
+
 from pydantic import ConfigDict, Field, field_validator
 
 from vlm_social_nav.finite import FiniteModel
@@ -36,6 +38,14 @@ class ScoringConfig(FiniteModel):
         default_factory=lambda: {"left": 0.3, "straight": 0.0, "right": -0.3},
         description="delta_d [rad/s]: the preferred angular velocity w_h per DIRECTION word "
         "(left > 0 turns left, right < 0)",
+    )
+
+    velocity_at: Literal["query", "answer"] | None = Field(
+        None,
+        description="the linear velocity v_t that eq. 3 adds delta_s to: 'query' (when the "
+        "question was asked: the speed in the prompt, the paper) or 'answer' (when the "
+        "answer arrives: the robot has moved on); None: 'answer' with the advisor's "
+        "reflexes, 'query' without (docs/social.md)",
     )
 
     @field_validator("speed_delta")
