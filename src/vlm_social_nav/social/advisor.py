@@ -27,8 +27,8 @@ exactly):
   acting reflex (of those active, the one asking the lowest preferred speed: a stop is the
   safe side) is returned as an `Advice` with source "reflex:NAME", weight 1, its preferred
   action computed by eq. 3 from the speed at the cue's onset, while no VLM advice is in force,
-  or, for a rule with `overrides_vlm` (the gesture), while the advice in force was asked
-  before the cue appeared. A VLM answer asked after the onset always wins.
+  or (a rule with `overrides_vlm`, the default) while the advice in force was asked before
+  the cue appeared. A VLM answer to a question asked after the onset always wins.
 - Pre-emption: a tick whose urgency (the cue kinds' and the firing rules', gesture 3 >
   approach 2 > door 1 > person 0) is above that of every query in flight starts a query at
   once (no `min_interval_s` wait), while fewer than `max_in_flight` are in flight; the older

@@ -4,7 +4,7 @@ A slow VLM answers seconds after a cue appears; a reflex acts at once. Each refl
 small unit registered by name (`@register_reflex("name")`, like the planner's critics), with
 its own pydantic config: when it fires (from this tick's detections, the tracked people and
 the robot's state, nothing else) and the precaution it asks for, as a "Move DIRECTION with
-SPEED" behaviour that goes through eq. 3 like an answer. Its urgency orders cues for
+SPEED" behaviour that goes through eq. 3 like an answer (from the speed at the cue's onset). Its urgency orders cues for
 pre-emption (`social.advisor`): gesture 3 > person approaching 2 > door in use 1 > person 0.
 
 Rules (defaults in their configs):
@@ -15,7 +15,11 @@ Rules (defaults in their configs):
   `range`, whose constant-velocity closest approach to the moving robot comes within
   `clearance` in at most `ttca_s` -> "slow down" on the rule set's side.
 - `door`: a `door` detection and a tracked person ahead within `range` walking toward the
-  robot (>= `min_speed`): the door is in use -> "straight with stop" (wait outside).
+  robot (>= `min_speed`) whom the robot would meet within `horizon_s` (distance over the
+  closing speed): the door is in use -> "straight with stop" (wait outside).
+
+A reflex acts while its cue lasts (and `hold_s` after), over VLM advice asked before the cue
+appeared (`overrides_vlm`); an answer to a question asked after it replaces the reflex.
 
 Imports: `vlm_social_nav.types` and pydantic only.
 """
@@ -50,9 +54,9 @@ class ReflexRuleConfig(BaseModel):
         0.5, ge=0, description="the reflex lasts this long after its cue was last seen [s]"
     )
     overrides_vlm: bool = Field(
-        False,
-        description="True: acts over VLM advice asked before the cue appeared; False: only "
-        "while no VLM advice is in force",
+        True,
+        description="True: acts over VLM advice asked before the cue appeared (the VLM did "
+        "not know of it); False: only while no VLM advice is in force",
     )
 
 
@@ -141,7 +145,6 @@ class GestureConfig(ReflexRuleConfig):
     hold_s: float = Field(
         1.0, ge=0, description="the reflex lasts this long after the gesture was last seen [s]"
     )
-    overrides_vlm: bool = Field(True, description="a new gesture acts over older VLM advice")
 
 
 @register_reflex("gesture")
@@ -158,7 +161,7 @@ class ApproachConfig(ReflexRuleConfig):
         "rules", description="DIRECTION: the rule set's side"
     )
     speed: Speed = Field("slow down", description="SPEED of the precaution")
-    range: float = Field(5.0, gt=0, description="people farther than this are ignored [m]")
+    range: float = Field(8.0, gt=0, description="people farther than this are ignored [m]")
     min_speed: float = Field(
         0.2, ge=0, description="the person's own speed toward the robot, at least [m/s]"
     )
@@ -187,9 +190,15 @@ class ApproachReflex(ReflexRule):
 
 
 class DoorConfig(ReflexRuleConfig):
-    range: float = Field(4.0, gt=0, description="a person ahead within this distance [m]")
+    range: float = Field(8.0, gt=0, description="a person ahead within this distance [m]")
     min_speed: float = Field(
         0.2, ge=0, description="the person's own speed toward the robot, at least [m/s]"
+    )
+    horizon_s: float = Field(
+        5.0,
+        gt=0,
+        description="the person and the robot meet (distance / closing speed) within this "
+        "time [s]: early enough to stop before the door",
     )
 
 
@@ -202,10 +211,15 @@ class DoorReflex(ReflexRule):
     def fires(self, context: ReflexContext) -> bool:
         if not any(d.kind == "door" and d.score >= context.min_score for d in context.detections):
             return False
-        c = self.config
+        c, state = self.config, context.state
         for p in context.people:
-            x, y, vx, vy = _robot_frame(p, context.state)
-            if x > 0 and math.hypot(x, y) <= c.range and speed_toward(x, y, vx, vy) >= c.min_speed:
+            x, y, vx, vy = _robot_frame(p, state)
+            d = math.hypot(x, y)
+            own = speed_toward(x, y, vx, vy)
+            if x <= 0 or d > c.range or own < c.min_speed:
+                continue
+            closing = own + state.v * x / d  # the robot's speed toward the person adds
+            if d <= closing * c.horizon_s:
                 return True
         return False
 
