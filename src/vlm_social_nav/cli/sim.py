@@ -64,6 +64,14 @@ def run_command(
             "rule YAML file (the oracle follows right-hand/left-hand)",
         ),
     ] = None,
+    reflexes: Annotated[
+        str | None,
+        typer.Option(
+            "--reflexes",
+            help="vlm_social_nav's fast layer (beyond the paper: reflexes, pre-emption, eq. 3 "
+            "at the answer's arrival): on (the default) or off (the paper's advisor exactly)",
+        ),
+    ] = None,
     policy_config: Annotated[
         Path | None,
         typer.Option(
@@ -125,7 +133,13 @@ def run_command(
         fail(exc)
     if policy not in policy_names():
         fail(f"--policy {policy!r} is unknown: allowed are {policy_names()}")
-    for flag, field, value in (("--vlm", "vlm", vlm), ("--rules", "prompt", rules)):
+    if reflexes is not None and reflexes not in ("on", "off"):
+        fail(f"--reflexes {reflexes!r}: allowed are 'on', 'off'")
+    for flag, field, value in (
+        ("--vlm", "vlm", vlm),
+        ("--rules", "prompt", rules),
+        ("--reflexes", "reflexes", reflexes),
+    ):
         # a flag sets a policy option: accepted where the policy's options model has it
         if value is not None and field not in policy_options_model(policy).model_fields:
             having = [n for n in policy_names() if field in policy_options_model(n).model_fields]
@@ -151,6 +165,8 @@ def run_command(
         options["vlm"] = vlm
     if rules is not None:
         options["prompt"] = {**dict(options.get("prompt") or {}), "rules": rules}
+    if reflexes is not None:
+        options["reflexes"] = reflexes == "on"
     query_log = _default_query_log(policy, options, scenario_obj.name, seed, out)
     try:
         policy_obj = make_policy(policy, **options)

@@ -12,6 +12,7 @@ vlm_social_nav:
       half_life_s: 2.5
       log_images: false
       max_answer_chars: 4096
+      max_in_flight: 2
       min_interval_s: 1.0
       min_person_height_px: 80.0
       min_score: 0.25
@@ -27,6 +28,8 @@ vlm_social_nav:
           to follow general walking etiquette.
         velocity_decimals: 2
       query_timeout_s: 10.0
+      reflex_rules: '{"approach": {}, "door": {}, "gesture": {}}'
+      reflexes: true
       refresh_after_s: 2.0
       requery_on_cue_change: true
       scoring:
