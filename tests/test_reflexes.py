@@ -105,7 +105,7 @@ def test_door_rule_needs_a_door_and_a_person_coming_through_soon():
 def test_unknown_reflex_and_bad_option_are_one_line_errors():
     with pytest.raises(ValueError, match="reflex 'sneeze'; allowed are"):
         AdvisorConfig(reflex_rules={"sneeze": {}})
-    with pytest.raises(ValueError, match="reflex_rules.approach"):
+    with pytest.raises(ValueError, match=r"reflex_rules\.approach"):
         make_reflexes({"approach": {"ttca_s": -1}}, "AdvisorConfig.reflex_rules")
 
 

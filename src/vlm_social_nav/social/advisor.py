@@ -33,8 +33,9 @@ exactly):
   approach 2 > door 1 > person 0) is above that of every query in flight starts a query at
   once (no `min_interval_s` wait), while fewer than `max_in_flight` are in flight; the older
   ones are superseded: their answers are dropped when they arrive (event
-  `query_superseded`, query log error "superseded"). An answer from a query older than the
-  advice in force is dropped the same way (a newer answer always wins).
+  `query_superseded`, query log error "superseded"; a failed one counts as its failure). An
+  answer from a query older than the advice in force is dropped the same way (a newer answer
+  always wins).
 - Eq. 3's v_t is `scoring.velocity_at`: the speed when the answer arrives (default with
   reflexes) or when the question was asked (the paper; the default without).
 
@@ -482,10 +483,11 @@ class SocialAdvisor:
                 continue
             self._queries.remove(query)
             current = self._current
-            if query.superseded or (current is not None and query.t_start < current.t_start):
-                self._drop_superseded(query, done.t)
-            elif done.timeout is not None:
+            stale = query.superseded or (current is not None and query.t_start < current.t_start)
+            if done.timeout is not None:
                 self._finish_failed(query, done.t, "timeout", done.timeout)
+            elif stale and query.error is None and query.behavior is not None:
+                self._drop_superseded(query, done.t)  # a failure is still counted as one
             else:
                 self._finish(query, done.t, v_now)
 
@@ -584,7 +586,10 @@ class SocialAdvisor:
         """Counts, failures by kind, latency percentiles and the fraction of advised ticks."""
         s = self._stats
         fast = (
-            {"superseded": s.superseded, "reflex_fraction": s.reflex_ticks / s.ticks if s.ticks else 0.0}
+            {
+                "superseded": s.superseded,
+                "reflex_fraction": s.reflex_ticks / s.ticks if s.ticks else 0.0,
+            }
             if self.config.reflexes
             else {}
         )

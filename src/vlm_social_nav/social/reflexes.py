@@ -4,8 +4,9 @@ A slow VLM answers seconds after a cue appears; a reflex acts at once. Each refl
 small unit registered by name (`@register_reflex("name")`, like the planner's critics), with
 its own pydantic config: when it fires (from this tick's detections, the tracked people and
 the robot's state, nothing else) and the precaution it asks for, as a "Move DIRECTION with
-SPEED" behaviour that goes through eq. 3 like an answer (from the speed at the cue's onset). Its urgency orders cues for
-pre-emption (`social.advisor`): gesture 3 > person approaching 2 > door in use 1 > person 0.
+SPEED" behaviour that goes through eq. 3 like an answer (from the speed at the cue's onset).
+Its urgency orders cues for pre-emption (`social.advisor`): gesture 3 > person approaching 2 >
+door in use 1 > person 0.
 
 Rules (defaults in their configs):
 

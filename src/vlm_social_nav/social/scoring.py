@@ -12,9 +12,9 @@ means `v_h = 0`. The paper gives no numbers for the tables; the defaults below a
 
 from __future__ import annotations
 
-import numpy as np
 from typing import Literal
 
+import numpy as np
 from pydantic import ConfigDict, Field, field_validator
 
 from vlm_social_nav.finite import FiniteModel
