@@ -97,6 +97,8 @@ PROBES = [
     ("run-vlm-no-key", RUN + " --policy vlm_social_nav --vlm openai:gpt-4o"),
     ("run-replay-missing", RUN + " --policy vlm_social_nav --vlm replay:{d}/missing.jsonl"),
     ("run-rules-corrupt", RUN + " --policy vlm_social_nav --rules {d}/bad.yaml"),
+    ("run-reflexes-not-on-off", RUN + " --policy vlm_social_nav --reflexes maybe"),
+    ("run-reflexes-dwa", RUN + " --reflexes off"),
     ("run-policy-config-dir", RUN + " --policy-config {d}/adir"),
     ("run-policy-config-list", RUN + " --policy-config {d}/list.yaml"),
     ("run-policy-config-unknown-key", RUN + " --policy-config {d}/unknown_key.yaml"),
