@@ -92,10 +92,10 @@ def test_approach_rule_on_hand_built_tracks():
 
 def test_door_rule_needs_a_door_and_a_person_coming_through_soon():
     rule = DoorReflex(DoorConfig())
-    coming = TrackedPerson(1, 6.0, 0.0, -1.0, 0.0)  # closing at 1 + 0.5 m/s: meet in 4 s <= 5
+    coming = TrackedPerson(1, 5.5, 0.0, -1.0, 0.0)  # closing 1 + 0.5 m/s: meet in 3.7 s <= 4
     assert rule.fires(context([DOOR], [coming]))
     assert not rule.fires(context([PERSON], [coming]))  # no door in view
-    slow = TrackedPerson(1, 8.0, 0.0, -0.5, 0.0)  # closing at 1.0 m/s: 8 s > horizon 5 s
+    slow = TrackedPerson(1, 6.0, 0.0, -0.5, 0.0)  # closing 1.0 m/s: 6 s > horizon 4 s
     assert not rule.fires(context([DOOR], [slow]))
     behind = TrackedPerson(1, -2.0, 0.0, 1.0, 0.0)
     assert not rule.fires(context([DOOR], [behind]))

@@ -196,10 +196,10 @@ class DoorConfig(ReflexRuleConfig):
         0.2, ge=0, description="the person's own speed toward the robot, at least [m/s]"
     )
     horizon_s: float = Field(
-        5.0,
+        4.0,
         gt=0,
         description="the person and the robot meet (distance / closing speed) within this "
-        "time [s]: early enough to stop before the door",
+        "time [s]: the Kobuki needs 2.3 s to stop from 0.7 m/s (0.3 m/s^2), plus margin",
     )
 
 
