@@ -199,3 +199,24 @@ def test_the_policy_option_reflexes_is_a_shorthand_for_the_advisor_option():
     assert nested.advisor_config.reflexes is False
     for policy in (off, nested):
         policy.close()
+
+
+@pytest.mark.parametrize(
+    ("velocity_at", "reflexes", "expected_v_h"),
+    [
+        ("answer", True, 0.2 - 0.15),  # the speed when the answer arrives: 0.2 m/s
+        ("query", True, 0.5 - 0.15),  # the speed when asked (the paper): 0.5 m/s
+        (None, True, 0.2 - 0.15),  # default with reflexes: at the answer
+        (None, False, 0.5 - 0.15),  # default without: the paper's
+    ],
+)
+def test_eq3_is_computed_against_the_configured_velocity(velocity_at, reflexes, expected_v_h):
+    # asked at 0.5 m/s, the robot slows to 0.2 m/s before the 2 s answer arrives
+    config = AdvisorConfig(reflexes=reflexes, reflex_rules={}, scoring={"velocity_at": velocity_at})
+    advisor = SocialAdvisor(SlowVLM(["Move left with slow down"], 2.0), config, mode="simulated")
+    advice = None
+    for t in ticks(0.0, 2.0):
+        state = RobotState(0.0, 0.0, 0.0, 0.5 if t < 1.0 else 0.2, 0.0)
+        advice = advisor.observe(Observation(t=t, state=state, goal=(9.0, 0.0)), [PERSON], state)
+    assert advice is not None and advice.age == 0.0
+    assert (advice.v_h, advice.w_h) == pytest.approx((expected_v_h, 0.3))
