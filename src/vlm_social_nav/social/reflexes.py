@@ -22,7 +22,7 @@ Rules (defaults in their configs):
 A reflex acts while its cue lasts (and `hold_s` after), over VLM advice asked before the cue
 appeared (`overrides_vlm`); an answer to a question asked after it replaces the reflex.
 
-Imports: `vlm_social_nav.types` and pydantic only.
+Imports: `vlm_social_nav.types`, `vlm_social_nav.finite` and pydantic only.
 """
 
 from __future__ import annotations
@@ -32,18 +32,19 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any, ClassVar, Literal
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import ConfigDict, Field
 
+from vlm_social_nav.finite import FiniteModel
 from vlm_social_nav.types import Behavior, Detection, RobotState, Speed, TrackedPerson
 
 # Urgency of the detection kinds (a reflex rule has its own): gesture > door > person.
 CUE_URGENCY: dict[str, int] = {"gesture": 3, "door": 1, "person": 0}
 
 
-class ReflexRuleConfig(BaseModel):
+class ReflexRuleConfig(FiniteModel):
     """What every reflex rule has: the precaution, and how long it outlives its cue."""
 
-    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
+    model_config = ConfigDict(extra="forbid")
 
     direction: Literal["left", "straight", "right", "rules"] = Field(
         "straight",
