@@ -220,3 +220,14 @@ def test_eq3_is_computed_against_the_configured_velocity(velocity_at, reflexes, 
         advice = advisor.observe(Observation(t=t, state=state, goal=(9.0, 0.0)), [PERSON], state)
     assert advice is not None and advice.age == 0.0
     assert (advice.v_h, advice.w_h) == pytest.approx((expected_v_h, 0.3))
+
+
+def test_approach_rule_leaves_a_crossing_person_to_the_vlm():
+    rule = ApproachReflex(ApproachConfig())
+    # 1 m ahead, 1 m to the left, walking to the right across the path at 1 m/s: closest
+    # approach (relative velocity (-0.5, -1)) in 1.2 s at (0.4, -0.2), 0.45 m, but sideways
+    crossing = TrackedPerson(1, 1.0, 1.0, 0.0, -1.0)
+    assert closest_approach(1.0, 1.0, -0.5, -1.0) == pytest.approx((1.2, 0.2**0.5))
+    assert not rule.fires(context(people=[crossing]))
+    # the same person coming at 30 degrees off head-on: fires
+    assert rule.fires(context(people=[TrackedPerson(1, 3.0, 0.5, -0.87, -0.25)]))

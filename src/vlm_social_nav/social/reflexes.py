@@ -12,8 +12,9 @@ Rules (defaults in their configs):
 
 - `gesture`: a `gesture` detection (score >= the advisor's `min_score`) -> "straight with
   stop"; it overrides VLM advice asked before the gesture appeared (a stop is the safe side).
-- `approach`: a tracked person walking toward the robot (speed toward it >= `min_speed`), within
-  `range`, whose constant-velocity closest approach to the moving robot comes within
+- `approach`: a tracked person walking toward the robot (speed toward it >= `min_speed`) and
+  head-on (against the robot's heading, sideways at most `head_on_ratio` times as fast),
+  within `range`, whose constant-velocity closest approach to the moving robot comes within
   `clearance` in at most `ttca_s` -> "slow down" on the rule set's side.
 - `door`: a `door` detection and a tracked person ahead within `range` walking toward the
   robot (>= `min_speed`) whom the robot would meet within `horizon_s` (distance over the
@@ -171,6 +172,13 @@ class ApproachConfig(ReflexRuleConfig):
     clearance: float = Field(
         1.0, gt=0, description="closest approach (centres) at most this distance [m]"
     )
+    head_on_ratio: float = Field(
+        1.0,
+        ge=0,
+        description="head-on only: the person's sideways speed at most this times their "
+        "speed toward the robot's heading (1: within 45 degrees); a person crossing the "
+        "path is the VLM's (keeping to a side would follow them)",
+    )
 
 
 @register_reflex("approach")
@@ -184,6 +192,8 @@ class ApproachReflex(ReflexRule):
         for p in context.people:
             x, y, vx, vy = _robot_frame(p, state)
             if math.hypot(x, y) > c.range or speed_toward(x, y, vx, vy) < c.min_speed:
+                continue
+            if vx >= 0 or abs(vy) > c.head_on_ratio * -vx:  # not coming head-on
                 continue
             t, d = closest_approach(x, y, vx - state.v, vy)
             if 0 < t <= c.ttca_s and d <= c.clearance:
