@@ -52,7 +52,7 @@ def gesture_from(t0):
 
 def test_a_gesture_starts_its_own_query_in_the_same_tick_and_the_stale_answer_is_dropped():
     backend = SlowVLM(["Move right with slow down", "Move straight with stop"])
-    advisor = SocialAdvisor(backend, AdvisorConfig(), mode="simulated")
+    advisor = SocialAdvisor(backend, AdvisorConfig(reflexes=True), mode="simulated")
     out = run(advisor, 4.0, gesture_from(0.7))
     started = [(t, e) for t, _, events in out for e in events if e.event == "query_started"]
     assert [t for t, _ in started] == [0.0, 0.7]  # 0.7: the gesture's tick, no 1 s wait
@@ -67,7 +67,7 @@ def test_a_gesture_starts_its_own_query_in_the_same_tick_and_the_stale_answer_is
 
 def test_no_preemption_by_a_cue_no_more_urgent():
     backend = SlowVLM(["Move right with slow down"])
-    advisor = SocialAdvisor(backend, AdvisorConfig(), mode="simulated")
+    advisor = SocialAdvisor(backend, AdvisorConfig(reflexes=True), mode="simulated")
     out = run(advisor, 2.9, lambda t: [PERSON])
     started = [t for t, _, events in out for e in events if e.event == "query_started"]
     assert started == [0.0]
@@ -78,7 +78,9 @@ def test_at_most_max_in_flight_queries():
     people = lambda t: [APPROACHING] if t >= 0.3 else []  # noqa: E731
     for limit, expected in ((2, [0.0, 0.3]), (3, [0.0, 0.3, 0.6]), (1, [0.0])):
         backend = SlowVLM(["Move right with slow down"])
-        advisor = SocialAdvisor(backend, AdvisorConfig(max_in_flight=limit), mode="simulated")
+        advisor = SocialAdvisor(
+            backend, AdvisorConfig(reflexes=True, max_in_flight=limit), mode="simulated"
+        )
         out = run(advisor, 2.9, gesture_from(0.6), people)
         started = [t for t, _, events in out for e in events if e.event == "query_started"]
         assert started == expected, limit
@@ -87,7 +89,9 @@ def test_at_most_max_in_flight_queries():
 def test_the_query_log_names_the_superseded_query(tmp_path):
     log = tmp_path / "queries.jsonl"
     backend = SlowVLM(["Move right with slow down", "Move straight with stop"])
-    advisor = SocialAdvisor(backend, AdvisorConfig(log_path=str(log)), mode="simulated")
+    advisor = SocialAdvisor(
+        backend, AdvisorConfig(reflexes=True, log_path=str(log)), mode="simulated"
+    )
     run(advisor, 4.0, gesture_from(0.7))
     advisor.close()
     records = [json.loads(line) for line in log.read_text().splitlines()]
@@ -114,7 +118,7 @@ class GatedVLM:
 
 def test_thread_mode_preempts_and_drops_the_late_stale_answer():
     backend = GatedVLM()
-    config = AdvisorConfig(query_timeout_s=100.0)
+    config = AdvisorConfig(reflexes=True, query_timeout_s=100.0)
     advisor = SocialAdvisor(backend, config, mode="thread")
     events = []
     t = 0.0

@@ -122,7 +122,7 @@ def gesture_run(config: AdvisorConfig, gesture_from: float, t_end: float = 4.0):
 
 
 def test_the_gesture_reflex_acts_in_the_tick_of_the_cue():
-    out, _ = gesture_run(AdvisorConfig(), gesture_from=0.5)
+    out, _ = gesture_run(AdvisorConfig(reflexes=True), gesture_from=0.5)
     index = [t for t, _ in out].index(0.5)
     assert all(a is None for _, a in out[:index])  # before the cue: nothing (VLM in flight)
     advice = out[index][1]  # the very tick the gesture is seen
@@ -135,7 +135,7 @@ def test_the_gesture_reflex_acts_in_the_tick_of_the_cue():
 
 def test_approach_reflex_preferred_action_is_eq3_at_the_onset():
     backend = SlowVLM(latency_s=3.0)
-    advisor = SocialAdvisor(backend, AdvisorConfig(), mode="simulated")
+    advisor = SocialAdvisor(backend, AdvisorConfig(reflexes=True), mode="simulated")
     person = TrackedPerson(1, 4.0, 0.3, -1.0, 0.0)
     obs = Observation(t=0.0, state=ROBOT, goal=(10.0, 0.0))
     advice = advisor.observe(obs, [PERSON], ROBOT, [person])
@@ -143,7 +143,7 @@ def test_approach_reflex_preferred_action_is_eq3_at_the_onset():
     assert advice is not None and advice.source == "reflex:approach"
     assert (advice.v_h, advice.w_h) == pytest.approx((0.35, -0.3))
     # left-hand rules: the other side
-    left = AdvisorConfig(prompt={"rules": "left-hand"})
+    left = AdvisorConfig(reflexes=True, prompt={"rules": "left-hand"})
     advisor = SocialAdvisor(SlowVLM(latency_s=3.0), left, mode="simulated")
     advice = advisor.observe(obs, [PERSON], ROBOT, [person])
     assert (advice.v_h, advice.w_h) == pytest.approx((0.35, 0.3))
@@ -152,7 +152,7 @@ def test_approach_reflex_preferred_action_is_eq3_at_the_onset():
 def test_an_answer_asked_after_the_cue_replaces_the_reflex_an_older_one_does_not():
     # the gesture at t = 0.5: the person query (t = 0) is superseded, the gesture query
     # (t = 0.5) answers "stop" at 3.5; until then the reflex holds
-    out, backend = gesture_run(AdvisorConfig(), gesture_from=0.5)
+    out, backend = gesture_run(AdvisorConfig(reflexes=True), gesture_from=0.5)
     by_t = dict(out)
     assert by_t[3.0].source == "reflex:gesture"  # the t = 0 answer arrived: dropped
     assert by_t[3.4].source == "reflex:gesture"
@@ -162,7 +162,7 @@ def test_an_answer_asked_after_the_cue_replaces_the_reflex_an_older_one_does_not
 
 def test_a_reflex_acts_over_older_vlm_advice_and_ends_after_its_hold():
     backend = SlowVLM(["Move straight with speed up"], latency_s=0.0)
-    config = AdvisorConfig(refresh_after_s=None, min_interval_s=10.0)
+    config = AdvisorConfig(reflexes=True, refresh_after_s=None, min_interval_s=10.0)
     advisor = SocialAdvisor(backend, config, mode="simulated")
     out = {}
     for t in ticks(0.0, 3.0):
@@ -192,12 +192,12 @@ def test_reflexes_off_is_the_paper_advisor_on_a_hand_built_sequence():
 
 
 def test_the_policy_option_reflexes_is_a_shorthand_for_the_advisor_option():
-    assert make_policy("vlm_social_nav").advisor_config.reflexes is True
-    off = make_policy("vlm_social_nav", reflexes=False)
-    assert off.advisor_config.reflexes is False
-    nested = make_policy("vlm_social_nav", advisor={"reflexes": False})
-    assert nested.advisor_config.reflexes is False
-    for policy in (off, nested):
+    assert make_policy("vlm_social_nav").advisor_config.reflexes is False  # the paper's
+    on = make_policy("vlm_social_nav", reflexes=True)
+    assert on.advisor_config.reflexes is True
+    nested = make_policy("vlm_social_nav", advisor={"reflexes": True})
+    assert nested.advisor_config.reflexes is True
+    for policy in (on, nested):
         policy.close()
 
 

@@ -29,7 +29,7 @@ vlm_social_nav:
         velocity_decimals: 2
       query_timeout_s: 10.0
       reflex_rules: '{"approach": {}, "door": {}, "gesture": {}}'
-      reflexes: true
+      reflexes: false
       refresh_after_s: 2.0
       requery_on_cue_change: true
       scoring:

@@ -20,8 +20,8 @@ order:
    older than `refresh_after_s`, or the cues changed kind since it was asked.
 5. Return the advice with weight 0.5 ** (age / half_life_s).
 
-The fast layer (beyond the paper; `reflexes`, on by default; off gives the steps above
-exactly):
+The fast layer (beyond the paper; `reflexes`, off by default, so the steps above run exactly;
+docs/social.md says why it is not on by default yet):
 
 - Reflexes (`social.reflexes`): each tick every rule in `reflex_rules` checks its cue; the
   acting reflex (of those active, the one asking the lowest preferred speed: a stop is the
@@ -144,7 +144,7 @@ class AdvisorConfig(FiniteModel):
         "camera's view or not (beyond the paper) [m]; None: camera cues only (the paper)",
     )
     reflexes: bool = Field(
-        True,
+        False,
         description="the fast layer (beyond the paper): reflexes, pre-emption, eq. 3 at the "
         "answer's arrival; False: the paper's advisor exactly",
     )
