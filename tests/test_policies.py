@@ -219,7 +219,7 @@ def test_every_option_is_a_described_field_of_the_options_model():
     assert policy_options_model("vlm_social_nav") is VLMSocialNavOptions
     assert list(VLMSocialNavOptions.model_fields) == [
         "vlm", "vlm_options", "detector", "detector_options", "tracker", "tracker_options",
-        "advisor", "prompt", "planner",
+        "advisor", "prompt", "reflexes", "planner",
         "mode",
     ]  # fmt: skip
     for name in policy_names():
