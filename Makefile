@@ -19,7 +19,7 @@ export HF_HUB_OFFLINE := 1
 export TRANSFORMERS_OFFLINE := 1
 RUN_OUT ?= out/bench
 
-.PHONY: run test lint bench clean system-deps docs-check
+.PHONY: run test lint bench clean system-deps docs-check mutants
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -64,6 +64,12 @@ test: system-deps $(VENV)/.all $(VENV_ROS2)/.ros2
 docs-check: $(VENV)/.all
 	@mkdir -p $(MESA_SHADER_CACHE_DIR)
 	DOCS_CHECK_FULL=1 $(BIN)/python -m pytest -q tests/test_docs.py
+
+# Mutation testing of the core modules (tests/mutants.toml), each in a scratch copy under
+# out/mutants/work/: the kill rate per module, printed and in out/mutants/report.md. Not part of
+# `make test` (it takes minutes). One module: make mutants MODULE=social/answer.py
+mutants: $(VENV)/.all
+	$(BIN)/python tests/mutants.py $(if $(MODULE),--module $(MODULE))
 
 lint: $(VENV)/.all
 	$(BIN)/ruff check src tests benchmarks examples
