@@ -55,16 +55,21 @@ class ModuleResult:
         return sum(1 for s in self.status_by_mutant.values() if s in statuses)
 
 
-def load_table(path: Path = TABLE) -> dict[str, list[str]]:
-    """{module under src/vlm_social_nav/: [test file, ...]} from tests/mutants.toml."""
-    modules = tomllib.loads(path.read_text(encoding="utf-8"))["modules"]
+def load_table(path: Path = TABLE) -> tuple[dict[str, list[str]], dict[str, list[str]]]:
+    """From tests/mutants.toml: {module under src/vlm_social_nav/: [test file, ...]} and
+    {module: [extra pytest argument, ...]} (e.g. -k to leave out tests that run `vsn`)."""
+    data = tomllib.loads(path.read_text(encoding="utf-8"))
+    modules, extra = data["modules"], data.get("pytest_args", {})
+    for module in extra:
+        if module not in modules:
+            raise SystemExit(f"{path.name}: [pytest_args] names {module!r}, not in [modules]")
     for module, tests in modules.items():
         if not (ROOT / PACKAGE / module).is_file():
             raise SystemExit(f"{path.name}: module {module!r} is not a file under {PACKAGE}/")
         for test in tests:
             if not (ROOT / test).is_file():
                 raise SystemExit(f"{path.name}: module {module!r}: test file {test!r} not found")
-    return modules
+    return modules, extra
 
 
 def load_accepted(path: Path = ACCEPTED) -> dict[str, tuple[str, str]]:
@@ -97,7 +102,7 @@ def slug(module: str) -> str:
     return module.removesuffix(".py").replace("/", ".")
 
 
-def prepare(scratch: Path, module: str, tests: list[str]) -> None:
+def prepare(scratch: Path, module: str, tests: list[str], pytest_args: list[str]) -> None:
     """A fresh scratch copy of the project whose pyproject.toml configures mutmut for `module`."""
     if scratch.exists():
         shutil.rmtree(scratch)
@@ -109,7 +114,7 @@ def prepare(scratch: Path, module: str, tests: list[str]) -> None:
         "source_paths": [PACKAGE],
         "only_mutate": [f"{PACKAGE}/{module}"],
         "pytest_add_cli_args_test_selection": tests,
-        "pytest_add_cli_args": ["-p", "no:cacheprovider", "-q", "-x"],
+        "pytest_add_cli_args": ["-p", "no:cacheprovider", "-q", "-x", *pytest_args],
         "use_git_change_detection": False,
     }
     lines = ["", "[tool.mutmut]"]
@@ -122,8 +127,9 @@ def prepare(scratch: Path, module: str, tests: list[str]) -> None:
 
 def run_mutmut(scratch: Path, jobs: int, log: Path) -> tuple[float, int]:
     """`mutmut run` in the scratch copy, output to `log`; (seconds, exit status)."""
-    env = dict(os.environ)
-    env.pop("PYTHONPATH", None)  # mutmut puts the mutated copy first; nothing else of ours
+    # mutmut puts its copy (mutants/src) first on the tests' sys.path; a test's subprocess
+    # (`vsn ...`) imports the same copy, never the checkout or another editable install.
+    env = {**os.environ, "PYTHONPATH": str((scratch / "mutants" / "src").resolve())}
     command = [sys.executable, "-m", "mutmut", "run", "--max-children", str(jobs)]
     start = time.monotonic()
     with log.open("w", encoding="utf-8") as out:
@@ -229,7 +235,7 @@ def main(argv: list[str] | None = None) -> int:
         "--report-only", action="store_true", help="rebuild the report from the last runs"
     )
     args = parser.parse_args(argv)
-    table = load_table()
+    table, pytest_args = load_table()
     accepted = load_accepted()
     modules = args.module or list(table)
     unknown = [m for m in modules if m not in table]
@@ -244,7 +250,7 @@ def main(argv: list[str] | None = None) -> int:
             seconds = float(times.read_text()) if times.is_file() else 0.0
         else:
             print(f"mutants: {module} ({', '.join(table[module])})", flush=True)
-            prepare(scratch, module, table[module])
+            prepare(scratch, module, table[module], pytest_args.get(module, []))
             seconds, status = run_mutmut(scratch, args.jobs, args.out / f"{slug(module)}.log")
             times.write_text(f"{seconds:.1f}\n")
             if status != 0:
