@@ -123,6 +123,9 @@ def prepare(scratch: Path, module: str, tests: list[str], pytest_args: list[str]
     if "[tool.mutmut]" in pyproject:
         raise SystemExit("pyproject.toml: [tool.mutmut] is written per module by tests/mutants.py")
     (scratch / "pyproject.toml").write_text(pyproject + "\n".join(lines) + "\n", encoding="utf-8")
+    # mutmut copies src/ there; it must exist before Python starts, which caches a missing
+    # PYTHONPATH entry as absent (see run_mutmut).
+    (scratch / "mutants" / "src").mkdir(parents=True)
 
 
 def run_mutmut(scratch: Path, jobs: int, log: Path) -> tuple[float, int]:
@@ -245,18 +248,21 @@ def main(argv: list[str] | None = None) -> int:
     results = []
     for module in modules:
         scratch = args.out / "work" / slug(module)
-        times = args.out / "work" / f"{slug(module)}.seconds"
+        log = args.out / f"{slug(module)}.log"
+        run_file = args.out / "work" / f"{slug(module)}.json"
         if args.report_only:
-            seconds = float(times.read_text()) if times.is_file() else 0.0
+            run = json.loads(run_file.read_text()) if run_file.is_file() else {}
+            seconds, status = run.get("seconds", 0.0), run.get("status", 0)
         else:
             print(f"mutants: {module} ({', '.join(table[module])})", flush=True)
             prepare(scratch, module, table[module], pytest_args.get(module, []))
-            seconds, status = run_mutmut(scratch, args.jobs, args.out / f"{slug(module)}.log")
-            times.write_text(f"{seconds:.1f}\n")
-            if status != 0:
-                print(f"  mutmut exited {status}: see {args.out / (slug(module) + '.log')}")
+            seconds, status = run_mutmut(scratch, args.jobs, log)
+            run_file.write_text(json.dumps({"seconds": round(seconds, 1), "status": status}))
         result = collect(scratch, module)
         result.seconds = seconds
+        if status != 0:
+            result.error = f"mutmut exited {status}: see {log.relative_to(ROOT)}"
+            print(f"  {result.error}", flush=True)
         results.append(result)
     text = report(results, accepted)
     (args.out / "report.md").write_text(text, encoding="utf-8")
