@@ -25,9 +25,13 @@ import shutil
 import subprocess
 import sys
 import time
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
+
+try:
+    import tomllib
+except ModuleNotFoundError:  # Python 3.10: pytest's own dependency
+    import tomli as tomllib
 
 ROOT = Path(__file__).resolve().parent.parent
 TABLE = ROOT / "tests" / "mutants.toml"
@@ -159,7 +163,9 @@ def collect(scratch: Path, module: str) -> ModuleResult:
         reset_config()
         for name, status in sorted(result.status_by_mutant.items()):
             if status not in KILLED | TIMEOUT:
-                result.diff_by_survivor[name] = get_diff_for_mutant(name, path=f"{PACKAGE}/{module}")
+                result.diff_by_survivor[name] = get_diff_for_mutant(
+                    name, path=f"{PACKAGE}/{module}"
+                )
     finally:
         reset_config()
         os.chdir(here)
@@ -194,7 +200,11 @@ def report(results: list[ModuleResult], accepted: dict[str, tuple[str, str]]) ->
             if name in accepted and accepted[name][0] == mark:
                 n_accepted += 1
                 continue
-            note = f" (accepted line stale: fingerprint was {accepted[name][0]})" if name in accepted else ""
+            note = (
+                f" (accepted line stale: fingerprint was {accepted[name][0]})"
+                if name in accepted
+                else ""
+            )
             survivors.append(
                 f"### {name} {mark} ({r.status_by_mutant[name]}){note}\n\n```diff\n{diff}\n```\n"
             )
