@@ -360,3 +360,11 @@ def test_the_configs_goal_tolerance_reaches_the_goal_behind_a_behaviour(expected
     assert judge(rec, MetricsConfig(goal_tolerance=0.875)) == Verdict(
         "success", "success: goal reached at t = 0.2 s", 1
     )
+
+
+def test_reached_goal_and_success_read_the_configs_tolerance() -> None:
+    # ends 0.75 m short of the goal: not reached within 0.5 m, reached within 0.875 m
+    rec = record([0.0, 0.25], 0.5, goal=(1.0, 0.0))
+    wide = MetricsConfig(goal_tolerance=0.875)
+    assert not reached_goal(rec) and reached_goal(rec, wide)
+    assert not success(rec) and success(rec, wide)
