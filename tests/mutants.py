@@ -1,10 +1,11 @@
 """Mutation testing of the core modules with mutmut: `make mutants [MODULE=social/answer.py]`.
 
-For each module of tests/mutants.toml this copies src/, tests/ and pyproject.toml into a scratch
-folder (out/mutants/work/<module>/), adds a [tool.mutmut] section that mutates only that module
-and selects only its test files, and runs `mutmut run` there. The checkout itself is never
-mutated: an interrupted run leaves only the scratch folder behind. It then prints, and writes to
-out/mutants/report.md, the kill rate per module, and lists every survivor with its diff.
+For each module of tests/mutants.toml this copies src/, tests/, examples/, benchmarks/ and
+pyproject.toml into a scratch folder (out/mutants/work/<module>/), adds a [tool.mutmut] section
+that mutates only that module and selects only its test files, and runs `mutmut run` there. The
+checkout itself is never mutated: an interrupted run leaves only the scratch folder behind. It
+then prints, and writes to out/mutants/report.md, the kill rate per module, and lists every
+survivor with its diff.
 
 Kill rate = (killed + timeout) / total; "no tests" (a mutated function none of the selected tests
 calls) and "other" (suspicious, segfault, skipped) count as not killed. Survivors listed in
@@ -37,6 +38,7 @@ ROOT = Path(__file__).resolve().parent.parent
 TABLE = ROOT / "tests" / "mutants.toml"
 ACCEPTED = ROOT / "tests" / "mutants_accepted.txt"
 PACKAGE = "src/vlm_social_nav"
+ALSO_COPY = ("examples", "benchmarks")  # tests import helpers from these (tests/planner_loop.py)
 
 # mutmut's exit codes per mutant (mutmut.stats.status_by_exit_code of mutmut 3.10) in our groups.
 KILLED = {"killed"}
@@ -113,9 +115,11 @@ def prepare(scratch: Path, module: str, tests: list[str], pytest_args: list[str]
     scratch.mkdir(parents=True)
     ignore = shutil.ignore_patterns("__pycache__", "*.egg-info", "*.pyc")
     shutil.copytree(ROOT / "src", scratch / "src", ignore=ignore)
-    shutil.copytree(ROOT / "tests", scratch / "tests", ignore=ignore)
+    for folder in ("tests", *ALSO_COPY):
+        shutil.copytree(ROOT / folder, scratch / folder, ignore=ignore)
     section = {
         "source_paths": [PACKAGE],
+        "also_copy": list(ALSO_COPY),
         "only_mutate": [f"{PACKAGE}/{module}"],
         "pytest_add_cli_args_test_selection": tests,
         "pytest_add_cli_args": ["-p", "no:cacheprovider", "-q", "-x", *pytest_args],
@@ -271,7 +275,7 @@ def main(argv: list[str] | None = None) -> int:
         result = collect(scratch, module)
         result.seconds = seconds
         if status != 0:
-            result.error = f"mutmut exited {status}: see {log.relative_to(ROOT)}"
+            result.error = f"mutmut exited {status}: see {log}"
             print(f"  {result.error}", flush=True)
         results.append(result)
     text = report(results, accepted)
