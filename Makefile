@@ -69,7 +69,7 @@ docs-check: $(VENV)/.all
 # out/mutants/work/: the kill rate per module, printed and in out/mutants/report.md. Not part of
 # `make test` (it takes minutes). One module: make mutants MODULE=social/answer.py
 mutants: $(VENV)/.all
-	$(BIN)/python tests/mutants.py $(if $(MODULE),--module $(MODULE))
+	$(BIN)/python tests/mutants.py $(foreach m,$(MODULE),--module $(m))
 
 lint: $(VENV)/.all
 	$(BIN)/ruff check src tests benchmarks examples

@@ -156,8 +156,11 @@ def collect(scratch: Path, module: str) -> ModuleResult:
 
     result = ModuleResult(module=module)
     meta = scratch / "mutants" / PACKAGE / f"{module}.meta"
+    if not scratch.is_dir():
+        result.error = "not run"
+        return result
     if not meta.is_file():
-        result.error = f"no results ({meta.relative_to(ROOT)} missing): see the log"
+        result.error = f"no results ({meta} missing): see the log"
         return result
     codes = json.loads(meta.read_text(encoding="utf-8"))["exit_code_by_key"]
     result.status_by_mutant = {name: status_by_exit_code[code] for name, code in codes.items()}
