@@ -22,6 +22,7 @@ import argparse
 import hashlib
 import json
 import os
+import resource
 import shutil
 import subprocess
 import sys
@@ -53,6 +54,7 @@ class ModuleResult:
 
     module: str
     seconds: float = 0.0
+    cpu_seconds: float = 0.0
     status_by_mutant: dict[str, str] = field(default_factory=dict)
     diff_by_survivor: dict[str, str] = field(default_factory=dict)
     error: str = ""
@@ -136,16 +138,22 @@ def prepare(scratch: Path, module: str, tests: list[str], pytest_args: list[str]
     (scratch / "mutants" / "src").mkdir(parents=True)
 
 
-def run_mutmut(scratch: Path, jobs: int, log: Path) -> tuple[float, int]:
-    """`mutmut run` in the scratch copy, output to `log`; (seconds, exit status)."""
+def run_mutmut(scratch: Path, jobs: int, log: Path) -> tuple[float, float, int]:
+    """`mutmut run` in the scratch copy, output to `log`; (wall seconds, CPU seconds of mutmut
+    and its workers, exit status)."""
     # mutmut puts its copy (mutants/src) first on the tests' sys.path; a test's subprocess
     # (`vsn ...`) imports the same copy, never the checkout or another editable install.
     env = {**os.environ, "PYTHONPATH": str((scratch / "mutants" / "src").resolve())}
     command = [sys.executable, "-m", "mutmut", "run", "--max-children", str(jobs)]
-    start = time.monotonic()
+    start, cpu = time.monotonic(), _children_cpu()
     with log.open("w", encoding="utf-8") as out:
         status = subprocess.run(command, cwd=scratch, env=env, stdout=out, stderr=subprocess.STDOUT)
-    return time.monotonic() - start, status.returncode
+    return time.monotonic() - start, _children_cpu() - cpu, status.returncode
+
+
+def _children_cpu() -> float:
+    usage = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return usage.ru_utime + usage.ru_stime
 
 
 def collect(scratch: Path, module: str) -> ModuleResult:
@@ -187,15 +195,15 @@ def report(results: list[ModuleResult], accepted: dict[str, tuple[str, str]]) ->
     """The markdown report: the table per module, then each survivor with its diff."""
     header = (
         "| module | mutants | killed | timeout | survived | no tests | other | accepted "
-        "| kill rate | without accepted | time |"
+        "| kill rate | without accepted | wall | CPU |"
     )
-    rows = [header, "|" + "---|" * 11]
+    rows = [header, "|" + "---|" * 12]
     survivors: list[str] = []
     stale: list[str] = []
     totals = [0] * 7
     for r in results:
         if r.error:
-            rows.append(f"| {r.module} | {r.error} |" + " |" * 9)
+            rows.append(f"| {r.module} | {r.error} |" + " |" * 10)
             continue
         total = len(r.status_by_mutant)
         killed, timeout = r.count(KILLED), r.count(TIMEOUT)
@@ -219,16 +227,17 @@ def report(results: list[ModuleResult], accepted: dict[str, tuple[str, str]]) ->
         rows.append(
             f"| {r.module} | {total} | {killed} | {timeout} | {survived} | {no_tests} | {other} "
             f"| {n_accepted} | {rate(caught, total)} | {rate(caught, total - n_accepted)} "
-            f"| {r.seconds:.0f} s |"
+            f"| {r.seconds:.0f} s | {r.cpu_seconds:.0f} s |"
         )
         for i, n in enumerate((total, killed, timeout, survived, no_tests, other, n_accepted)):
             totals[i] += n
     total, killed, timeout, survived, no_tests, other, n_accepted = totals
     seconds = sum(r.seconds for r in results)
+    cpu = sum(r.cpu_seconds for r in results)
     rows.append(
         f"| **all** | {total} | {killed} | {timeout} | {survived} | {no_tests} | {other} "
         f"| {n_accepted} | {rate(killed + timeout, total)} "
-        f"| {rate(killed + timeout, total - n_accepted)} | {seconds:.0f} s |"
+        f"| {rate(killed + timeout, total - n_accepted)} | {seconds:.0f} s | {cpu:.0f} s |"
     )
     modules = {r.module for r in results}
     for name, (mark, _) in sorted(accepted.items()):
@@ -238,6 +247,7 @@ def report(results: list[ModuleResult], accepted: dict[str, tuple[str, str]]) ->
             stale.append(f"- {name} {mark}: no longer a survivor (killed, renamed or gone)")
     text = "# Mutation testing\n\n" + "\n".join(rows) + "\n\n"
     text += "Kill rate = (killed + timeout) / mutants; without accepted: / (mutants - accepted).\n"
+    text += "wall: the module's run; CPU: of mutmut and its workers (0: not measured).\n"
     if stale:
         text += "\n## Stale accepted lines\n\n" + "\n".join(stale) + "\n"
     text += f"\n## Survivors not accepted ({len(survivors)})\n\n" + "\n".join(survivors)
@@ -269,14 +279,19 @@ def main(argv: list[str] | None = None) -> int:
         run_file = args.out / "work" / f"{slug(module)}.json"
         if args.report_only:
             run = json.loads(run_file.read_text()) if run_file.is_file() else {}
-            seconds, status = run.get("seconds", 0.0), run.get("status", 0)
+            seconds, cpu, status = (
+                run.get("seconds", 0.0),
+                run.get("cpu", 0.0),
+                run.get("status", 0),
+            )
         else:
             print(f"mutants: {module} ({', '.join(table[module])})", flush=True)
             prepare(scratch, module, table[module], pytest_args.get(module, []))
-            seconds, status = run_mutmut(scratch, args.jobs, log)
-            run_file.write_text(json.dumps({"seconds": round(seconds, 1), "status": status}))
+            seconds, cpu, status = run_mutmut(scratch, args.jobs, log)
+            run = {"seconds": round(seconds, 1), "cpu": round(cpu, 1), "status": status}
+            run_file.write_text(json.dumps(run))
         result = collect(scratch, module)
-        result.seconds = seconds
+        result.seconds, result.cpu_seconds = seconds, cpu
         if status != 0:
             result.error = f"mutmut exited {status}: see {log}"
             print(f"  {result.error}", flush=True)
