@@ -372,7 +372,7 @@ def test_a_query_cut_off_by_reset_or_close_is_logged_in_flight(tmp_path) -> None
 
 
 def test_thread_mode_a_stuck_query_is_logged_at_its_start_and_reset_abandons_it(tmp_path) -> None:
-    release = threading.Event()
+    release, entered = threading.Event(), threading.Event()
 
     class Stuck:
         name = "stuck"
@@ -383,6 +383,7 @@ def test_thread_mode_a_stuck_query_is_logged_at_its_start_and_reset_abandons_it(
         def query(self, request: VLMRequest) -> VLMReply:
             self.calls += 1
             if self.calls == 1:
+                entered.set()
                 release.wait(30.0)  # the first query hangs until the test ends
             return VLMReply(text="Move left with stop", latency_s=0.0)
 
@@ -391,6 +392,7 @@ def test_thread_mode_a_stuck_query_is_logged_at_its_start_and_reset_abandons_it(
     advisor = SocialAdvisor(Stuck(), config, mode="thread")
     try:
         tick(advisor, 0.0)
+        assert entered.wait(5.0)  # the worker is in the first query
         advisor.reset()  # abandons the stuck query: a fresh worker answers the next one
         tick(advisor, 0.0)
         deadline = time.monotonic() + 5.0
