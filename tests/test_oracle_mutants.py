@@ -24,8 +24,8 @@ from vlm_social_nav.vlm.oracle import (
 )
 
 
-def person(x, y, vx=0.0, vy=0.0, pid=0):
-    return PersonState(x=x, y=y, vx=vx, vy=vy, radius=0.25, person_id=pid)
+def person(x, y, vx=0.0, vy=0.0, pid=0, gesturing=False):
+    return PersonState(x=x, y=y, vx=vx, vy=vy, radius=0.25, person_id=pid, gesturing=gesturing)
 
 
 def door(x, y):
@@ -358,3 +358,59 @@ def test_no_scene_is_a_clear_error() -> None:
         "the oracle backend needs request.scene (simulator ground truth); "
         "on a robot use a real VLM ('openai:MODEL', 'hf:PATH')"
     )
+
+
+# -- more edges: the gesture range, a door person at the radius, groups, door bearings --------
+
+
+def test_gesture_range_is_inclusive_and_a_distance() -> None:
+    stop = ("straight", "stop", "gesture")
+    assert answer(person(4.8, 6.4, gesturing=True)) == stop  # hypot = 8.0 = gesture_range
+    assert answer(person(6.0, 6.0, gesturing=True)) == DEFAULT  # 8.49 m (x, y alone 6)
+
+
+def test_a_person_exactly_door_person_radius_from_the_gap_counts() -> None:
+    assert answer(person(2.0, 1.5), doors=[door(2.0, 0.0)]) == ("straight", "stop", "doorway")
+
+
+def test_group_edges() -> None:
+    # a member exactly at approach_range (hypot(3.6, 4.8) = 6.0) is in the group
+    wide = {"path_half_width": 5.0}
+    pair = (person(3.6, 4.8), person(3.6, 3.8))
+    assert answer(*pair, **wide) == ("straight", "slow down", "group")
+    # a member exactly path_half_width (1.0) from the path puts the group on it
+    pair = (person(3.0, 1.0), person(3.0, 2.0))
+    assert answer(*pair, path_half_width=1.0)[2] == "group"
+
+
+def test_the_nearest_group_decides() -> None:
+    # G1 (2, 0.5) + (2, 1.5): centre left of the path -> right; G2 (5, -0.25) + (5, -1.25):
+    # centre right -> left; G1 is nearer (2.06 m vs 5.0 m) wherever it is listed
+    g1 = (person(2.0, 0.5), person(2.0, 1.5))
+    g2 = (person(5.0, -0.25), person(5.0, -1.25))
+    assert answer(*g2, *g1)[0] == "right"
+    assert answer(*g1, *g2)[0] == "right"
+    # nearest by distance, not x: G1 (1.5, 0) + (1.5, 1) at 1.5 m -> right; G2 (1.25, -1.2) +
+    # (1.25, -2.2) at 1.73 m (x 1.25 < 1.5) would say straight (already passed on the left)
+    g1 = (person(1.5, 0.0), person(1.5, 1.0))
+    g2 = (person(1.25, -1.2), person(1.25, -2.2))
+    assert answer(*g2, *g1, group_distance=1.0)[:2] == ("right", "slow down")
+
+
+def test_the_nearest_standing_person_by_distance_not_x() -> None:
+    # (2, 0.5) at 2.06 m -> pass right; (1, 2) at 2.24 m (x 1 < 2) would say straight; 1.8 m
+    # apart, more than a 1.0 m group distance: no group
+    near, far = person(2.0, 0.5), person(1.0, 2.0)
+    config = {"path_half_width": 2.5, "group_distance": 1.0}
+    assert answer(far, near, **config) == ("right", "slow down", "standing")
+
+
+def test_x_zero_is_not_in_view() -> None:
+    assert not in_view(person(0.0, 1.0), OracleConfig(view_half_angle_deg=90.0))
+
+
+def test_door_bearing_edges() -> None:
+    # exactly door_align_deg (45 deg for (1, 1)) off the heading: aligned, no turn
+    assert answer(doors=[door(1.0, 1.0)], speed=0.2, door_align_deg=45.0)[2] == "resume"
+    # 0.72 deg to the left with a 0.5 deg alignment: turn left (any bearing > 0 is left)
+    assert answer(doors=[door(2.0, 0.025)], speed=0.2, door_align_deg=0.5)[0] == "left"
