@@ -11,7 +11,13 @@ import pytest
 from pydantic import BaseModel, ValidationError
 
 from vlm_social_nav.planner.config import DWAConfig
-from vlm_social_nav.planner.critics.base import PlanContext, register_critic, weight_field
+from vlm_social_nav.planner.critics.base import (
+    Critic,
+    CriticConfig,
+    PlanContext,
+    register_critic,
+    weight_field,
+)
 from vlm_social_nav.planner.groups import GroupConfig
 from vlm_social_nav.planner.rollout import rollout
 from vlm_social_nav.planner.window import DynamicWindow
@@ -92,3 +98,37 @@ def test_groups_follow_the_config_asked() -> None:
     assert ctx.groups(GroupConfig(max_gap=0.25)) == ()
     ctx = context(pair)
     assert ctx.groups(GroupConfig(max_gap=0.25)) == ()
+
+
+def test_the_whole_cloud_is_read_once_and_counts_as_obstacles() -> None:
+    calls = []
+    whole = np.array([[5.0, 5.0], [6.0, 5.0]])
+
+    def read() -> np.ndarray:
+        calls.append(1)
+        return whole
+
+    ctx = context(())
+    assert not ctx.has_obstacles()  # no cut, no cloud
+    ctx.whole_cloud = read  # the cut (obstacles) is empty, the whole cloud is not
+    np.testing.assert_array_equal(ctx.cloud(), whole)
+    np.testing.assert_array_equal(ctx.cloud(), whole)
+    assert len(calls) == 1 and ctx.has_obstacles()
+    ctx.whole_cloud = lambda: whole[:1]  # one point is enough
+    ctx._cloud = None
+    assert ctx.has_obstacles()
+    walls = np.array([[7.0, 7.0]])
+    ctx.navigation_walls = walls
+    np.testing.assert_array_equal(ctx.navigation_points(), [[5.0, 5.0], [7.0, 7.0]])
+
+
+def test_a_critic_without_settings_gets_its_defaults() -> None:
+    class Settings(CriticConfig):
+        weight: float = weight_field(0.75)
+
+    class Plain(Critic):
+        config_type = Settings
+
+    critic = Plain()
+    assert critic.weight == 0.75 and critic.context is None
+    assert Plain(Settings(weight=2.0)).weight == 2.0
