@@ -10,6 +10,7 @@ from vlm_social_nav.planner.window import DynamicWindow, _axis_samples
 
 def test_one_or_two_samples() -> None:
     assert _axis_samples(0.25, 0.75, 1).tolist() == [0.5]  # the midpoint
+    assert _axis_samples(0.5, 1.5, 1).tolist() == [1.0]
     assert _axis_samples(0.25, 0.75, 2).tolist() == [0.25, 0.75]  # both ends
     # a single sample snaps to 0 when 0 is inside, also at either end of the interval
     assert _axis_samples(0.0, 1.0, 1).tolist() == [0.0]
