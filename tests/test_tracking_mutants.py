@@ -1,0 +1,73 @@
+"""The scan tracker's bookkeeping, method by method, with exact numbers: the cases that tell
+the mutants of perception/tracking.py apart (make mutants MODULE=perception/tracking.py).
+Defaults: measurement_std 0.08 m, initial_velocity_std 1.0 m/s, gate 0.5 m, confirm_hits 3,
+max_misses 10, max_coast_time 1.0 s, body_margin 0.1 m, radius in [0.2, 0.45] m."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from vlm_social_nav.perception.tracking import ScanTracker, ScanTrackerConfig
+
+
+def born(*points, t=0.0, width=0.3, config=None) -> ScanTracker:
+    tracker = ScanTracker(config)
+    z = np.array(points, dtype=float)
+    tracker.birth_tracks(z, np.full(len(z), width), t)
+    return tracker
+
+
+def test_a_new_track_is_at_rest_with_the_measurement_and_velocity_variances() -> None:
+    tracker = born((1.0, 2.0), (3.0, -1.0))
+    np.testing.assert_array_equal(tracker.x, [[1.0, 2.0, 0.0, 0.0], [3.0, -1.0, 0.0, 0.0]])
+    expected = np.diag([0.08**2, 0.08**2, 1.0, 1.0])
+    np.testing.assert_allclose(tracker.p[0], expected)
+    np.testing.assert_allclose(tracker.p[1], expected)
+    wide = born((0.0, 0.0), config=ScanTrackerConfig(measurement_std=0.5, initial_velocity_std=0.5))
+    np.testing.assert_allclose(wide.p[0], np.diag([0.25, 0.25, 0.25, 0.25]))
+    assert tracker.hits.tolist() == [1, 1] and tracker.misses.tolist() == [0, 0]
+    assert tracker.hits.dtype.kind == "i" and tracker.misses.dtype.kind == "i"
+    assert tracker.last_seen.tolist() == [0.0, 0.0] and not tracker.person.any()
+
+
+def test_ids_count_up_across_births() -> None:
+    tracker = born((1.0, 2.0), (3.0, -1.0))
+    tracker.birth_tracks(np.array([[5.0, 5.0], [6.0, 6.0]]), np.full(2, 0.3), 0.5)
+    tracker.birth_tracks(np.array([[7.0, 7.0]]), np.full(1, 0.3), 1.0)
+    assert tracker.ids.tolist() == [1, 2, 3, 4, 5]
+
+
+def test_the_body_radius_from_the_cluster_width() -> None:
+    tracker = ScanTracker()
+    # width / 2 + 0.1, clipped to [0.2, 0.45]: 0.3 -> 0.25, 0.0 -> 0.2, 1.0 -> 0.45
+    np.testing.assert_allclose(tracker._radius(np.array([0.3, 0.0, 1.0])), [0.25, 0.2, 0.45])
+
+
+def test_association_gate_is_inclusive_and_leftovers_are_listed() -> None:
+    tracker = born((0.0, 0.0), (10.0, 0.0))
+    # cluster 0 exactly at the gate (0.5 m) from track 0; cluster 1 far from both
+    pairs, left = tracker.associate(np.array([[0.5, 0.0], [5.0, 0.0]]))
+    assert pairs == [(0, 0)] and left.tolist() == [1]
+    pairs, left = tracker.associate(np.array([[0.75, 0.0]]))  # beyond the gate: a new track
+    assert pairs == [] and left.tolist() == [0]
+    pairs, left = ScanTracker().associate(np.array([[0.0, 0.0]]))  # no tracks
+    assert pairs == [] and left.tolist() == [0]
+    pairs, left = tracker.associate(np.zeros((0, 2)))  # no clusters
+    assert pairs == [] and left.tolist() == []
+
+
+def test_prune_edges() -> None:
+    tracker = born((0.0, 0.0), (5.0, 0.0), (9.0, 0.0))
+    # track 0: established (hits = confirm_hits = 3) with one miss: kept; track 1: tentative
+    # (2 hits) with one miss: dropped; track 2: last seen exactly max_coast_time ago: kept
+    tracker.hits[:] = [3, 2, 3]
+    tracker.misses[:] = [1, 1, 0]
+    tracker.prune(1.0)
+    assert tracker.ids.tolist() == [1, 3]
+    # ten misses is the limit (kept), eleven is not; 1.25 s unseen is too long
+    tracker = born((0.0, 0.0), (5.0, 0.0), (9.0, 0.0))
+    tracker.hits[:] = [5, 5, 5]
+    tracker.misses[:] = [10, 11, 0]
+    tracker.last_seen[:] = [0.5, 0.5, 0.0]
+    tracker.prune(1.25)
+    assert tracker.ids.tolist() == [1]
