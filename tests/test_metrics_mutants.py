@@ -235,3 +235,14 @@ def test_advice_latency_reads_finished_queries_only() -> None:
     r = rec([step(0.0, queries=queries)])
     assert metrics.advice_latency(r) == 1.0  # (0.5 + 1.5) / 2
     assert metrics.vlm_queries(r) == 1
+
+
+def test_record_only_adapts_a_one_argument_metric() -> None:
+    adapted = metrics._record_only(metrics.path_length)
+    assert adapted(line([0.0, 1.5]), MetricsConfig()) == 1.5
+
+
+def test_the_free_speed_is_the_90th_percentile() -> None:
+    # speeds 0, 0.5, 1: p90 = 0.5 + 0.8 * 0.5 = 0.9; lost 1, 1 - 0.5 / 0.9, 0 (clipped)
+    d = metrics.pedestrian_delays(delay_record(walker([0.0, 0.5, 1.0])))
+    assert d[1] == pytest.approx((1.0 + (1.0 - 0.5 / 0.9)) * 0.5)
