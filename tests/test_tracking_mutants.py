@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from vlm_social_nav.perception.tracking import ScanTracker, ScanTrackerConfig
+from vlm_social_nav.perception.tracking import ScanTracker, ScanTrackerConfig, cv_update
 
 
 def born(*points, t=0.0, width=0.3, config=None) -> ScanTracker:
@@ -71,3 +71,28 @@ def test_prune_edges() -> None:
     tracker.last_seen[:] = [0.5, 0.5, 0.0]
     tracker.prune(1.25)
     assert tracker.ids.tolist() == [1]
+
+
+def test_cv_update_matches_the_textbook_kalman_update() -> None:
+    # a covariance with x-y correlation, checked against K = P H^T (H P H^T + R)^-1 by inv()
+    p0 = np.array(
+        [[0.5, 0.25, 0.1, 0.0], [0.25, 1.0, 0.0, 0.2], [0.1, 0.0, 1.0, 0.0], [0.0, 0.2, 0.0, 1.0]]
+    )
+    x0 = np.array([0.0, 0.0, 0.5, 0.0])
+    z = np.array([1.0, 2.0])
+    h = np.eye(4)[:2]
+    k = p0 @ h.T @ np.linalg.inv(h @ p0 @ h.T + 0.04 * np.eye(2))
+    x, p = x0[None].copy(), p0[None].copy()
+    cv_update(x, p, z[None], 0.04)
+    np.testing.assert_allclose(x[0], x0 + k @ (z - h @ x0))
+    np.testing.assert_allclose(p[0], (np.eye(4) - k @ h) @ p0, atol=1e-12)
+
+
+def test_people_report_the_mean_position_and_velocity_sigmas_and_the_radius() -> None:
+    tracker = born((1.0, 2.0), width=0.5)  # radius 0.5 / 2 + 0.1 = 0.35
+    tracker.person[:] = True
+    tracker.hits[:] = 3
+    tracker.p[0] = np.diag([0.04, 0.16, 0.25, 1.0])  # sigmas 0.2, 0.4, 0.5, 1.0
+    (person,) = tracker.people()
+    assert (person.id, person.x, person.y, person.radius) == (1, 1.0, 2.0, 0.35)
+    assert abs(person.position_std - 0.3) < 1e-15 and abs(person.velocity_std - 0.75) < 1e-15
