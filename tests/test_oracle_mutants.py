@@ -390,11 +390,13 @@ def test_the_nearest_group_decides() -> None:
     g2 = (person(5.0, -0.25), person(5.0, -1.25))
     assert answer(*g2, *g1)[0] == "right"
     assert answer(*g1, *g2)[0] == "right"
-    # nearest by distance, not x: G1 (1.5, 0) + (1.5, 1) at 1.5 m -> right; G2 (1.25, -1.2) +
-    # (1.25, -2.2) at 1.73 m (x 1.25 < 1.5) would say straight (already passed on the left)
+    # nearest by distance, not x: G1 (1.5, 0) + (1.5, 1) at 1.5 m -> right; G2 (1.25, -1.25) +
+    # (1.25, -2.25) at 1.77 m (x 1.25 < 1.5) would say straight (already passed on the left)
     g1 = (person(1.5, 0.0), person(1.5, 1.0))
-    g2 = (person(1.25, -1.2), person(1.25, -2.2))
-    assert answer(*g2, *g1, group_distance=1.0)[:2] == ("right", "slow down")
+    g2 = (person(1.25, -1.25), person(1.25, -2.25))
+    config = {"group_distance": 1.0, "path_half_width": 1.25}
+    assert answer(*g2, *g1, **config) == ("right", "slow down", "group")
+    assert answer(*g2, **config) == ("straight", "slow down", "group")  # G2 alone
 
 
 def test_the_nearest_standing_person_by_distance_not_x() -> None:
