@@ -1,0 +1,87 @@
+"""The goal, heading and social critics by hand: the cases that tell their mutants apart
+(make mutants MODULE=planner/critics/goal.py, heading.py, social.py).
+
+The robot at (1, 2) heading +x; candidate 0 drives straight at 0.5 m/s, candidate 1 turns in
+place at 1 rad/s; 4 rollout steps of 0.25 s, so they end at (1.5, 2) heading 0 and at (1, 2)
+heading 1 rad. Planner: max_speed 0.7 m/s, horizon 2.5 s (25 steps of 0.1 s).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from vlm_social_nav.planner.config import DWAConfig
+from vlm_social_nav.planner.critics.base import PlanContext
+from vlm_social_nav.planner.critics.goal import straight_progress
+from vlm_social_nav.planner.critics.heading import HeadingConfig, HeadingCritic
+from vlm_social_nav.planner.critics.social import SocialConfig, SocialCritic, goal_fade
+from vlm_social_nav.planner.rollout import rollout
+from vlm_social_nav.planner.window import DynamicWindow
+from vlm_social_nav.types import Advice, RobotState
+
+
+def context(goal=(4.0, 6.0), advice=None) -> PlanContext:
+    state = RobotState(1.0, 2.0, 0.0, 0.0, 0.0)
+    candidates = np.array([[0.5, 0.0], [0.0, 1.0]])
+    return PlanContext(
+        state=state,
+        goal=np.array(goal),
+        obstacles=np.zeros((0, 2)),
+        advice=advice,
+        config=DWAConfig(),
+        window=DynamicWindow(0.0, 0.5, -1.0, 1.0),
+        trajectories=rollout(state, candidates, dt=0.25, steps=4),
+    )
+
+
+def test_straight_progress_by_hand() -> None:
+    ctx = context()
+    # d0 = |(1, 2) - (4, 6)| = 5; closest: the ends (1.5, 2) and (1, 2); reach 0.7 * 25 * 0.1
+    expected = [(math.hypot(2.5, 4.0) - 5.0) / 1.75, (5.0 - 5.0) / 1.75]
+    np.testing.assert_allclose(straight_progress(ctx.trajectories, ctx), expected)
+
+
+def heading_cost(goal, **config) -> np.ndarray:
+    critic = HeadingCritic(HeadingConfig(follow_path=False, **config))
+    ctx = context(goal)
+    critic.prepare(ctx)
+    return critic.score(ctx.trajectories)
+
+
+def test_heading_cost_by_hand() -> None:
+    # goal (4, 6): from (1.5, 2) the bearing is atan2(4, 2.5), heading 0; from (1, 2) atan2(4,
+    # 3), heading 1; both ends farther than fade 0.3 m
+    expected = [math.atan2(4, 2.5) / math.pi, abs(math.atan2(4, 3) - 1.0) / math.pi]
+    np.testing.assert_allclose(heading_cost((4.0, 6.0)), expected)
+
+
+def test_heading_fade_near_the_goal() -> None:
+    # goal (1.25, 2), fade 0.5: end (1.5, 2) faces away (pi off, 0.25 m: x 0.5) -> 0.5; end
+    # (1, 2) is 1 rad off, 0.25 m away -> 1 / pi * 0.5
+    np.testing.assert_allclose(heading_cost((1.25, 2.0), fade=0.5), [0.5, 0.5 / math.pi])
+    # goal (4, 6) with fade 3: the straight end is 4.72 m away, more than fade: factor 1
+    far = heading_cost((4.0, 6.0), fade=3.0)
+    assert far[0] == pytest.approx(math.atan2(4, 2.5) / math.pi)
+    # no fade (0): an end exactly at the goal keeps its cost (bearing atan2(0, 0) = 0, 1 rad off)
+    np.testing.assert_allclose(heading_cost((1.0, 2.0), fade=0.0)[1], 1.0 / math.pi)
+
+
+def test_goal_fade_by_hand() -> None:
+    ctx = context()  # 5 m from the goal
+    assert goal_fade(ctx, 10.0) == 0.5
+    assert goal_fade(ctx, 2.0) == 1.0  # capped at 1
+    assert goal_fade(ctx, 0.0) == 1.0  # no fade
+    near = context(goal=(1.5, 2.0))  # 0.5 m from the goal
+    assert goal_fade(near, 1.0) == 0.5
+
+
+def test_social_cost_is_weighted_by_the_advice_and_the_fade() -> None:
+    # advice weight 0.5, v_h 0.25, w_h 0; fade 0.5 (5 m / 10 m); w_l 4, w_a 1.5:
+    # candidate 0 (0.5, 0): 4 * 0.25 = 1 -> 0.25; candidate 1 (0, 1): 4 * 0.25 + 1.5 = 2.5
+    ctx = context(advice=Advice(v_h=0.25, w_h=0.0, weight=0.5))
+    critic = SocialCritic(SocialConfig(goal_fade=10.0))
+    critic.prepare(ctx)
+    np.testing.assert_allclose(critic.score(ctx.trajectories), [0.25, 0.625])
