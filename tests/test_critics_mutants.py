@@ -18,6 +18,7 @@ from vlm_social_nav.planner.critics.base import PlanContext
 from vlm_social_nav.planner.critics.goal import straight_progress
 from vlm_social_nav.planner.critics.heading import HeadingConfig, HeadingCritic
 from vlm_social_nav.planner.critics.social import SocialConfig, SocialCritic, goal_fade
+from vlm_social_nav.planner.critics.speed import SpeedCritic
 from vlm_social_nav.planner.rollout import rollout
 from vlm_social_nav.planner.window import DynamicWindow
 from vlm_social_nav.types import Advice, RobotState
@@ -85,3 +86,19 @@ def test_social_cost_is_weighted_by_the_advice_and_the_fade() -> None:
     critic = SocialCritic(SocialConfig(goal_fade=10.0))
     critic.prepare(ctx)
     np.testing.assert_allclose(critic.score(ctx.trajectories), [0.25, 0.625])
+
+
+def test_speed_cost_brakes_toward_the_goal() -> None:
+    # the goal 0.1 m away at (1.06, 2.08): v_target = sqrt(2 * max_accel 0.3 * 0.1) =
+    # sqrt(0.06) = 0.245 < max_speed 0.7; costs |0.245 - v| / 0.7 for v = 0.5 and 0
+    ctx = context(goal=(1.06, 2.08))
+    critic = SpeedCritic()
+    critic.prepare(ctx)
+    v_target = math.sqrt(0.06)
+    np.testing.assert_allclose(
+        critic.score(ctx.trajectories), [(0.5 - v_target) / 0.7, v_target / 0.7]
+    )
+    # far away (5 m): the full 0.7 m/s
+    far = context()
+    critic.prepare(far)
+    np.testing.assert_allclose(critic.score(far.trajectories), [0.2 / 0.7, 1.0])
