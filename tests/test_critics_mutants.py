@@ -1,5 +1,5 @@
-"""The goal, heading and social critics by hand: the cases that tell their mutants apart
-(make mutants MODULE=planner/critics/goal.py, heading.py, social.py).
+"""The goal, heading, social and speed critics by hand: the cases that tell their mutants apart
+(make mutants MODULE=planner/critics/goal.py, and heading.py, social.py, speed.py).
 
 The robot at (1, 2) heading +x; candidate 0 drives straight at 0.5 m/s, candidate 1 turns in
 place at 1 rad/s; 4 rollout steps of 0.25 s, so they end at (1.5, 2) heading 0 and at (1, 2)
