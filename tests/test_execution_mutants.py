@@ -105,8 +105,10 @@ def test_the_worker_starts_ahead_as_a_named_daemon_and_is_reused() -> None:
         first, second = query(), query()
         execution.submit(first)
         assert wait_done(first)
+        assert execution.poll(first, first.t_start) is not None  # done: its worker is idle again
         execution.submit(second)
         assert wait_done(second)
+        assert execution.poll(second, second.t_start) is not None
         execution.reset(abandon=False)  # nothing stuck: the same worker stays
         assert workers() - before == started
     finally:
