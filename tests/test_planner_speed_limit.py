@@ -58,6 +58,11 @@ def test_clearance_is_surface_to_surface() -> None:
     # 2 - 0.177 - 0.3
     assert nearest_person_clearance(state, people, 0.177) == pytest.approx(1.523)
     assert nearest_person_clearance(state, [], 0.177) == math.inf
+    # a person straight ahead (offset in x only) and one at (3, 4) m: 2.5 - 0.2 - 0.3, 5 - 0.2 - 0.3
+    ahead = [TrackedPerson(id=3, x=3.5, y=1.0, vx=0, vy=0, radius=0.3)]
+    assert nearest_person_clearance(state, ahead, 0.2) == pytest.approx(2.0)
+    diagonal = [TrackedPerson(id=4, x=4.0, y=5.0, vx=0, vy=0, radius=0.3)]
+    assert nearest_person_clearance(state, diagonal, 0.2) == pytest.approx(4.5)
 
 
 def test_the_cap_never_demands_more_braking_than_the_window_has() -> None:
