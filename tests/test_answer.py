@@ -6,7 +6,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from vlm_social_nav.social.answer import parse_answer
+from vlm_social_nav.social.answer import parse_answer, parse_text
 from vlm_social_nav.types import DIRECTIONS, SPEEDS, Behavior
 
 CASES = [
@@ -82,8 +82,12 @@ def test_every_canonical_answer_round_trips():
 @settings(max_examples=300, deadline=None)
 @given(st.text(max_size=400))
 def test_fuzz_never_raises(text):
-    result = parse_answer(text)
+    # parse_text has no safety net, so a parser bug fails here (parse_answer would hide it)
+    result = parse_text(text)
     assert result is None or isinstance(result, Behavior)
+    assert parse_answer(text) == result
+    if result is not None:  # what was found is a behaviour the text names: it round-trips
+        assert parse_text(result.as_text()) == result
 
 
 @settings(max_examples=200, deadline=None)

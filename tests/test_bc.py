@@ -113,7 +113,11 @@ def test_dataset_aligns_scan_odom_and_commands(tmp_path):
     paths = write_demos(tmp_path, n=1)
     X, Y = load_dataset(paths)
     assert X.shape == (80, FeatureConfig().size) and Y.shape == (80, 2)
-    assert np.all((X >= 0) & (X <= 1.0 + 1e-6)) or np.all(X[:, -2:] >= -1)
+    # scan sectors and the goal distance are ranges / their cap, in [0, 1]; then the goal
+    # bearing's cos and sin, a unit vector
+    ranges = X[:, :-2]
+    assert np.all((ranges >= 0) & (ranges <= 1.0 + 1e-6))
+    assert np.allclose(X[:, -2] ** 2 + X[:, -1] ** 2, 1.0, atol=1e-5)
 
 
 def test_scand_style_bag_without_goal_or_commands(tmp_path):

@@ -134,15 +134,19 @@ def _scan_answer(text: str) -> Behavior | None:
     return Behavior(directions.pop(), speed)  # type: ignore[arg-type]
 
 
+def parse_text(text: str) -> Behavior | None:
+    """`parse_answer` without its safety net: a parser bug raises here (the fuzz test's
+    target)."""
+    clean = normalise(text)
+    answers = _format_answers(clean)
+    if answers:
+        return answers.pop() if len(answers) == 1 else None
+    return _scan_answer(clean)
+
+
 def parse_answer(text: object) -> Behavior | None:
     """The behaviour a VLM answer names, or None for none or several. Never raises."""
     try:
-        if not isinstance(text, str):
-            return None
-        clean = normalise(text)
-        answers = _format_answers(clean)
-        if answers:
-            return answers.pop() if len(answers) == 1 else None
-        return _scan_answer(clean)
+        return parse_text(text) if isinstance(text, str) else None
     except Exception:  # a parser bug must never reach the control loop
         return None
