@@ -323,18 +323,20 @@ def _check_obstacles(obstacles: np.ndarray | None) -> np.ndarray:
             f"DWAPlanner.plan: obstacles must be an (N, 2) array of world-frame points [m], "
             f"got shape {points.shape}"
         )
-    if not np.isfinite(points).all():  # one flat pass (a per-row reduction is 20x slower)
-        finite = np.isfinite(points).all(axis=1)
+    # the common case in two flat passes (NaN fails the comparison too); per-row reductions,
+    # 20-40x slower on 10^6 points, only to name the bad rows
+    if points.min() >= -POSITION_LIMIT and points.max() <= POSITION_LIMIT:
+        return points
+    finite = np.isfinite(points).all(axis=1)
+    if not finite.all():
         rows = np.flatnonzero(~finite)[:5].tolist()
         raise ValueError(f"DWAPlanner.plan: obstacles contain NaN or inf at rows {rows}")
     far = np.any(np.abs(points) > POSITION_LIMIT, axis=1)
-    if np.any(far):
-        rows = np.flatnonzero(far)[:5].tolist()
-        raise ValueError(
-            f"DWAPlanner.plan: obstacles at rows {rows} are farther than {POSITION_LIMIT:g} m "
-            "from the origin; allowed: |x|, |y| <= that"
-        )
-    return points
+    rows = np.flatnonzero(far)[:5].tolist()
+    raise ValueError(
+        f"DWAPlanner.plan: obstacles at rows {rows} are farther than {POSITION_LIMIT:g} m "
+        "from the origin; allowed: |x|, |y| <= that"
+    )
 
 
 def _check_advice(advice: Advice | None) -> None:
