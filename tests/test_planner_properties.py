@@ -10,7 +10,6 @@ from hypothesis import strategies as st
 
 from vlm_social_nav.planner import DWAConfig, DWAPlanner
 from vlm_social_nav.planner.distance import nearest_distance_brute
-from vlm_social_nav.social.scoring import social_cost
 from vlm_social_nav.types import Advice, RobotLimits, RobotState
 
 LIMITS = RobotLimits()
@@ -145,19 +144,18 @@ def test_strong_social_weight_moves_the_command_toward_the_preferred_action(
     tol = social.w_l * np.max(np.diff(v_axis), initial=0) + social.w_a * np.max(
         np.diff(w_axis), initial=0
     )
-    best_social = social_cost(
-        plan.candidates[:, 0], plan.candidates[:, 1], v_h, w_h, social.w_l, social.w_a
-    ).min()
-    chosen = social_cost(cmd.v, cmd.w, v_h, w_h, social.w_l, social.w_a)
+
+    def eq4(v: np.ndarray | float, w: np.ndarray | float) -> np.ndarray:
+        # the paper's eq. 4 written out here, not the code under test's social_cost
+        return social.w_l * np.abs(np.asarray(v) - v_h) + social.w_a * np.abs(np.asarray(w) - w_h)
+
+    best_social = eq4(plan.candidates[:, 0], plan.candidates[:, 1]).min()
+    chosen = eq4(cmd.v, cmd.w)
     assert chosen <= best_social + tol + 1e-9
     # so it moves toward (v_h, w_h): never farther than where it is now, beyond the grid step
-    now = social_cost(
+    now = eq4(
         np.clip(state.v, plan.window.v_min, plan.window.v_max),
         np.clip(state.w, plan.window.w_min, plan.window.w_max),
-        v_h,
-        w_h,
-        social.w_l,
-        social.w_a,
     )
     assert chosen <= now + tol + 1e-9
     if abs(v_h - state.v) > 0.05:
