@@ -15,7 +15,6 @@ import pytest
 
 from planner_loop import simulate
 from vlm_social_nav.planner import DWAConfig, DWAPlanner
-from vlm_social_nav.planner.critics.goal import straight_progress
 from vlm_social_nav.planner.navigation import NavigationFunction
 from vlm_social_nav.types import RobotState
 
@@ -112,11 +111,16 @@ def test_a_closed_door_falls_back_to_the_straight_line() -> None:
     state = RobotState(x=3.0, y=0.0, theta=0.0, v=0.3)
     planner = DWAPlanner(DWAConfig())
     plan = planner.plan(state, (8.0, 0.0), points)
-    critic = next(c for c in planner.critics if c.name == "path")
+    assert any(c.name == "path" for c in planner.critics)
     nav = planner.navigation.function
     assert nav is not None and not nav.reachable
-    expected = straight_progress(plan.rollout, critic.context)
-    np.testing.assert_allclose(plan.costs["path"], expected)
+    # C_goal by hand: each rollout's closest approach to the goal, minus the distance now,
+    # over the farthest the robot can drive in the horizon (max speed x steps x dt)
+    config = DWAConfig()
+    reach = config.limits.max_speed * config.steps * config.dt
+    closest = np.hypot(plan.rollout.x - 8.0, plan.rollout.y - 0.0).min(axis=1)
+    expected = (closest - np.hypot(3.0 - 8.0, 0.0)) / reach
+    np.testing.assert_allclose(plan.costs["path"], expected, rtol=1e-9, atol=1e-12)
 
 
 def test_grid_is_rebuilt_every_refresh_period_on_goal_change_and_after_reset() -> None:
