@@ -249,6 +249,16 @@ def run_safety(args: argparse.Namespace) -> dict[str, Any]:
         wait_for(lambda: robot.reason() == reason, f"reason {reason!r}", timeout)
         reached = time.monotonic()
         time.sleep(WATCH_S)
+
+        # a node whose next ticks come late (a loaded machine; seen once in three standalone
+        # runs: nothing for over 1 s after the first "policy" tick) gets the usual bound to
+        # show them; the checks below read everything that came after `reached`
+        def ticked() -> bool:  # a command and a tick's report since `reached`
+            with robot.lock:
+                reported = any(at >= reached for at, _ in robot.advice)
+            return reported and bool(robot.cmds_since(reached))
+
+        wait_for(ticked, f"a tick after {reason!r}", timeout)
         with robot.lock:
             reasons = sorted({a["reason"] for at, a in robot.advice if at >= reached})
         cmds = [(v, w) for _, v, w in robot.cmds_since(reached)]
