@@ -158,14 +158,25 @@ def test_advice_survives_reset_only_until_reset(cues):
 
 
 def test_a_failing_vlm_means_plain_dwa(cues):
+    """The paper's advisor (reflexes off): a VLM that fails gives no advice, so the commands are
+    plain DWA's. With the fast layer the gesture's reflex still brakes: a precaution needs no
+    answer."""
     cues.detections = [Detection("gesture", BOX)]
-    social = make_policy("vlm_social_nav", detector="test_fixed")  # the oracle needs a scene
+    # the oracle needs a scene: without one every query fails
+    social = make_policy("vlm_social_nav", detector="test_fixed", reflexes=False)
+    fast = make_policy("vlm_social_nav", detector="test_fixed")
     dwa = make_policy("dwa")
     for i in range(3):
         obs = observation(0.1 * i, None)
-        assert social.act(obs) == dwa.act(obs)
+        plain = dwa.act(obs)
+        assert social.act(obs) == plain
+        braking = fast.act(obs)
+        assert fast.step_info().advice.source == "reflex:gesture"
+        assert braking.v < plain.v
     assert social.stats()["failures"]["error"] >= 1
+    assert fast.stats()["failures"]["error"] >= 1
     social.close()
+    fast.close()
 
 
 def test_configs_as_dicts_and_obstacles_are_used(cues):

@@ -192,12 +192,16 @@ def test_reflexes_off_is_the_paper_advisor_on_a_hand_built_sequence():
 
 
 def test_the_policy_option_reflexes_is_a_shorthand_for_the_advisor_option():
-    assert make_policy("vlm_social_nav").advisor_config.reflexes is False  # the paper's
-    on = make_policy("vlm_social_nav", reflexes=True)
-    assert on.advisor_config.reflexes is True
-    nested = make_policy("vlm_social_nav", advisor={"reflexes": True})
-    assert nested.advisor_config.reflexes is True
-    for policy in (on, nested):
+    default = make_policy("vlm_social_nav")
+    assert default.advisor_config.reflexes is True  # the fast layer is on by default
+    off = make_policy("vlm_social_nav", reflexes=False)  # the paper's advisor
+    assert off.advisor_config.reflexes is False
+    nested = make_policy("vlm_social_nav", advisor={"reflexes": False})
+    assert nested.advisor_config.reflexes is False
+    # the shorthand wins over the advisor's own field
+    both = make_policy("vlm_social_nav", reflexes=True, advisor={"reflexes": False})
+    assert both.advisor_config.reflexes is True
+    for policy in (default, off, nested, both):
         policy.close()
 
 
@@ -231,3 +235,33 @@ def test_approach_rule_leaves_a_crossing_person_to_the_vlm():
     assert not rule.fires(context(people=[crossing]))
     # the same person coming at 30 degrees off head-on: fires
     assert rule.fires(context(people=[TrackedPerson(1, 3.0, 0.5, -0.87, -0.25)]))
+
+
+@pytest.mark.parametrize("firm", [True, False])
+def test_a_firm_reflex_gives_way_only_to_an_answer_no_faster(firm):
+    """The gesture at t = 0.5 pre-empts the person's query; its own answer (instant, asked
+    after the cue) is a wrong "right with constant": v_h = v + 0 = 0.5 m/s, faster than the
+    reflex's stop (0). A firm gesture reflex keeps the robot stopping; a non-firm one yields.
+    The next answer, "straight with stop" (v_h 0, no faster than the stop), replaces either."""
+    answers = ["Move straight with speed up", "Move right with constant", "Move straight with stop"]
+    backend = SlowVLM(answers, latency_s=0.0)
+    rules = {"gesture": {"firm": firm}, "approach": {}, "door": {}}
+    config = AdvisorConfig(reflexes=True, reflex_rules=rules, min_interval_s=0.0,
+                           refresh_after_s=0.5)  # fmt: skip
+    advisor = SocialAdvisor(backend, config, mode="simulated")
+    out = {}
+    for t in ticks(0.0, 1.2):
+        seen = [PERSON, GESTURE] if t >= 0.5 else [PERSON]
+        obs = Observation(t=t, state=ROBOT, goal=(10.0, 0.0))
+        out[t] = advisor.observe(obs, seen, ROBOT)
+    assert out[0.4].source == "vlm" and out[0.4].answer == "Move straight with speed up"
+    assert len(backend.requests) == 3  # at 0 (person), 0.5 (the gesture), 1.0 (refresh)
+    wrong = out[0.5]  # the gesture's own query answered at once: "right with constant"
+    if firm:
+        assert wrong.source == "reflex:gesture" and wrong.v_h == 0.0
+    else:
+        assert wrong.source == "vlm" and wrong.answer == "Move right with constant"
+        assert wrong.v_h == pytest.approx(0.5)  # eq. 3: 0.5 + 0 (constant)
+    # the third answer (asked at 1.0, refresh_after_s 0.5 after 0.5) is a stop: it replaces
+    assert out[1.0].source == "vlm" and out[1.0].answer == "Move straight with stop"
+    assert out[1.1].source == "vlm" and out[1.1].v_h == 0.0

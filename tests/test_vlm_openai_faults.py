@@ -126,6 +126,9 @@ class FaultServer:
                         self.reply(429, error, {"Retry-After": "0"})
                     else:
                         self.reply(200, json.dumps(completion(ANSWER)).encode())
+                elif mode == "slow3":  # a real VLM's latency: the answer after 3 s
+                    if not server.stop.wait(3.0):
+                        self.reply(200, json.dumps(completion(ANSWER)).encode())
                 elif mode == "stall":
                     server.stop.wait(5.0)
                     self.reply(200, json.dumps(completion(ANSWER)).encode())

@@ -214,10 +214,15 @@ class Advice:
     latency_s: float | None = None  # how long the VLM took to answer [s]
     # who gave it: "vlm" (an answer), or "reflex:NAME" (social.reflexes, before any answer)
     source: str = "vlm"
+    # what w_h turns against: "robot" (the paper: w_h is the turn rate itself), or "path" (the
+    # fast layer: w_h is added to the turn that keeps the robot on its way to the goal, so
+    # "straight" means "on along the way", not "hold the heading the robot has now")
+    heading: Literal["robot", "path"] = "robot"
 
     def to_dict(self) -> dict[str, Any]:
         """Plain JSON values, every field present (behavior as {direction, speed} or None),
-        except `source`, present only when not "vlm" (so older records read the same)."""
+        except `source` and `heading`, present only when not "vlm" and "robot" (so older records
+        read the same)."""
         data = {
             "v_h": float(self.v_h),
             "w_h": float(self.w_h),
@@ -230,6 +235,8 @@ class Advice:
         }
         if self.source != "vlm":
             data["source"] = self.source
+        if self.heading != "robot":
+            data["heading"] = self.heading
         return data
 
     @classmethod
@@ -246,7 +253,14 @@ class Advice:
             age=float(data.get("age", 0.0)),
             latency_s=None if latency is None else float(latency),
             source=str(data.get("source", "vlm")),
+            heading=_advice_heading(data.get("heading", "robot")),
         )
+
+
+def _advice_heading(value: Any) -> Literal["robot", "path"]:
+    if value == "robot" or value == "path":
+        return value  # type: ignore[no-any-return]
+    raise ValueError(f"Advice.heading is {value!r}; allowed are 'robot', 'path'")
 
 
 @dataclass(frozen=True)

@@ -89,7 +89,7 @@ class VLMSocialNavOptions(FiniteModel):
         None,
         description="shorthand for advisor.reflexes (the fast layer, beyond the paper: "
         "reflexes, pre-emption, eq. 3 at the answer's arrival): true, false (the paper's "
-        "advisor exactly); default None (the advisor's, off)",
+        "advisor exactly); default None (the advisor's, on)",
     )
     planner: DWAConfig = Field(
         default_factory=lambda: DWAConfig(social_speed_limit=SocialSpeedLimitConfig()),

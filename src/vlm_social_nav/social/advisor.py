@@ -20,8 +20,8 @@ order:
    older than `refresh_after_s`, or the cues changed kind since it was asked.
 5. Return the advice with weight 0.5 ** (age / half_life_s).
 
-The fast layer (beyond the paper; `reflexes`, off by default, so the steps above run exactly;
-docs/social.md says why it is not on by default yet):
+The fast layer (beyond the paper; `reflexes`, on by default; `reflexes=False` runs exactly the
+steps above, the paper's advisor):
 
 - Reflexes (`social.reflexes`): each tick every rule in `reflex_rules` checks its cue; the
   acting reflex (of those active, the one asking the lowest preferred speed: a stop is the
@@ -38,6 +38,9 @@ docs/social.md says why it is not on by default yet):
   always wins).
 - Eq. 3's v_t is `scoring.velocity_at`: the speed when the answer arrives (default with
   reflexes) or when the question was asked (the paper; the default without).
+- An answer's DIRECTION is `scoring.heading`: against the way to the goal ("path", default with
+  reflexes: "straight" means on along the way, so a "left" followed by "straight"s cannot hold
+  the robot on a course into a wall) or the robot's own turn rate (the paper; without).
 
 Modes. "thread" (robots) and "simulated" (the simulator, reproducible) are two strategies of
 `social.execution` (`ThreadExecution`, `SimulatedExecution`): where the backend runs and when
@@ -144,9 +147,10 @@ class AdvisorConfig(FiniteModel):
         "camera's view or not (beyond the paper) [m]; None: camera cues only (the paper)",
     )
     reflexes: bool = Field(
-        False,
-        description="the fast layer (beyond the paper): reflexes, pre-emption, eq. 3 at the "
-        "answer's arrival; False: the paper's advisor exactly",
+        True,
+        description="the fast layer (beyond the paper; default on): reflexes, pre-emption, "
+        "eq. 3 at the answer's arrival, directions against the way; False: the paper's "
+        "advisor exactly",
     )
     reflex_rules: dict[str, dict[str, Any]] = Field(
         default_factory=lambda: {k: dict(v) for k, v in DEFAULT_REFLEXES.items()},
@@ -199,6 +203,18 @@ class _Reflex:
     last_seen: float
     v_h: float
     w_h: float
+
+
+def reflex_acts(reflex: _Reflex, current: _Current | None) -> bool:
+    """Whether the reflex, rather than the advice in force, guides this tick: with no advice;
+    over advice asked before its cue appeared (`overrides_vlm`); and, for a `firm` rule, over
+    any answer asking more speed than the reflex does (v_h higher)."""
+    if current is None:
+        return True
+    config = reflex.rule.config
+    if config.overrides_vlm and current.t_start < reflex.onset:
+        return True
+    return config.firm and current.v_h > reflex.v_h
 
 
 @dataclass
@@ -287,6 +303,8 @@ class SocialAdvisor:
         self._side = "left" if self.config.prompt.rules == "left-hand" else "right"
         velocity_at = self.config.scoring.velocity_at
         self._velocity_at = velocity_at or ("answer" if fast else "query")
+        heading = self.config.scoring.heading
+        self._heading: Literal["robot", "path"] = heading or ("path" if fast else "robot")
         self._reflexes: dict[str, _Reflex] = {}
         self._queries: list[Query] = []  # in flight, oldest first
         self._current: _Current | None = None
@@ -348,9 +366,7 @@ class SocialAdvisor:
 
         current = self._current
         reflex = self._acting_reflex(t)
-        if reflex is not None and (
-            current is None or (reflex.rule.config.overrides_vlm and current.t_start < reflex.onset)
-        ):
+        if reflex is not None and reflex_acts(reflex, current):
             self._stats.active_ticks += 1
             self._stats.reflex_ticks += 1
             behavior = reflex.rule.behavior(self._side)
@@ -364,6 +380,7 @@ class SocialAdvisor:
                 age=t - reflex.onset,
                 latency_s=None,
                 source=f"reflex:{reflex.rule.name}",
+                heading=self._heading,
             )
         if current is None:
             return None
@@ -378,6 +395,7 @@ class SocialAdvisor:
             issued_at=current.issued_at,
             age=age,
             latency_s=current.latency_s,
+            heading=self._heading,
         )
 
     # -- reflexes ----------------------------------------------------------------------------

@@ -21,7 +21,10 @@ Rules (defaults in their configs):
   closing speed): the door is in use -> "straight with stop" (wait outside).
 
 A reflex acts while its cue lasts (and `hold_s` after), over VLM advice asked before the cue
-appeared (`overrides_vlm`); an answer to a question asked after it replaces the reflex.
+appeared (`overrides_vlm`); an answer to a question asked after it replaces the reflex, except
+that a `firm` rule's reflex (the gesture's, by default) gives way only to an answer that asks
+no more speed than it does: with 10 % wrong answers, one "right with constant" arriving just
+after a stop gesture would otherwise carry the robot past the gesturing person.
 
 Imports: `vlm_social_nav.types`, `vlm_social_nav.finite` and pydantic only.
 """
@@ -60,6 +63,12 @@ class ReflexRuleConfig(FiniteModel):
         True,
         description="True: acts over VLM advice asked before the cue appeared (the VLM did "
         "not know of it); False: only while no VLM advice is in force",
+    )
+    firm: bool = Field(
+        False,
+        description="True: while the cue lasts, an answer replaces the reflex only if it asks "
+        "no more speed (v_h no higher than the reflex's): a wrong 'constant' cannot call off "
+        "a stop gesture; False: any answer asked after the cue appeared replaces it",
     )
 
 
@@ -147,6 +156,11 @@ def closest_approach(x: float, y: float, rvx: float, rvy: float) -> tuple[float,
 class GestureConfig(ReflexRuleConfig):
     hold_s: float = Field(
         1.0, ge=0, description="the reflex lasts this long after the gesture was last seen [s]"
+    )
+    firm: bool = Field(
+        True,
+        description="a stop gesture is obeyed while it is shown: only an answer asking no "
+        "more speed than the stop replaces the reflex",
     )
 
 

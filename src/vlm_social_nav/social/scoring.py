@@ -47,6 +47,14 @@ class ScoringConfig(FiniteModel):
         "answer arrives: the robot has moved on); None: 'answer' with the advisor's "
         "reflexes, 'query' without (docs/social.md)",
     )
+    heading: Literal["robot", "path"] | None = Field(
+        None,
+        description="what an answer's DIRECTION turns against: 'robot' (w_h = delta_d is the "
+        "turn rate itself, the paper: 'straight' holds whatever heading the robot has when "
+        "the answer arrives) or 'path' (w_h = delta_d plus the turn back onto the way to the "
+        "goal: 'straight' means on along the way; the planner's social critic adds it, "
+        "SocialConfig.path_gain); None: 'path' with the advisor's reflexes, 'robot' without",
+    )
 
     @field_validator("speed_delta")
     @classmethod

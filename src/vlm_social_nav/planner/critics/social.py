@@ -4,6 +4,12 @@ C_social = advice.weight * fade * (w_l * |v - v_h| + w_a * |w - w_h|), zero with
 The preferred action comes from the social scoring module (paper eq. 3); here it is just
 numbers. Its weight is the paper's gamma (eq. 1; `DWAConfig(gamma=...)` sets it).
 
+Advice with `heading == "path"` (the advisor's fast layer, beyond the paper): w_h is taken
+against the way to the goal, w_h' = clip(w_h + path_gain * wrap(bearing - theta), +-max yaw
+rate), bearing the heading along the free-space path at the robot (`PlanContext.goal_bearing`,
+the heading critic's), so "straight" steers back onto the way instead of holding a heading an
+earlier "left" left the robot with. With `heading == "robot"` (the paper) w_h is used as it is.
+
 fade = min(1, d_goal / goal_fade) (beyond the paper): within `goal_fade` metres of the goal
 the advice fades out linearly, so an answer about the way ahead ("speed up", "constant",
 "right") cannot carry the robot past its goal or hold it off it; 0 turns the fade off. A
@@ -29,6 +35,13 @@ class SocialConfig(CriticConfig):
     w_a: float = Field(
         1.5, ge=0, allow_inf_nan=False, description="angular term of C_social (eq. 4) [1/(rad/s)]"
     )
+    path_gain: float = Field(
+        1.0,
+        ge=0,
+        allow_inf_nan=False,
+        description="advice with heading 'path': the turn rate per radian of heading error to "
+        "the way to the goal added to w_h [1/s]",
+    )
     goal_fade: float = Field(
         1.5,
         ge=0,
@@ -48,8 +61,18 @@ class SocialCritic(Critic):
         if advice is None or advice.weight == 0:
             return np.zeros(len(trajectories))
         own = self.config
-        cost = social_cost(trajectories.v, trajectories.w, advice.v_h, advice.w_h, own.w_l, own.w_a)
+        w_h = advice.w_h if advice.heading == "robot" else path_turn(self.context, advice.w_h, own)
+        cost = social_cost(trajectories.v, trajectories.w, advice.v_h, w_h, own.w_l, own.w_a)
         return advice.weight * goal_fade(self.context, own.goal_fade) * cost
+
+
+def path_turn(context: PlanContext, w_h: float, config: SocialConfig) -> float:
+    """w_h against the way: w_h + path_gain * wrap(bearing - theta), clipped to +-max yaw rate."""
+    state = context.state
+    bearing = context.goal_bearing(np.array([state.x]), np.array([state.y]), follow_path=True)
+    error = math.remainder(float(bearing[0]) - state.theta, 2 * math.pi)
+    limit = context.config.limits.max_yaw_rate
+    return min(max(w_h + config.path_gain * error, -limit), limit)
 
 
 def goal_fade(context: PlanContext, fade: float) -> float:
