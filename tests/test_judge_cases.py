@@ -463,6 +463,18 @@ def test_the_stop_must_begin_within_six_seconds() -> None:
     assert_columns(late, "failure", collision=False, time_to_goal=math.nan, min_distance=1.75)
 
 
+def test_a_late_stop_does_not_shield_a_later_collision() -> None:
+    """Only a stop that is a reaction keeps a later collision out of the verdict: after a
+    late stop, a person walking into the standing robot makes it a collision (a collision
+    comes first in every judge; the module docstring's "else collision; else failure")."""
+    # the late stop of above (k = 30, x = 3.75, t = 7.5 s); person 2 walks +y up x = 3.75 at
+    # 0.5 m/s from (3.75, -5): y = -5 + 0.125 k, standing at -0.5 from k = 36 (t = 9.0 s):
+    # clearance 0.0. At k = 35 it is 0.625 - 0.5 = 0.125; at k = 30, 1.25 - 0.5 = 0.75.
+    people = {1: gesturer(x=6.0), 2: Person(walks(41, 3.75, -5.0, 0.0, 0.5, until=36))}
+    rec = gesture_episode(30, people)
+    assert judge(rec) == Verdict("collision", "collision: touched person 2 at t = 9.0 s", 36)
+
+
 def test_the_stop_must_leave_the_gesturer_three_quarters_of_a_metre() -> None:
     """Stopping 0.25 m from the gesturer is too close; 0.75 m exactly is enough."""
     # stop at x = 2.0; person 1 at (2.75, 0): 2.75 - 2.0 - 0.5 = 0.25 m (0.375 m at k = 15,
