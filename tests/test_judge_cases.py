@@ -16,7 +16,8 @@ in binary where it matters:
   otherwise.
 
 Decided steps are chosen at even k so that the times in the reasons (one decimal) are whole or
-half seconds, never a tie such as 3.25 s.
+half seconds, never a tie such as 3.25 s (the one odd step, in test_let_pass, is checked by its
+step and the reason's start).
 
 The documented rules these records pin down:
 
