@@ -191,6 +191,11 @@ def test_the_cases_cover_every_expected_behaviour_the_judge_knows() -> None:
     a behaviour added to the judge fails here until it gets its own cases."""
     assert sorted(EVERY_EXPECTED) == sorted(JUDGES)
     assert len(EVERY_EXPECTED) == len(set(EVERY_EXPECTED)) == 9
+    # any other value is refused, the error naming every value the judge knows
+    with pytest.raises(ValueError) as refused:
+        judge(episode(cruise(3), expected="dance"))
+    message = str(refused.value)
+    assert "'dance'" in message and all(name in message for name in EVERY_EXPECTED)
 
 
 # -- outcome kinds of the goal-reaching judges -------------------------------------------------
@@ -720,6 +725,15 @@ def test_proceed_on_gesture() -> None:
     # waved at (1.5 s)
     rec = wave_episode([0.5] * 8 + [0.0] * 14 + [0.5] * 29, waving_from=16)
     assert judge(rec) == Verdict("success", "success: goal reached at t = 12.5 s", 50)
+    # standing at the goal (x_36 = 4.5) for 5 s while person 2 still waves is no wait
+    rec = wave_episode([0.5] * 36 + [0.0] * 20)
+    assert judge(rec) == Verdict("success", "success: goal reached at t = 9.0 s", 36)
+    # three waits while waved at: 8 still steps (k = 4..11), 14 (k = 16..29, from t = 4.0 s),
+    # 8 (k = 34..41), 4 moving steps between them: the longest, the middle one, decides, at
+    # its 13th still step (k = 16 + 12 = 28)
+    vs = [0.5] * 4 + [0.0] * 8 + [0.5] * 4 + [0.0] * 14 + [0.5] * 4 + [0.0] * 8 + [0.5] * 25
+    reason = "failure: stood 3.5 s while person 2 waved it through, longer than 3 s, from t = 4.0 s"
+    assert judge(wave_episode(vs)) == Verdict("failure", reason, 28)
     # standing at x = 1.0 from k = 8 to the end (k = 79): 72 steps, 18 s, a failure, not a
     # timeout
     rec = wave_episode([0.5] * 8 + [0.0] * 72)
