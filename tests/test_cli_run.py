@@ -154,6 +154,8 @@ def test_rules_policy_and_world_config_files(tmp_path, short_scenario):
             "vlm_social_nav",
             "--rules",
             "left-hand",
+            "--reflexes",
+            "off",  # the oracle's own answers (the approach reflex would keep left first)
             "--policy-config",
             str(tmp_path / "policy.yaml"),
             "--world-config",

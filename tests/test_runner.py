@@ -154,9 +154,10 @@ register_backend("test_recording")(lambda arg="", **options: RecordingVLM())
 
 def test_a_vlm_sees_the_rendered_camera_frame_and_the_paper_prompt():
     RecordingVLM.requests.clear()
-    record = run_episode(
-        "frontal_gesture", make_policy("vlm_social_nav", vlm="test_recording"), seed=0
-    )
+    # the paper's advisor: one query at a time (the fast layer's gesture query would pre-empt
+    # the first and drop its answer; test_preemption.py)
+    policy = make_policy("vlm_social_nav", vlm="test_recording", reflexes=False)
+    record = run_episode("frontal_gesture", policy, seed=0)
     assert RecordingVLM.requests, "no query was made"
     request = RecordingVLM.requests[0]
     assert request.image is not None and request.image.shape == (240, 320, 3)

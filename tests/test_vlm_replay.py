@@ -26,6 +26,7 @@ from vlm_social_nav.vlm.replay import (
     query_key,
     read_log,
     resolve_replay_spec,
+    start_order,
 )
 
 PERSON = Detection("person", (100, 20, 160, 200))
@@ -93,7 +94,9 @@ def test_a_faulty_run_replays_exactly(tmp_path):
     )
     events, advice, stats = episode(recorded, str(log))
     failures = stats["failures"]
-    assert stats["answered"] > 5 and failures["timeout"] and failures["http_error"]
+    # enough answers came back to compare (superseded ones too: the gesture's queries pre-empt)
+    assert stats["answered"] + stats["superseded"] > 5
+    assert failures["timeout"] and failures["http_error"]
     assert failures["unparseable"]
 
     replayed = make_backend(f"replay:{log}")
@@ -277,3 +280,13 @@ def test_vsn_run_logs_a_paid_vlm_by_default(tmp_path):
     assert first["steps"] == second["steps"]
     oracle = runner.invoke(app, [*args, "--out", str(tmp_path / "c")])
     assert oracle.exit_code == 0 and not (tmp_path / "c" / "queries.jsonl").exists()
+
+
+def test_records_are_replayed_in_the_order_their_queries_started():
+    """A log is written as queries finish; with two in flight the later-started one can finish
+    first (logged at t = 2.0 before the one started at 1.0). Replay reads them by start time,
+    ties in file order; a log without `t` everywhere stays in file order."""
+    logged = [{"t": 2.0, "n": 0}, {"t": 1.0, "n": 1}, {"t": 2.0, "n": 2}, {"t": 0, "n": 3}]
+    assert [r["n"] for r in start_order(logged)] == [3, 1, 0, 2]
+    assert [r["n"] for r in start_order([{"t": 2.0, "n": 0}, {"n": 1}])] == [0, 1]
+    assert [r["n"] for r in start_order([{"t": True, "n": 0}, {"t": 0.5, "n": 1}])] == [0, 1]

@@ -1,7 +1,8 @@
 """The JSONL query log and the `replay:FILE.jsonl` backend that answers from it.
 
 The advisor (`social.advisor`, `AdvisorConfig.log_path`) appends one JSON object per finished
-query, in the order the queries were started:
+query (as queries finish: with the fast layer's two queries in flight a later one can finish
+first; `replay:` reads the records in the order the queries were started, by `t`):
 
     {"t": 12.3,                  # clock time the query was started [s] (obs.t)
      "t_done": 15.1,             # clock time it was answered or given up [s]
@@ -205,6 +206,16 @@ def read_log(path: str | os.PathLike[str]) -> list[dict[str, Any]]:
     return records
 
 
+def start_order(records: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """The records in the order their queries were started (`t`, file order for ties); a log
+    whose records do not all have a numeric `t` is kept in file order."""
+    if all(
+        isinstance(r.get("t"), int | float) and not isinstance(r.get("t"), bool) for r in records
+    ):
+        return sorted(records, key=lambda r: float(r["t"]))
+    return records
+
+
 class ReplayVLM:
     """Answers from a query log, deterministically (see the module docstring)."""
 
@@ -214,7 +225,7 @@ class ReplayVLM:
         self.name = f"replay:{path}"
         self.match = match
         self.realtime = realtime
-        self.records = read_log(path)
+        self.records = start_order(read_log(path))
         self._by_key: dict[str, list[dict[str, Any]]] = {}
         for record in self.records:
             self._by_key.setdefault(record["key"], []).append(record)
