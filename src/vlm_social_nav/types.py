@@ -258,8 +258,10 @@ class Advice:
 
 
 def _advice_heading(value: Any) -> Literal["robot", "path"]:
-    if value == "robot" or value == "path":
-        return value  # type: ignore[no-any-return]
+    if value == "robot":
+        return "robot"
+    if value == "path":
+        return "path"
     raise ValueError(f"Advice.heading is {value!r}; allowed are 'robot', 'path'")
 
 
