@@ -1,0 +1,450 @@
+"""The obstacle critic (planner/critics/obstacle.py) by hand: the cases that tell its mutants
+apart (make mutants MODULE=planner/critics/obstacle.py).
+
+The helpers get small hand-made arrays. The critic itself gets a dyadic world where the distance
+grid is exact: every coordinate (robot, rollout samples, continuation samples, obstacle points)
+is a multiple of the cell h = 0.125 m and so is the grid's cap, radius 0.25 + influence 0.5 +
+safety margin 0.125 = 0.875 m = 7 h. A query and a point then sit on cell corners, the grid's
+value h * sqrt(di^2 + dj^2) is their true distance (to rounding, 1e-15 m), and the costs can be
+worked out by hand from the geometry.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from vlm_social_nav.planner.config import DWAConfig
+from vlm_social_nav.planner.critics.base import PlanContext
+from vlm_social_nav.planner.critics.obstacle import (
+    ObstacleConfig,
+    ObstacleCritic,
+    _body,
+    _colliding,
+    _continuation_cost,
+    _distance,
+    _distance_here,
+    _free_length,
+    _hardest_straight_braking,
+    _ramp,
+    people_clearance_ahead,
+    people_clearance_samples,
+    people_in_reach,
+    people_least_clearance,
+    people_relief,
+)
+from vlm_social_nav.planner.distance import ObstacleField
+from vlm_social_nav.planner.rollout import Trajectories
+from vlm_social_nav.planner.window import DynamicWindow
+from vlm_social_nav.types import RobotLimits, RobotState, TrackedPerson
+
+H = 0.125  # grid cell [m]
+RADIUS = 0.25  # robot radius [m]
+SAFETY = 0.125  # safety margin [m]
+INFLUENCE = 0.5  # obstacle_influence [m]
+BASE = RADIUS + SAFETY  # 0.375 m: the collision distance without the sampling margin
+TIGHT = 1e-12  # float rounding of sums of a few dyadic metres [m]
+
+
+def config(**obstacle: object) -> DWAConfig:
+    """The dyadic planner: 4 steps of 0.25 s, max speed 1 m/s, max accel 1 m/s^2, people margin
+    0.0625 m; the obstacle critic's own settings from `obstacle` (look-ahead 1 m, 2 samples on
+    each continuation, straight to the goal, unless given)."""
+    settings: dict[str, object] = {"lookahead": 1.0, "lookahead_samples": 2, "follow_path": False}
+    settings.update(obstacle)
+    return DWAConfig(
+        limits=RobotLimits(radius=RADIUS, max_speed=1.0, max_accel=1.0),
+        dt=0.25,
+        horizon=1.0,
+        safety_margin=SAFETY,
+        obstacle_influence=INFLUENCE,
+        grid_resolution=H,
+        people_margin=0.0625,
+        critics={"obstacle": settings},
+    )
+
+
+def straight(
+    v: list[float], theta: float = 0.0, start: tuple[float, float] = (0.0, 0.0), steps: int = 4
+) -> Trajectories:
+    """Candidates driving straight at speeds `v` along `theta` (0 or a multiple of pi / 2 keeps
+    them dyadic) from `start`, `steps` samples of dt = 0.25 s."""
+    dt = 0.25
+    v_ = np.asarray(v, dtype=float)[:, None]
+    k = np.arange(1, steps + 1, dtype=float)[None, :]
+    c, s = round(math.cos(theta)), round(math.sin(theta))
+    x = start[0] + c * v_ * dt * k
+    y = start[1] + s * v_ * dt * k
+    candidates = np.stack([np.asarray(v, dtype=float), np.zeros(len(v))], axis=1)
+    return Trajectories(
+        candidates=candidates, x=x, y=y, theta=np.full(x.shape, float(theta)), dt=dt
+    )
+
+
+def make_context(
+    trajectories: Trajectories,
+    obstacles: np.ndarray | list[list[float]],
+    goal: tuple[float, float] = (10.0, 0.0),
+    people: tuple[TrackedPerson, ...] = (),
+    state: RobotState | None = None,
+    cfg: DWAConfig | None = None,
+) -> PlanContext:
+    points = np.asarray(obstacles, dtype=float).reshape(-1, 2)
+    return PlanContext(
+        state=state if state is not None else RobotState(0.0, 0.0, 0.0),
+        goal=np.asarray(goal, dtype=float),
+        obstacles=points,
+        advice=None,
+        config=cfg if cfg is not None else config(),
+        window=DynamicWindow(0.0, 1.0, -1.0, 1.0),
+        trajectories=trajectories,
+        people=people,
+    )
+
+
+def score(ctx: PlanContext) -> np.ndarray:
+    critic = ObstacleCritic(ctx.config.critics["obstacle"])
+    critic.prepare(ctx)
+    return critic.score(ctx.trajectories)
+
+
+# -- the small helpers -------------------------------------------------------------------------
+
+
+def test_lookahead_length_is_the_setting_or_the_horizons_reach() -> None:
+    """`lookahead` when set, else max_speed * steps * dt."""
+    cfg = DWAConfig(limits=RobotLimits(max_speed=0.5), dt=0.2, horizon=1.0)  # 5 steps
+    assert ObstacleConfig(lookahead=0.3).lookahead_length(cfg) == 0.3
+    assert ObstacleConfig().lookahead_length(cfg) == pytest.approx(0.5 * 5 * 0.2, abs=TIGHT)
+
+
+def test_ramp_is_one_minus_clearance_over_influence_clipped() -> None:
+    """clip(1 - c / influence, 0, 1): 1 at and inside contact, 0 beyond the influence."""
+    clearance = np.array([-0.25, 0.0, 0.125, 0.375, 0.5, 0.75])
+    # 1 - c / 0.5: 1.5 -> 1, 1, 0.75, 0.25, 0, -0.5 -> 0
+    np.testing.assert_array_equal(_ramp(clearance, 0.5), [1.0, 1.0, 0.75, 0.25, 0.0, 0.0])
+
+
+def test_continuation_cost_ramp_when_free_share_lost_when_blocked() -> None:
+    """A free continuation costs its ramp; a blocked one 2 - min(free / lookahead, 1) with
+    free = horizon_length + step * (index of the first sample with clearance < 0)."""
+    clearance = np.array(
+        [
+            [0.5, 0.25, 0.375],  # free: ramp(0.25 / 0.5) = 0.5
+            [0.25, 0.0, 0.125],  # touching (0) is not blocked: ramp(0) = 1
+            [0.25, 0.125, -0.125],  # blocked at 2: free = 0.5 + 0.25 * 2 = 1 -> 2 - 1 / 1.25
+            [-0.25, -0.5, 0.25],  # blocked at 0: free = 0 + 0 -> 2 - 0 = 2
+            [0.25, -0.125, 0.5],  # blocked at 1: free = 1.5 + 0.25 = 1.75 >= 1.25 -> 2 - 1
+        ]
+    )
+    horizon = np.array([0.5, 0.5, 0.5, 0.0, 1.5])
+    step = np.array([0.25, 0.25, 0.25, 0.25, 0.25])
+    cost = _continuation_cost(clearance, horizon, step, 0.5, 1.25)
+    np.testing.assert_allclose(cost, [0.5, 1.0, 2.0 - 0.8, 2.0, 1.0], rtol=0, atol=TIGHT)
+    # none blocked: the ramps only
+    free = _continuation_cost(clearance[:2], horizon[:2], step[:2], 0.5, 1.25)
+    np.testing.assert_allclose(free, [0.5, 1.0], rtol=0, atol=TIGHT)
+
+
+def test_free_length_up_to_the_first_hit_or_the_whole_path_plus_the_end_clearance() -> None:
+    """3 rollout samples of `step`, 2 continuation samples of `step_c` (the docstring's sample
+    positions), grid error 0.0625."""
+    clearance = np.array(
+        [
+            [0.5, -0.1, 0.3, 0.3, 0.3],  # hit at rollout sample 1: before = 1 * 0.25
+            [0.5, 0.5, 0.5, -0.1, 0.3],  # hit at continuation sample 3: 3 * 0.25 + 0 * 0.5
+            [0.5, 0.5, 0.5, 0.5, -0.1],  # hit at 4: 3 * 0.25 + 1 * 0.5
+            [0.5, 0.5, 0.5, 0.5, 0.3125],  # none: 3 * 0.25 + 2 * 0.5 + (0.3125 - 0.0625)
+            [0.5, 0.5, 0.5, 0.5, 0.03125],  # none, end closer than the error: + 0
+            [0.5, 0.0, 0.5, 0.5, 0.0],  # clearance 0 is no hit: the whole path + 0
+        ]
+    )
+    step = np.full(6, 0.25)
+    step_c = np.full(6, 0.5)
+    free = _free_length(clearance, step, step_c, 3, 0.0625)
+    expected = [0.25, 0.75, 1.25, 0.75 + 1.0 + 0.25, 1.75, 1.75]
+    np.testing.assert_allclose(free, expected, rtol=0, atol=TIGHT)
+    # per-row steps: row 0 with step 0.5 -> 0.5; row 3 with step_c 0.25 -> 0.75 + 0.5 + 0.25
+    step[0], step_c[3] = 0.5, 0.25
+    free = _free_length(clearance, step, step_c, 3, 0.0625)
+    np.testing.assert_allclose(free[[0, 3]], [0.5, 1.5], rtol=0, atol=TIGHT)
+
+
+def test_distance_is_the_euclidean_norm_in_place() -> None:
+    """sqrt(dx^2 + dy^2), written into dx (the docstring's contract)."""
+    dx, dy = np.array([3.0, -5.0, 0.0]), np.array([-4.0, 12.0, 0.0])
+    out = _distance(dx, dy)
+    np.testing.assert_array_equal(out, [5.0, 13.0, 0.0])
+    assert out is dx
+
+
+def test_hardest_straight_braking_is_the_slowest_then_the_straightest() -> None:
+    """Among the candidates of speed nearest 0, the one of turn nearest 0."""
+    candidates = np.array([[0.5, 0.0], [0.0, 0.5], [0.0, -0.25], [0.0, 0.75], [0.25, 0.0]])
+    x = np.zeros((5, 2))
+    trajectories = Trajectories(candidates=candidates, x=x, y=x, theta=x, dt=0.25)
+    assert _hardest_straight_braking(trajectories) == 2
+    # a reversing candidate as the slowest: only it counts (v = -0.125 exactly)
+    candidates = np.array([[0.25, 0.0], [-0.125, 0.5], [0.125, 0.0]])
+    x = np.zeros((3, 2))
+    trajectories = Trajectories(candidates=candidates, x=x, y=x, theta=x, dt=0.25)
+    assert _hardest_straight_braking(trajectories) == 1
+
+
+def one_point_field(cap: float = 0.875) -> ObstacleField:
+    """One obstacle point at the origin, a grid of h = 0.125 over [-1, 1]^2 (error h sqrt 2)."""
+    return ObstacleField(np.array([[0.0, 0.0]]), (-1.0, -1.0), (1.0, 1.0), cap, H)
+
+
+def test_colliding_decides_the_grid_band_exactly_and_only_there() -> None:
+    """A grid clearance below -error is a sure collision (its row asks no exact query); one in
+    [-error, error] is replaced by the exact clearance (distance to the point at the origin
+    less the row's threshold), which decides; one above error is left alone."""
+    field = one_point_field()
+    e = field.error  # 0.125 sqrt 2 = 0.177 m
+    clearance = np.array(
+        [
+            [0.75, 0.0625, -0.25],  # sure (-0.25 < -e): colliding, the 0.0625 not refined
+            [0.75, 0.0625, 0.5],  # refined: |(0.5, 0)| - 0.375 = 0.125 -> free
+            [0.75, -0.0625, 0.5],  # refined: |(0.25, 0)| - 0.375 = -0.125 -> colliding
+            [e, -e, 0.75],  # both band edges refined: 0.5 - 0.375 = 0.125 each -> free
+            [0.75, 0.0625, 0.75],  # refined: |(0.375, 0)| - 0.375 = 0 exactly -> free
+            [0.75, 0.0625, 0.75],  # threshold 0.25: |(0, 0.375)| - 0.25 = 0.125 -> free
+        ]
+    )
+    x = np.array(
+        [[1, 0.5, 0], [1, 0.5, 1], [1, 0.25, 1], [0.5, 0, 1], [1, 0.375, 1], [1, 0, 1]], dtype=float
+    )
+    y = np.array(
+        [[0, 0, 0], [0, 0, 0], [0, 0, 0], [0, 0.5, 0], [0, 0, 0], [0, 0.375, 0]], dtype=float
+    )
+    threshold = np.array([0.375, 0.375, 0.375, 0.375, 0.375, 0.25])
+    expected = clearance.copy()
+    expected[1, 1], expected[2, 1], expected[3, 0], expected[3, 1] = 0.125, -0.125, 0.125, 0.125
+    expected[4, 1], expected[5, 1] = 0.0, 0.125
+    colliding = _colliding(clearance, x, y, threshold, field)
+    np.testing.assert_array_equal(colliding, [True, False, True, False, False, False])
+    np.testing.assert_allclose(clearance, expected, rtol=0, atol=TIGHT)
+    assert field.exact_queries == 6  # the band samples of rows 1 to 5, none of row 0
+
+
+def test_colliding_without_band_samples_asks_nothing() -> None:
+    """All samples clear of the band: the grid decides alone, nothing changes."""
+    field = one_point_field()
+    clearance = np.array([[0.5, -0.5], [0.5, 0.75]])
+    before = clearance.copy()
+    colliding = _colliding(clearance, np.ones((2, 2)), np.ones((2, 2)), np.zeros(2), field)
+    np.testing.assert_array_equal(colliding, [True, False])
+    np.testing.assert_array_equal(clearance, before)
+    assert field.exact_queries == 0
+
+
+def test_distance_here_trusts_the_grid_only_surely_outside() -> None:
+    """The robot at (0.5, 0.25) from the point at the origin: exact distance sqrt(0.3125) =
+    0.559 m; the grid's cells give the same (dyadic). Beyond `outside` + error: the grid's
+    answer, no exact query; at or below: the tree's."""
+    cfg = config()
+    field = one_point_field(cap=2.0)
+    ctx = make_context(straight([0.0]), [[0.0, 0.0]], state=RobotState(0.5, 0.25, 0.0), cfg=cfg)
+    d = math.sqrt(0.5**2 + 0.25**2)
+    assert _distance_here(ctx, field, 0.25) == pytest.approx(d, abs=TIGHT)
+    assert field.exact_queries == 0
+    grid = float(field.distance_xy(np.array([0.5]), np.array([0.25]))[0])
+    outside = grid - field.error
+    assert outside + field.error == grid  # the edge itself: still the grid's answer
+    assert _distance_here(ctx, field, outside) == grid
+    assert field.exact_queries == 0
+    assert _distance_here(ctx, field, outside + 1e-9) == pytest.approx(d, abs=TIGHT)
+    assert field.exact_queries == 1
+
+
+def test_distance_here_returns_the_exact_distance_where_the_grid_is_off() -> None:
+    """A point off the cell corners, (0.05, 0.02): the grid snaps it to (0, 0), the tree does
+    not; the robot at (0.5, 0.25): grid 0.559 m, exact 0.505 m, below outside 0.5 + error:
+    the exact distance."""
+    field = ObstacleField(np.array([[0.05, 0.02]]), (-1.0, -1.0), (1.0, 1.0), 2.0, H)
+    ctx = make_context(straight([0.0]), [[0.05, 0.02]], state=RobotState(0.5, 0.25, 0.0))
+    exact = math.hypot(0.45, 0.23)
+    assert _distance_here(ctx, field, 0.5) == pytest.approx(exact, abs=TIGHT)
+    assert field.exact_queries == 1
+
+
+# -- people --------------------------------------------------------------------------------------
+
+PEOPLE_MARGIN = 0.0625
+OFFSET = (1.5, -2.5)  # the people scenes sit here: nothing may assume the robot at the origin
+PEOPLE = (
+    # ahead and left, walking toward the robot's side at 0.5 m/s, uncertain by 0.0625 m
+    TrackedPerson(1, 1.5, 0.5, -0.5, 0.0, radius=0.25, position_std=0.0625),
+    # right, walking up at 0.5 m/s (0.3, 0.4): speed 0.5
+    TrackedPerson(2, 0.5, -1.0, 0.3, 0.4, radius=0.3125),
+    # far and still
+    TrackedPerson(3, 5.0, 5.0, 0.0, 0.0),
+)
+
+
+def shifted(people: tuple[TrackedPerson, ...]) -> tuple[TrackedPerson, ...]:
+    """The people moved by OFFSET."""
+    return tuple(
+        TrackedPerson(
+            p.id,
+            p.x + OFFSET[0],
+            p.y + OFFSET[1],
+            p.vx,
+            p.vy,
+            radius=p.radius,
+            position_std=p.position_std,
+        )
+        for p in people
+    )
+
+
+def body(person: TrackedPerson) -> float:
+    """radius + safety + people margin + person radius + position std [m]."""
+    return RADIUS + SAFETY + PEOPLE_MARGIN + person.radius + person.position_std
+
+
+def centre(person: TrackedPerson, t: float) -> tuple[float, float]:
+    """Constant velocity, predicted up to prediction_horizon (2.5 s, beyond this horizon)."""
+    return person.x + person.vx * t, person.y + person.vy * t
+
+
+def people_context() -> PlanContext:
+    """Candidates 0.5, 0.25 and 0 m/s straight along +x from OFFSET (4 steps of 0.25 s), the
+    people moved by OFFSET."""
+    return make_context(
+        straight([0.5, 0.25, 0.0], start=OFFSET),
+        np.zeros((0, 2)),
+        people=shifted(PEOPLE),
+        state=RobotState(*OFFSET, 0.0),
+    )
+
+
+def brute_samples(ctx: PlanContext, rows: list[int], near: list[int]) -> np.ndarray:
+    """(k, T) the module docstring's clearance from the people `near` at every sample, pose at
+    step j against the centre predicted at (j + 1) dt, by a double loop."""
+    tr = ctx.trajectories
+    out = np.full((len(rows), tr.steps), np.inf)
+    for a, k in enumerate(rows):
+        for j in range(tr.steps):
+            for p in near:
+                person = ctx.people[p]
+                cx, cy = centre(person, (j + 1) * tr.dt)
+                d = math.hypot(tr.x[k, j] - cx, tr.y[k, j] - cy)
+                d -= body(person) + 0.5 * (abs(tr.v[k]) + person.speed) * tr.dt
+                out[a, j] = min(out[a, j], d)
+    return out
+
+
+def test_body_is_the_footprint_the_margins_the_person_and_its_uncertainty() -> None:
+    ctx = people_context()
+    # 0.25 + 0.125 + 0.0625 + 0.25 + 0.0625 = 0.75; 0.25 + 0.125 + 0.0625 + 0.3125 + 0 = 0.75
+    assert _body(ctx, 0) == pytest.approx(0.75, abs=TIGHT)
+    assert _body(ctx, 1) == pytest.approx(0.75, abs=TIGHT)
+    # 0.25 + 0.125 + 0.0625 + 0.25 = 0.6875
+    assert _body(ctx, 2) == pytest.approx(0.6875, abs=TIGHT)
+
+
+def test_people_least_clearance_against_a_brute_force_loop() -> None:
+    """The least over steps and over the people `near` of each candidate; float32 relative
+    coordinates of a few metres: exact to about 1e-6 m (the docstring)."""
+    ctx = people_context()
+    for near in ([0, 1], [1], [0, 1, 2]):
+        least = people_least_clearance(ctx, ctx.trajectories, np.array(near))
+        expected = brute_samples(ctx, [0, 1, 2], near).min(axis=1)
+        np.testing.assert_allclose(least, expected, rtol=0, atol=1e-6)
+    # nobody near: inf
+    none = people_least_clearance(ctx, ctx.trajectories, np.zeros(0, dtype=int))
+    np.testing.assert_array_equal(none, np.full(3, np.inf))
+
+
+def test_people_least_clearance_by_hand() -> None:
+    """Candidate 2 stands at the start; person 2, from (0.5, -1) relative to it at (0.3, 0.4)
+    m/s, is nearest at the last step, (0.8, -0.6), 1 m away: 1 - 0.75 - 0.5 * (0 + 0.5) * 0.25
+    = 0.1875."""
+    ctx = people_context()
+    least = people_least_clearance(ctx, ctx.trajectories, np.array([1]))
+    assert least[2] == pytest.approx(0.1875, abs=1e-6)
+
+
+def test_people_clearance_samples_against_a_brute_force_loop() -> None:
+    """Every sample of the rows given (a subset, with their own speeds), float64."""
+    ctx = people_context()
+    rows = [2, 0]
+    for near in ([0, 1], [0]):
+        samples = people_clearance_samples(
+            ctx, ctx.trajectories.subset(np.array(rows)), np.array(near)
+        )
+        np.testing.assert_allclose(samples, brute_samples(ctx, rows, near), rtol=0, atol=1e-12)
+    # nobody near: inf everywhere
+    empty = people_clearance_samples(ctx, ctx.trajectories, np.zeros(0, dtype=int))
+    np.testing.assert_array_equal(empty, np.full((3, 4), np.inf))
+
+
+def test_people_clearance_ahead_against_the_people_held_at_the_horizon() -> None:
+    """Points against each person `near` at its centre predicted at T dt = 1 s, less the body
+    (no sampling margin): person 1 at (1.5 - 0.5, 0.5) = (1, 0.5), person 2 at (0.8, -0.6)
+    (relative to OFFSET)."""
+    ctx = people_context()
+    x = np.array([[1.0, 1.0], [0.8, 2.0]]) + OFFSET[0]
+    y = np.array([[0.0, 0.5], [0.0, 0.5]]) + OFFSET[1]
+    ahead = people_clearance_ahead(ctx, x, y, np.array([0, 1]))
+    # (1, 0): 0.5 to person 1, hypot(0.2, 0.6) to person 2; (1, 0.5): 0 to person 1;
+    # (0.8, 0): hypot(0.2, 0.5) to 1, 0.6 to 2; (2, 0.5): 1 to 1, hypot(1.2, 1.1) to 2
+    expected = (
+        np.array(
+            [
+                [min(0.5, math.hypot(0.2, 0.6)), 0.0],
+                [min(math.hypot(0.2, 0.5), 0.6), min(1.0, math.hypot(1.2, 1.1))],
+            ]
+        )
+        - 0.75
+    )
+    np.testing.assert_allclose(ahead, expected, rtol=0, atol=TIGHT)
+    only_2 = people_clearance_ahead(ctx, x, y, np.array([1]))
+    assert only_2[0, 1] == pytest.approx(math.hypot(0.2, 1.1) - 0.75, abs=TIGHT)
+    nobody = people_clearance_ahead(ctx, x, y, np.zeros(0, dtype=int))
+    np.testing.assert_array_equal(nobody, np.full((2, 2), np.inf))
+
+
+def test_people_relief_is_the_depth_inside_the_margin_capped_at_it() -> None:
+    """margin = safety 0.125 + people margin 0.0625 = 0.1875; gap = centre distance - person
+    radius - robot radius, of the nearest of `near`."""
+    people = (
+        TrackedPerson(1, 0.625, 0.0, 0.0, 0.0, radius=0.25),  # gap 0.625 - 0.5 = 0.125
+        TrackedPerson(2, 0.0, -0.75, 0.0, 0.0, radius=0.25),  # gap 0.25: outside the margin
+        TrackedPerson(3, 0.0, 0.375, 0.0, 0.0, radius=0.25),  # gap -0.125: overlapping
+        TrackedPerson(4, 0.6, 0.8, 0.0, 0.0, radius=0.25),  # gap 1 - 0.5 = 0.5
+    )
+    ctx = make_context(straight([0.0]), np.zeros((0, 2)), people=people)
+    assert people_relief(ctx, np.array([0, 1])) == pytest.approx(0.1875 - 0.125, abs=TIGHT)
+    assert people_relief(ctx, np.array([1])) == 0.0  # max(0.1875 - 0.25, 0)
+    assert people_relief(ctx, np.array([1, 2])) == pytest.approx(0.1875, abs=TIGHT)  # capped
+    assert people_relief(ctx, np.array([3])) == 0.0
+    # the robot moved to (0.1, 0.8): person 4 at 0.5 m, gap 0: relief = the whole margin
+    moved = make_context(straight([0.0]), np.zeros((0, 2)), people=people,
+                         state=RobotState(0.1, 0.8, 0.0))  # fmt: skip
+    assert people_relief(moved, np.array([3])) == pytest.approx(0.1875, abs=TIGHT)
+
+
+def test_people_in_reach_keeps_those_within_influence_plus_margins() -> None:
+    """Candidates -0.5 and 0.25 m/s: reach max |v| T dt = 0.5 m. A still person of radius
+    0.25 at distance d: least gap d - 0.5 - 0.25 - 0.25 = d - 1; kept while it is <= influence
+    0.5 + safety 0.125 + people margin 0.0625 + std + (max |v| 0.5 + speed) dt / 2."""
+    people = (
+        TrackedPerson(1, 1.75, 0.0, 0.0, 0.0),  # 0.75 <= 0.6875 + 0.0625: kept (the edge)
+        TrackedPerson(2, 1.875, 0.0, 0.0, 0.0),  # 0.875 > 0.75: left out
+        # std 0.0625: 0.8125 <= 0.75 + 0.0625: kept (the edge)
+        TrackedPerson(3, 0.0, -1.8125, 0.0, 0.0, position_std=0.0625),
+        # walking away at 0.5 m/s, nearest at dt: 1.6875 + 0.125 - 1 = 0.8125 <= 0.6875 +
+        # (0.5 + 0.5) * 0.125 = 0.8125: kept (the edge)
+        TrackedPerson(4, -1.6875, 0.0, -0.5, 0.0),
+        TrackedPerson(5, 0.0, 1.75, 0.0, 0.5),  # 0.875 > 0.8125: left out
+        # radius 0.5: least gap 2.0625 - 1.25 = 0.8125 > 0.75: left out (the speed is 0, not
+        # the radius)
+        TrackedPerson(6, 0.0, 2.0625, 0.0, 0.0, radius=0.5),
+    )
+    ctx = make_context(straight([-0.5, 0.25]), np.zeros((0, 2)), people=people)
+    np.testing.assert_array_equal(people_in_reach(ctx), [0, 2, 3])
