@@ -448,3 +448,133 @@ def test_people_in_reach_keeps_those_within_influence_plus_margins() -> None:
     )
     ctx = make_context(straight([-0.5, 0.25]), np.zeros((0, 2)), people=people)
     np.testing.assert_array_equal(people_in_reach(ctx), [0, 2, 3])
+
+
+# -- the critic in a dyadic world ----------------------------------------------------------------
+#
+# A scene is drawn in the robot's own frame (a ahead, b to its left, from its start) and placed
+# in the world at START, heading +x or turned to +y: the costs are the same either way, and
+# between them every x and y term of the code is exercised.
+
+START = (0.25, 0.5)
+
+
+def world(a: float, b: float, turned: bool) -> tuple[float, float]:
+    """The scene point (a, b) in the world."""
+    if turned:
+        return START[0] - b, START[1] + a
+    return START[0] + a, START[1] + b
+
+
+def scene(
+    v: list[float],
+    points: list[tuple[float, float]],
+    goal: tuple[float, float],
+    turned: bool,
+    people: tuple[TrackedPerson, ...] = (),
+    cfg: DWAConfig | None = None,
+) -> PlanContext:
+    """Candidates at speeds `v` straight ahead from START; points, goal and people in the scene
+    frame (people's velocities too)."""
+    theta = math.pi / 2 if turned else 0.0
+    placed = []
+    for p in people:
+        x, y = world(p.x, p.y, turned)
+        vx, vy = (-p.vy, p.vx) if turned else (p.vx, p.vy)
+        placed.append(
+            TrackedPerson(p.id, x, y, vx, vy, radius=p.radius, position_std=p.position_std)
+        )
+    return make_context(
+        straight(v, theta=theta, start=START),
+        [world(a, b, turned) for a, b in points] or np.zeros((0, 2)),
+        goal=world(*goal, turned),
+        people=tuple(placed),
+        state=RobotState(*START, theta),
+        cfg=cfg,
+    )
+
+
+TURNED = pytest.mark.parametrize("turned", [False, True], ids=["along x", "along y"])
+
+
+@TURNED
+def test_nothing_to_hit_costs_nothing(turned: bool) -> None:
+    """No points and no people: zeros, without a veto even for a fast candidate."""
+    ctx = scene([0.0, 0.5, 1.0], [], (10.0, 0.0), turned)
+    np.testing.assert_array_equal(score(ctx), [0.0, 0.0, 0.0])
+
+
+@TURNED
+def test_the_continuation_stops_at_the_goal(turned: bool) -> None:
+    """Candidate 0.5 m/s ends at a = 0.5 (step 0.125, threshold 0.375 + 0.0625 = 0.4375); the
+    goal at a = 0.75 cuts the continuation from 1 - 0.5 = 0.5 to 0.25: samples at 0.625 and
+    0.75. The point at a = 1.25: rollout ramp 1 - (0.75 - 0.4375) / 0.5 = 0.375; continuations
+    (both toward +a) 1 - (0.5 - 0.375) / 0.5 = 0.75. Without the cut they would reach 1.0 and
+    hit (0.25 < 0.375): 2 - (0.5 + 0.25) / 1 = 1.25."""
+    ctx = scene([0.5], [(1.25, 0.0)], (0.75, 0.0), turned)
+    np.testing.assert_allclose(score(ctx), [0.75], rtol=0, atol=TIGHT)
+
+
+@pytest.mark.parametrize(
+    ("point", "expected"),
+    [
+        # 4 samples of 0.125 from a = 0.5: 0.625 ... 1.0; the point at 1.25 is hit only by
+        # the last (0.25 < 0.375; at 0.875 exactly 0.375, no hit): 2 - (0.5 + 3 * 0.125) / 1
+        (1.25, 2.0 - 0.875),
+        # the point at 1.5: free, nearest sample 1.0: 1 - (0.5 - 0.375) / 0.5 = 0.75 (the
+        # rollout: 1.0 away, the field's cap 0.875 - 0.4375 -> 1 - 0.875 = 0.125)
+        (1.5, 0.75),
+    ],
+)
+@TURNED
+def test_the_continuation_samples_end_at_the_look_ahead(
+    point: float, expected: float, turned: bool
+) -> None:
+    """lookahead_samples 4 on the 0.5 m continuation of a 0.5 m/s candidate."""
+    ctx = scene([0.5], [(point, 0.0)], (10.0, 0.0), turned, cfg=config(lookahead_samples=4))
+    np.testing.assert_allclose(score(ctx), [expected], rtol=0, atol=TIGHT)
+
+
+@TURNED
+def test_a_blocked_heading_leaves_the_price_to_the_way_to_the_goal(turned: bool) -> None:
+    """Candidate 0.5 m/s ends at (0.5, 0); the goal straight to its left at (0.5, 10). Heading
+    continuation (0.75, 0), (1.0, 0) runs into the point (1.25, 0) at its second sample:
+    2 - (0.5 + 0.25) / 1 = 1.25. Goal continuation (0.5, 0.25), (0.5, 0.5): the point (0.5, 1)
+    0.5 away, 1 - (0.5 - 0.375) / 0.5 = 0.75. Rollout: 1 - (0.75 - 0.4375) / 0.5 = 0.375.
+    C = max(0.375, min(1.25, 0.75)) = 0.75."""
+    ctx = scene([0.5], [(1.25, 0.0), (0.5, 1.0)], (0.5, 10.0), turned)
+    np.testing.assert_allclose(score(ctx), [0.75], rtol=0, atol=TIGHT)
+
+
+@TURNED
+def test_the_way_to_the_goal_runs_along_the_bearing(turned: bool) -> None:
+    """The goal at 45 degrees from the end (0.5, 0) of the 0.5 m/s candidate; look-ahead 1.5:
+    continuations of 1 m, samples 0.5 and 1.0 along it: (0.854, 0.354), (1.207, 0.707). Heading
+    continuation (1.0, 0) hits the point (1.25, 0) at once: 2 - 0.5 / 1.5. Goal continuation:
+    nearest (1.25, 0) from (0.854, 0.354), hypot(0.396, 0.354) = 0.531: 1 - (0.531 - 0.375) /
+    0.5 = 0.688, above the rollout's 0.375; the point (1.914, 0.707), 0.707 from the second
+    sample, does not count. Off the cell corners here: a grid of h = 1/32 m, within h sqrt(2) =
+    0.044 m of the true distances, so within 0.088 of the cost."""
+    r = 0.5 * math.sqrt(0.5)
+    cfg = config(lookahead=1.5).model_copy(update={"grid_resolution": 1.0 / 32.0})
+    points = [(1.25, 0.0), (0.5 + 4.0 * r, 2.0 * r)]
+    ctx = scene([0.5], points, (10.5, 10.0), turned, cfg=cfg)
+    d = math.hypot(1.25 - (0.5 + r), r)
+    expected = 1.0 - (d - BASE) / INFLUENCE
+    np.testing.assert_allclose(score(ctx), [expected], rtol=0, atol=2.0 * math.sqrt(2) / 32.0)
+
+
+@pytest.mark.parametrize(("behind", "queries"), [(0.625, 1), (0.75, 0)])
+def test_the_tree_answers_the_distance_here_only_near_the_margin(
+    behind: float, queries: int
+) -> None:
+    """A standing candidate (its samples at the start, so the field's box holds the robot)
+    and a 1 m/s one (step 0.25) driving away from a point `behind` the robot. Their thresholds
+    max(0.25, min(0.375, behind)) = 0.375 and max(0.375, min(0.5, behind)) = 0.5 leave every
+    sample clear of the grid's band (clearances behind - 0.375 >= 0.25 and >= 0.875 - 0.5,
+    both above the error 0.177). Only the robot's own distance can go to the tree: when its
+    grid value is below 0.375 + 0.25 / 2 + 0.177 = 0.677 m (0.625: one query; 0.75: none)."""
+    ctx = scene([0.0, 1.0], [(-behind, 0.0)], (10.0, 0.0), False)
+    score(ctx)
+    field = ctx.obstacle_field(np.zeros(1), np.zeros(1))  # the plan's field (built once)
+    assert field.exact_queries == queries
