@@ -473,10 +473,22 @@ def scene(
     turned: bool,
     people: tuple[TrackedPerson, ...] = (),
     cfg: DWAConfig | None = None,
+    backward: list[float] | None = None,
 ) -> PlanContext:
-    """Candidates at speeds `v` straight ahead from START; points, goal and people in the scene
-    frame (people's velocities too)."""
+    """Candidates at speeds `v` straight ahead from START, then those of `backward` turned
+    round (facing -a, driving that way); points, goal and people in the scene frame (people's
+    velocities too)."""
     theta = math.pi / 2 if turned else 0.0
+    trajectories = straight(v, theta=theta, start=START)
+    if backward:  # facing and driving backward (-a)
+        back = straight(backward, theta=theta + math.pi, start=START)
+        trajectories = Trajectories(
+            candidates=np.concatenate([trajectories.candidates, back.candidates]),
+            x=np.concatenate([trajectories.x, back.x]),
+            y=np.concatenate([trajectories.y, back.y]),
+            theta=np.concatenate([trajectories.theta, back.theta]),
+            dt=back.dt,
+        )
     placed = []
     for p in people:
         x, y = world(p.x, p.y, turned)
@@ -485,7 +497,7 @@ def scene(
             TrackedPerson(p.id, x, y, vx, vy, radius=p.radius, position_std=p.position_std)
         )
     return make_context(
-        straight(v, theta=theta, start=START),
+        trajectories,
         [world(a, b, turned) for a, b in points] or np.zeros((0, 2)),
         goal=world(*goal, turned),
         people=tuple(placed),
@@ -578,3 +590,107 @@ def test_the_tree_answers_the_distance_here_only_near_the_margin(
     score(ctx)
     field = ctx.obstacle_field(np.zeros(1), np.zeros(1))  # the plan's field (built once)
     assert field.exact_queries == queries
+
+
+# -- people in the critic: their clearance, their veto, the relief ------------------------------
+#
+# People only (no points): the distance field is empty and every obstacle distance is its cap,
+# 0.875 m, so the 0.5 m/s candidate's rollout clearance is 0.875 - 0.4375 and its ramp 0.125,
+# the continuations' 0.875 - 0.375 = 0.5 and their ramp 0. A person of radius 0.25 has the body
+# 0.25 + 0.125 + 0.0625 + 0.25 = 0.6875 m; float32 people distances: within 1e-6 m.
+
+STILL = 0.0
+
+
+@pytest.mark.parametrize(
+    ("person", "expected"),
+    [
+        # beside the rollout: nearest sample (0.25, 0), 1 m away, less the body and the
+        # sampling margin (0.5 + 0) * 0.25 / 2: 1 - 0.75 = 0.25 -> ramp 0.5; the continuation
+        # samples (0.75, 0), (1, 0) are 1.118 m away: 1.118 - 0.6875 -> ramp 0.139 < 0.5
+        ((0.25, 1.0), 0.5),
+        # ahead, beside the continuation: (1, 0) is sqrt(0.5) from it -> ramp
+        # 1 - (0.7071 - 0.6875) / 0.5 = 0.961; the rollout's (0.5, 0) sqrt(1.25) away:
+        # 1.118 - 0.75 -> ramp 0.264
+        ((1.5, 0.5), 1.0 - (math.sqrt(0.5) - 0.6875) / INFLUENCE),
+    ],
+)
+@TURNED
+def test_a_person_is_priced_along_the_rollout_and_the_continuations(
+    person: tuple[float, float], expected: float, turned: bool
+) -> None:
+    """The 0.5 m/s candidate and one still person; goal far ahead."""
+    people = (TrackedPerson(1, *person, STILL, STILL),)
+    ctx = scene([0.5], [], (10.0, 0.0), turned, people=people)
+    np.testing.assert_allclose(score(ctx), [expected], rtol=0, atol=1e-6)
+
+
+@TURNED
+def test_people_do_not_lift_the_obstacle_veto(turned: bool) -> None:
+    """The 0.5 m/s candidate's last sample (0.5, 0) is 0.25 from the point (0.75, 0), under its
+    threshold 0.4375: inadmissible, whatever the harmless person at (0, -1) does (clearance
+    hypot(0.125, 1) - 0.75 = 0.258 > 0). The standing candidate: threshold 0.375, clearance
+    0.375 from the point and 1 - 0.6875 = 0.3125 from the person -> ramp 0.375; its
+    continuation (0.5, 0), (1, 0) hits the point at once: 2 - 0 / 1 = 2."""
+    people = (TrackedPerson(1, 0.0, -1.0, STILL, STILL),)
+    ctx = scene([0.5, 0.0], [(0.75, 0.0)], (10.0, 0.0), turned, people=people)
+    cost = score(ctx)
+    assert cost[0] == math.inf
+    assert cost[1] == pytest.approx(2.0, abs=TIGHT)
+
+
+@TURNED
+def test_inside_a_persons_margin_a_candidate_may_not_go_deeper_than_now(turned: bool) -> None:
+    """A person at (0, 0.625) walking away at 0.5 m/s: gap now 0.625 - 0.5 = 0.125, inside
+    the margin 0.1875 by 0.0625. Standing: nearest at dt, 0.75 away, 0.75 - 0.6875 - (0 + 0.5)
+    * 0.125 = 0; the floor is min(-0.0625, 0) = -0.0625. The 0.5 m/s candidate's nearest is
+    its first sample, hypot(0.125, 0.75) = 0.760 from the person: 0.760 - 0.6875 - (0.5 + 0.5)
+    * 0.125 = -0.052, above the floor: admissible (both ramps at 1: clearance <= 0)."""
+    people = (TrackedPerson(1, 0.0, 0.625, 0.0, 0.5),)
+    ctx = scene([0.0, 0.5], [], (10.0, 0.0), turned, people=people)
+    np.testing.assert_allclose(score(ctx), [1.0, 1.0], rtol=0, atol=TIGHT)
+
+
+# -- the braking check -------------------------------------------------------------------------
+#
+# max_accel 0.25 m/s^2: a 0.5 m/s candidate needs 0.5 * 0.25 + 0.5^2 / (2 * 0.25) = 0.625 m to
+# stop, more than its rollout's 4 * 0.125 = 0.5 m, so the check looks along the continuation.
+
+
+def weak_brakes(**obstacle: object) -> DWAConfig:
+    cfg = config(**obstacle)
+    return cfg.model_copy(
+        update={"limits": RobotLimits(radius=RADIUS, max_speed=1.0, max_accel=0.25)}
+    )
+
+
+@TURNED
+def test_a_stop_that_just_fits_before_the_first_hit_is_admissible(turned: bool) -> None:
+    """Look-ahead 0.75: continuation 0.25 m, samples 0.625 and 0.75. The point (1, 0) is 0.375
+    from the first (clearance 0, no hit) and 0.25 from the second (hit): free = 0.5 + 0.125 =
+    0.625, the stop exactly: admissible. Rollout: 0.5 - 0.4375 -> ramp 0.875; continuation
+    price 2 - 0.625 / 0.75."""
+    ctx = scene([0.5], [(1.0, 0.0)], (10.0, 0.0), turned, cfg=weak_brakes(lookahead=0.75))
+    np.testing.assert_allclose(score(ctx), [2.0 - 0.625 / 0.75], rtol=0, atol=TIGHT)
+
+
+@TURNED
+def test_braking_counts_the_people_along_the_rollout(turned: bool) -> None:
+    """A person at (1.25, 0) walks at 1 m/s straight at the robot. Standing (the hardest
+    braking): nearest 0.25 m at the end, 0.25 - 0.6875 - (0 + 1) * 0.125 = -0.5625, the
+    people veto's floor. Turned round at 0.5 m/s (X): 1.25 - 0.125 k from it at step k, at
+    least 0.75 - 0.6875 - 1.5 * 0.125 = -0.125 > floor: the people veto admits it; but its
+    stop, 0.625 m, is longer than the rollout, and its samples are (1.25 - 0.125 k) - 0.875
+    from the person: 0 at k = 3, -0.125 at k = 4: free 3 * 0.125 = 0.375 < 0.625: vetoed.
+    At 0.375 m/s (Y) the stop, 0.09375 + 0.140625 / 0.5 = 0.375 m, is the rollout's length:
+    left to the rollout's veto, admissible.
+    Costs: standing, ramp 1 and a continuation that hits the person (held at (0.25, 0)) at
+    once, 2; Y ramp 1 (clearance < 0)."""
+    people = (TrackedPerson(1, 1.25, 0.0, -1.0, 0.0),)
+    cfg = weak_brakes()
+    ctx = scene([0.0], [], (10.0, 0.0), turned, people=people, cfg=cfg, backward=[0.5, 0.375])
+    np.testing.assert_allclose(score(ctx), [2.0, math.inf, 1.0], rtol=0, atol=TIGHT)
+    # without the braking check X is admissible: ramp 1
+    cfg = weak_brakes(braking_check=False)
+    ctx = scene([0.0], [], (10.0, 0.0), turned, people=people, cfg=cfg, backward=[0.5, 0.375])
+    np.testing.assert_allclose(score(ctx), [2.0, 1.0, 1.0], rtol=0, atol=TIGHT)
