@@ -694,3 +694,52 @@ def test_braking_counts_the_people_along_the_rollout(turned: bool) -> None:
     cfg = weak_brakes(braking_check=False)
     ctx = scene([0.0], [], (10.0, 0.0), turned, people=people, cfg=cfg, backward=[0.5, 0.375])
     np.testing.assert_allclose(score(ctx), [2.0, 1.0, 1.0], rtol=0, atol=TIGHT)
+
+
+# -- the free-space path (follow_path) ----------------------------------------------------------
+#
+# A navigation grid of 0.125 m cells; its structure clearance is a cell coarse (the value of the
+# query's cell, within one cell of the true distance). Walls are rows of points 0.125 apart.
+
+
+def path_config(follow_path: bool = True) -> DWAConfig:
+    """Look-ahead 2 m, the navigation grid's cell 0.125 m."""
+    cfg = config(lookahead=2.0, follow_path=follow_path)
+    return cfg.model_copy(update={"path_cell": 0.125})
+
+
+@TURNED
+def test_a_wall_beside_the_way_to_the_goal_is_priced_for_the_candidate_that_goes_there(
+    turned: bool,
+) -> None:
+    """The goal at (0.5, 10), straight left of the end (0.5, 0) of the 0.5 m/s candidate A;
+    a wall along b from (-0.125, 1.5) to (-0.125, 4). A's continuations: 1.5 m, samples 0.75
+    apart; toward the goal (0.5, 0.75), (0.5, 1.5): the last 0.625 from the wall, a cell
+    coarse: 0.5 to 0.625 -> passage ramp 1 - (0.625 - 0.375) / 0.5 = 0.5 to 0.75; along the
+    heading (1.25, 0), (2, 0) far from everything: ramp 0, the cheaper. A's rollout: the
+    field's cap 0.875 - 0.4375 -> 0.125. C_A = max(0.125, max(min(0, ...), passage)).
+    B (1 m/s) ends at (1, 0): its way to the goal runs near (0.95, 1), 1.19 m from the wall:
+    no passage; its rollout ramp 1 - (0.875 - 0.5) / 0.5 = 0.25. Without follow_path: no
+    passage, A = 0.125."""
+    wall = [(-0.125, 1.5 + 0.125 * k) for k in range(21)]
+    ctx = scene([0.5, 1.0], wall, (0.5, 10.0), turned, cfg=path_config())
+    cost = score(ctx)
+    assert 0.5 - TIGHT <= cost[0] <= 0.75 + TIGHT
+    assert cost[1] == pytest.approx(0.25, abs=TIGHT)
+    ctx = scene([0.5, 1.0], wall, (0.5, 10.0), turned, cfg=path_config(follow_path=False))
+    np.testing.assert_allclose(score(ctx), [0.125, 0.25], rtol=0, atol=TIGHT)
+
+
+@TURNED
+def test_the_way_to_the_goal_bends_around_a_wall(turned: bool) -> None:
+    """The goal at (4, 0) behind a wall across the way at a = 1.5 (b from -0.5 to 4; a lone
+    point at (1.5, -2.5), which the grid leaves out as too small, keeps the grid's box wide
+    enough to pass below). Straight (follow_path False) both continuations of the 0.5 m/s
+    candidate run into the wall at their first sample (1.25, 0), 0.25 < 0.375 away:
+    2 - 0.5 / 2 = 1.75. Along the path the way to the goal bends below the wall's end: a
+    ramp, at most 1."""
+    wall = [(1.5, -0.5 + 0.125 * k) for k in range(37)] + [(1.5, -2.5)]
+    ctx = scene([0.5], wall, (4.0, 0.0), turned, cfg=path_config(follow_path=False))
+    np.testing.assert_allclose(score(ctx), [1.75], rtol=0, atol=TIGHT)
+    ctx = scene([0.5], wall, (4.0, 0.0), turned, cfg=path_config())
+    assert score(ctx)[0] <= 1.0 + TIGHT
