@@ -91,6 +91,8 @@ def make_context(
     state: RobotState | None = None,
     cfg: DWAConfig | None = None,
 ) -> PlanContext:
+    """A plan's context outside a planner: the robot at `state` (the origin), the dyadic
+    planner unless `cfg`."""
     points = np.asarray(obstacles, dtype=float).reshape(-1, 2)
     return PlanContext(
         state=state if state is not None else RobotState(0.0, 0.0, 0.0),
@@ -105,6 +107,7 @@ def make_context(
 
 
 def score(ctx: PlanContext) -> np.ndarray:
+    """The obstacle critic's costs for the context's candidates, with the config's settings."""
     critic = ObstacleCritic(ctx.config.critics["obstacle"])
     critic.prepare(ctx)
     return critic.score(ctx.trajectories)
