@@ -11,7 +11,6 @@ import numpy as np
 import pytest
 
 from vlm_social_nav.social.advisor import AdvisorConfig, SocialAdvisor, advice_weight, cue_kinds
-from vlm_social_nav.social.scoring import preferred_action
 from vlm_social_nav.types import Behavior, Detection, Observation, RobotState, TrackedPerson
 from vlm_social_nav.vlm.base import VLMHTTPError, VLMReply, VLMRequest
 from vlm_social_nav.vlm.faults import FaultyVLM
@@ -112,7 +111,8 @@ def test_simulated_release_after_latency_with_query_time_velocity():
     assert all(a is not None for _, a in after)
     t, advice = after[0]
     assert advice.behavior == Behavior("right", "slow down")
-    assert (advice.v_h, advice.w_h) == preferred_action(Behavior("right", "slow down"), 0.5)
+    # eq. 3 from the velocity when asked, by hand: 0.5 - 0.15 (slow down), -0.3 (right)
+    assert (advice.v_h, advice.w_h) == pytest.approx((0.35, -0.3))
     assert advice.issued_at == pytest.approx(2.0) and advice.age == pytest.approx(0.0)
     assert advice.latency_s == 2.0 and advice.weight == pytest.approx(1.0)
     assert advice.answer == "Move right with slow down"

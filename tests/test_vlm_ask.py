@@ -12,8 +12,6 @@ from typer.testing import CliRunner
 
 from vlm_social_nav.cli import app
 from vlm_social_nav.social.prompt import PromptConfig, build_prompt
-from vlm_social_nav.social.scoring import preferred_action
-from vlm_social_nav.types import Behavior
 from vlm_social_nav.vlm.replay import image_sha256, query_key
 
 runner = CliRunner()
@@ -58,8 +56,8 @@ def test_json_output_has_exactly_the_documented_keys(tmp_path, frame_file):
     assert "- heading direction: right\n- linear velocity: 0.40" in data["prompt"]
     assert data["answer"] == "Move right with slow down."
     assert data["behavior"] == {"direction": "right", "speed": "slow down"}
-    v_h, w_h = preferred_action(Behavior("right", "slow down"), 0.4)
-    assert data["preferred"] == {"v": pytest.approx(v_h), "w": pytest.approx(w_h)}
+    # eq. 3 by hand: v_h = 0.4 - 0.15 (slow down), w_h = -0.3 (right), ScoringConfig's tables
+    assert data["preferred"] == {"v": pytest.approx(0.25), "w": pytest.approx(-0.3)}
     assert data["latency_s"] == 2.5
 
 

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import importlib
 import json
+import math
 import os
 import subprocess
 import sys
@@ -17,7 +18,7 @@ import numpy as np
 import pytest
 
 from vlm_social_nav.perception.base import make_detector
-from vlm_social_nav.perception.gestures import GestureRuleConfig, gesture_boxes
+from vlm_social_nav.perception.gestures import GestureRuleConfig
 from vlm_social_nav.perception.offline import MissingWeightsError, setup_ultralytics_offline
 from vlm_social_nav.perception.yolo import (
     YoloConfig,
@@ -102,15 +103,39 @@ def test_pose_model_gives_people_and_rule_gestures(tiny_yolo_weights, frames):
             image[:, :, ::-1], imgsz=320, conf=LOW_CONF, iou=cfg.iou, verbose=False, device="cpu"
         )[0]
         boxes = r.boxes.xyxy.numpy()
-        raised, gesture_xyxy = gesture_boxes(r.keypoints.data.numpy(), boxes, PERMISSIVE_RULE)
+        kps = r.keypoints.data.numpy()
+        expected = [permissive_gesture_box(k, b) for k, b in zip(kps, boxes, strict=True)]
+        raised = np.array([e is not None for e in expected], dtype=bool)
         people = [d for d in found if d.kind == "person"]
         gestures = [d for d in found if d.kind == "gesture"]
         assert len(people) == len(boxes) > 0
         assert len(gestures) == int(raised.sum())
-        np.testing.assert_allclose([g.box for g in gestures], gesture_xyxy[raised].reshape(-1, 4))
+        want = [e for e in expected if e is not None]
+        np.testing.assert_allclose([g.box for g in gestures], np.reshape(want, (-1, 4)))
         for g, person in zip(gestures, boxes[raised], strict=True):  # inside its person's box
             assert person[0] <= g.box[0] <= g.box[2] <= person[2]
             assert person[1] <= g.box[1] <= g.box[3] <= person[3]
+
+
+def permissive_gesture_box(keypoints: np.ndarray, box: np.ndarray) -> tuple | None:
+    """PERMISSIVE_RULE written out for one person, independently of perception.gestures: an arm
+    (COCO shoulder, elbow, wrist: left 5, 7, 9; right 6, 8, 10) is raised when its wrist is no
+    lower than its shoulder (image y grows down) and its forearm points up or sideways (elbow y
+    - wrist y >= cos(90 deg) * forearm length, cos(90 deg) = 6e-17) with a length > 0; any
+    confidence. The box spans the raised arms' elbows and wrists, padded by 6 % of the person's
+    height (box_margin's default), clipped to the person's box; None when no arm is raised."""
+    joints = []
+    for shoulder, elbow, wrist in ((5, 7, 9), (6, 8, 10)):
+        (_, sy), (ex, ey), (wx, wy) = (keypoints[j, :2] for j in (shoulder, elbow, wrist))
+        length = math.hypot(wx - ex, ey - wy)
+        if sy - wy >= 0 and ey - wy >= math.cos(math.radians(90.0)) * length and length > 0:
+            joints += [(ex, ey), (wx, wy)]
+    if not joints:
+        return None
+    pad = 0.06 * max(box[3] - box[1], 0.0)
+    xs, ys = [x for x, _ in joints], [y for _, y in joints]
+    return (max(min(xs) - pad, box[0]), max(min(ys) - pad, box[1]),
+            min(max(xs) + pad, box[2]), min(max(ys) + pad, box[3]))  # fmt: skip
 
 
 def test_strict_rule_finds_fewer_gestures(tiny_yolo_weights, frames):
