@@ -126,14 +126,16 @@ def test_ros2_node_and_launch_file_without_rclpy(capsys: pytest.CaptureFixture[s
 
     from vlm_social_nav.ros import ros2_node
 
-    if importlib.util.find_spec("rclpy") is None:
-        with pytest.raises(SystemExit) as done:
-            ros2_node.main(["vsn-ros2"])
-        assert done.value.code == 2
-        err = capsys.readouterr().err
-        assert err.startswith("error: rclpy is not importable") and "ROS 2" in err
-        assert err.count("\n") == 1
-    assert "rclpy" not in sys.modules or importlib.util.find_spec("rclpy") is not None
+    # the main venv never has rclpy: its wheels would shadow ROS 1's message packages; the
+    # ROS 2 node is tested with rclpy in .venv-ros2 (test_ros2_node.py)
+    assert importlib.util.find_spec("rclpy") is None, "rclpy in the main venv shadows ROS 1"
+    with pytest.raises(SystemExit) as done:
+        ros2_node.main(["vsn-ros2"])
+    assert done.value.code == 2
+    err = capsys.readouterr().err
+    assert err.startswith("error: rclpy is not importable") and "ROS 2" in err
+    assert err.count("\n") == 1
+    assert "rclpy" not in sys.modules
     launch = Path(ros2_node.__file__).with_name("vlm_social_nav.launch.py")
     source = launch.read_text()
     compile(source, str(launch), "exec")

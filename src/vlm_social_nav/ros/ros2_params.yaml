@@ -29,7 +29,7 @@ vlm_social_nav:
         velocity_decimals: 2
       query_timeout_s: 10.0
       reflex_rules: '{"approach": {}, "door": {}, "gesture": {}}'
-      reflexes: false
+      reflexes: true
       refresh_after_s: 2.0
       requery_on_cue_change: true
       scoring:
@@ -81,6 +81,7 @@ vlm_social_nav:
           weight: 0.7
         social:
           goal_fade: 1.5
+          path_gain: 1.0
           w_a: 1.5
           w_l: 4.0
           weight: 1.0
