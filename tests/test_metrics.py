@@ -90,7 +90,8 @@ def test_straight_pass_at_one_metre():
     assert out["path_length_ratio"] == pytest.approx(1.0)
     assert out["path_irregularity"] == pytest.approx(0.0)
     assert out["cumulative_heading_change"] == pytest.approx(0.0)
-    assert out["time_to_goal"] == pytest.approx(19.4, abs=0.11)  # within 0.3 m of x = 10
+    # x_k = 0.05 k reaches 9.7 (within the 0.3 m tolerance of x = 10) at k = 194: t = 19.4 s
+    assert out["time_to_goal"] == pytest.approx(19.4, abs=1e-9)
     assert out["passing_side"] == "right"  # the person went by on the robot's left
     assert out["kept_right"] == 1.0
     assert out["jerk"] == pytest.approx(0.0)
