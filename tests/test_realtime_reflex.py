@@ -15,9 +15,8 @@ from __future__ import annotations
 import time
 
 import numpy as np
-import pytest
 
-from test_vlm_openai_faults import ANSWER, FaultServer
+from test_vlm_openai_faults import ANSWER, server  # noqa: F401 (a fixture: the 127.0.0.1 server)
 from vlm_social_nav.policies.base import make_policy
 from vlm_social_nav.types import Detection, Observation, RobotState
 
@@ -40,16 +39,7 @@ class Truth:
         return list(self.boxes)
 
 
-@pytest.fixture
-def server():
-    s = FaultServer()
-    try:
-        yield s
-    finally:
-        s.close()
-
-
-def test_the_gesture_reflex_acts_in_its_tick_while_a_3_s_query_is_in_flight(server) -> None:
+def test_the_gesture_reflex_acts_in_its_tick_while_a_3_s_query_is_in_flight(server) -> None:  # noqa: F811
     policy = make_policy(
         "vlm_social_nav",
         vlm="openai:m",
