@@ -25,6 +25,9 @@ from __future__ import annotations
 
 import numpy as np
 from pydantic import ConfigDict, Field
+from scipy.sparse import csr_matrix
+from scipy.sparse.csgraph import connected_components
+from scipy.spatial import cKDTree
 
 from vlm_social_nav.finite import FiniteModel
 
@@ -152,17 +155,23 @@ def person_clusters(
     # 2. merge small segments whose centroids are near (the legs of one person) into clusters
     total = np.concatenate([np.zeros((1, 2)), np.cumsum(points, axis=0)])
     centroid = (total[ends[small] + 1] - total[starts[small]]) / count[small, None]
-    diff = centroid[:, None, :] - centroid[None, :, :]
-    reach = (diff[..., 0] ** 2 + diff[..., 1] ** 2 < config.merge_distance**2).astype(float)
-    for _ in range(len(small)):  # transitive closure by squaring: log2(n) rounds
-        grown = (reach @ reach > 0).astype(float)
-        if np.array_equal(grown, reach):
-            break
-        reach = grown
-    root = np.argmax(reach, axis=1)  # the component's lowest segment
-    is_root = root == np.arange(len(small))
-    comp = (np.cumsum(is_root) - 1)[root]
-    n_comp = int(is_root.sum())
+    n_small = len(small)
+    # candidate pairs from a tree (a radius a little wider than merge_distance, so no pair is
+    # missed by the tree's own rounding), then the exact test |c_i - c_j|^2 < merge_distance^2
+    pairs = cKDTree(centroid).query_pairs(config.merge_distance * (1 + 1e-6), output_type="ndarray")
+    i, j = pairs[:, 0], pairs[:, 1]
+    near = (centroid[i, 0] - centroid[j, 0]) ** 2 + (centroid[i, 1] - centroid[j, 1]) ** 2 < (
+        config.merge_distance**2
+    )
+    i, j = i[near], j[near]
+    graph = csr_matrix((np.ones(len(i), dtype=bool), (i, j)), shape=(n_small, n_small))
+    # the components (transitively near), numbered in the order of their lowest segment
+    n_comp, label = connected_components(graph, directed=False)
+    lowest = np.full(n_comp, n_small)
+    np.minimum.at(lowest, label, np.arange(n_small))
+    rank = np.empty(n_comp, dtype=int)
+    rank[np.argsort(lowest)] = np.arange(n_comp)
+    comp = rank[label]
     cluster = np.full(len(ends), -1)
     cluster[small] = comp
 
