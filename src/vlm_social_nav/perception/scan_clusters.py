@@ -25,8 +25,6 @@ from __future__ import annotations
 
 import numpy as np
 from pydantic import ConfigDict, Field
-from scipy.sparse import csr_matrix
-from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
 from vlm_social_nav.finite import FiniteModel
@@ -164,14 +162,11 @@ def person_clusters(
         config.merge_distance**2
     )
     i, j = i[near], j[near]
-    graph = csr_matrix((np.ones(len(i), dtype=bool), (i, j)), shape=(n_small, n_small))
-    # the components (transitively near), numbered in the order of their lowest segment
-    n_comp, label = connected_components(graph, directed=False)
-    lowest = np.full(n_comp, n_small)
-    np.minimum.at(lowest, label, np.arange(n_small))
-    rank = np.empty(n_comp, dtype=int)
-    rank[np.argsort(lowest)] = np.arange(n_comp)
-    comp = rank[label]
+    # the components (transitively near), each labelled by its lowest segment
+    root = _lowest_in_component(n_small, i, j)
+    is_root = root == np.arange(n_small)
+    comp = (np.cumsum(is_root) - 1)[root]
+    n_comp = int(is_root.sum())
     cluster = np.full(len(ends), -1)
     cluster[small] = comp
 
@@ -209,3 +204,24 @@ def person_clusters(
         & ~bad[:n_comp]
     )
     return centre[ok], width[ok]
+
+
+def _lowest_in_component(n: int, i: np.ndarray, j: np.ndarray) -> np.ndarray:
+    """(n,) the lowest node of each node's connected component, for the edges (i, j).
+
+    Labels start as the nodes themselves and only ever take a neighbour's or a label's
+    label, so each stays a node of its own component; both ends of every edge take the
+    smaller label, then every label jumps to its label's label. At the fixed point the
+    label is constant along every edge, so constant on the component, and the component's
+    lowest node, which never changes its own label, holds it.
+    """
+    label = np.arange(n)
+    if len(i) == 0:
+        return label
+    while True:
+        before = label.copy()
+        np.minimum.at(label, i, label[j])
+        np.minimum.at(label, j, label[i])
+        label = label[label]
+        if np.array_equal(label, before):
+            return label

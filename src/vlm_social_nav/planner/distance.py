@@ -21,6 +21,7 @@ square around the queries widened by cap).
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 
 import numpy as np
 from scipy import ndimage
@@ -108,20 +109,31 @@ class ObstacleField:
 
     def exact_xy(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
         """Exact distance [m], capped at cap, for 1-D coordinate arrays."""
-        self.exact_queries += len(x)
+        return self.exact_batch(x, y)(np.arange(len(x)))
+
+    def exact_batch(self, x: np.ndarray, y: np.ndarray) -> Callable[[np.ndarray], np.ndarray]:
+        """For the queries (x, y), 1-D: a function of an index array that returns
+        `exact_xy(x[index], y[index])`, with one tree for the whole batch however often it is
+        asked (a big cloud's tree of the near points is built once, from all the queries)."""
         if len(self.points) == 0 or len(x) == 0:
-            return np.full(len(x), self.cap)
-        if len(self.points) > LOCAL_TREE_POINTS:
+            tree = None
+        elif len(self.points) > LOCAL_TREE_POINTS:
             near = self._points_near(x, y)
-            if len(near) == 0:
-                return np.full(len(x), self.cap)
-            tree = cKDTree(near)
+            tree = cKDTree(near) if len(near) else None
         else:
             if self._tree is None:
                 self._tree = cKDTree(self.points)
             tree = self._tree
-        distance, _ = tree.query(np.stack([x, y], axis=1), distance_upper_bound=self.cap)
-        return np.minimum(distance, self.cap)
+
+        def answer(index: np.ndarray) -> np.ndarray:
+            self.exact_queries += len(index)
+            if tree is None or len(index) == 0:
+                return np.full(len(index), self.cap)
+            queries = np.stack([x[index], y[index]], axis=1)
+            distance, _ = tree.query(queries, distance_upper_bound=self.cap)
+            return np.minimum(distance, self.cap)
+
+        return answer
 
     def _points_near(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
         """The points within cap of some query (x, y), and a few more: those of the cells whose

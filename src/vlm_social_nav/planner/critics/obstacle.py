@@ -352,7 +352,12 @@ def _colliding(
     """(K,) True where a rollout sample has a negative exact clearance.
 
     The grid decides where it can; the tree answers only the undecided samples of candidates
-    that are not surely colliding already. Refined clearances are written back in place.
+    that are not surely colliding already, in two rounds: first each candidate's undecided
+    sample of least grid clearance (the likeliest to collide), then the other undecided
+    samples of the candidates still admissible. Refined clearances are written back in place:
+    exact for every sample of an admissible candidate within the grid's error of its
+    threshold; a colliding candidate's other samples may keep their grid values (it is vetoed,
+    so they price nothing).
     """
     sure = np.any(clearance < -field.error, axis=1)
     undecided = clearance <= field.error
@@ -361,7 +366,19 @@ def _colliding(
     colliding = sure
     if np.any(undecided):
         rows, cols = np.nonzero(undecided)
-        exact = field.exact_xy(x[rows, cols], y[rows, cols]) - threshold[rows]
-        clearance[rows, cols] = exact
-        colliding[rows[exact < 0.0]] = True
+        exact_at = field.exact_batch(x[rows, cols], y[rows, cols])
+        # round 1: per candidate, the undecided sample of least clearance (np.nonzero's rows
+        # are sorted, so sorting by (row, clearance) keeps each row's block where it was)
+        first = np.flatnonzero(np.r_[True, rows[1:] != rows[:-1]])
+        pick = np.lexsort((clearance[rows, cols], rows))[first]
+        exact = exact_at(pick) - threshold[rows[pick]]
+        clearance[rows[pick], cols[pick]] = exact
+        colliding[rows[pick[exact < 0.0]]] = True
+        # round 2: the rest of the candidates not found colliding
+        rest = ~colliding[rows]
+        rest[pick] = False
+        rest = np.flatnonzero(rest)
+        exact = exact_at(rest) - threshold[rows[rest]]
+        clearance[rows[rest], cols[rest]] = exact
+        colliding[rows[rest[exact < 0.0]]] = True
     return colliding
