@@ -70,3 +70,30 @@ def test_plan_marker_lines_show_chosen_and_sampled_candidates() -> None:
     assert marker.type == Marker.LINE_STRIP and len(marker.points) == t
     assert marker.points[3].x == pytest.approx(traj[37, 3, 0])
     assert marker.header.frame_id == "odom"
+
+
+def test_rollout_marker_lines_draw_the_rows_of_the_rollout_arrays() -> None:
+    """The adapter's marker lines from the planner's (K, T) x and y: each line's points are
+    the candidate's own samples, (x[i, j], y[i, j]) in order, and they are the lines that
+    plan_marker_lines draws from the stacked (K, T, 3) array."""
+    k, t = 30, 6
+    rng = np.random.default_rng(3)
+    x, y = rng.uniform(-2, 2, (k, t)), rng.uniform(-2, 2, (k, t))
+    admissible = rng.random(k) < 0.5
+    lines = convert.rollout_marker_lines(
+        x, y, best_index=4, admissible=admissible, max_candidates=7
+    )
+    assert [m.ns for m in lines] == ["candidates"] * 7 + ["chosen"]
+    for m in lines:
+        i = 4 if m.ns == "chosen" else m.id
+        assert m.points.shape == (t, 2)
+        assert m.points.tolist() == [[x[i, j], y[i, j]] for j in range(t)]
+    stacked = convert.plan_marker_lines(
+        np.stack([x, y, np.zeros((k, t))], axis=2), 4, admissible, 7
+    )
+    assert [(m.ns, m.id, m.rgba, m.width) for m in lines] == [
+        (m.ns, m.id, m.rgba, m.width) for m in stacked
+    ]
+    for a, b in zip(lines, stacked, strict=True):
+        np.testing.assert_array_equal(a.points, b.points)
+    assert convert.rollout_marker_lines(np.zeros((0, 5)), np.zeros((0, 5)), 0) == []

@@ -29,6 +29,7 @@ from vlm_social_nav.ros.convert import (
     RelayedTruth,
     advice_record,
     plan_marker_lines,
+    rollout_marker_lines,
 )
 from vlm_social_nav.ros.params import RosNodeConfig
 from vlm_social_nav.types import (
@@ -160,9 +161,15 @@ class PolicyAdapter:
         plan = getattr(self.policy, "last_plan", None)
         markers = []
         if plan is not None and self.config.max_markers >= 0:
-            markers = plan_marker_lines(
-                plan.trajectories, plan.best_index, plan.admissible, self.config.max_markers
-            )
+            rollout = getattr(plan, "rollout", None)  # the planner's (K, T) x, y: no stacking
+            if rollout is not None:
+                markers = rollout_marker_lines(
+                    rollout.x, rollout.y, plan.best_index, plan.admissible, self.config.max_markers
+                )
+            else:
+                markers = plan_marker_lines(
+                    plan.trajectories, plan.best_index, plan.admissible, self.config.max_markers
+                )
         self.last = TickResult(
             command=command,
             reason="policy",

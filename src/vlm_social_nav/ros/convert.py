@@ -136,14 +136,33 @@ def plan_marker_lines(
     traj = np.asarray(trajectories, dtype=float)
     if traj.ndim != 3 or traj.shape[0] == 0:
         return []
-    k = traj.shape[0]
+    return rollout_marker_lines(traj[..., 0], traj[..., 1], best_index, admissible, max_candidates)
+
+
+def rollout_marker_lines(
+    x: np.ndarray,
+    y: np.ndarray,
+    best_index: int,
+    admissible: np.ndarray | None = None,
+    max_candidates: int = 50,
+) -> list[MarkerLine]:
+    """`plan_marker_lines` from the rollout's (K, T) x and y [m] (`Plan.rollout.x`, `.y`):
+    only the lines drawn are gathered, not the whole (K, T, 3) stack."""
+    x, y = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
+    if x.ndim != 2 or x.shape[0] == 0:
+        return []
+    k = x.shape[0]
     ok = np.ones(k, bool) if admissible is None else np.asarray(admissible, bool)
     shown = np.unique(np.linspace(0, k - 1, min(max_candidates, k)).round().astype(int))
+
+    def points(i: int) -> np.ndarray:
+        return np.stack([x[i], y[i]], axis=1)  # (T, 2)
+
     lines = [
         MarkerLine(
             ns="candidates",
             id=int(i),
-            points=traj[i, :, :2],
+            points=points(i),
             rgba=ADMISSIBLE_RGBA if ok[i] else INADMISSIBLE_RGBA,
             width=0.01,
         )
@@ -152,9 +171,7 @@ def plan_marker_lines(
     ]
     if 0 <= best_index < k:
         lines.append(
-            MarkerLine(
-                ns="chosen", id=0, points=traj[best_index, :, :2], rgba=CHOSEN_RGBA, width=0.04
-            )
+            MarkerLine(ns="chosen", id=0, points=points(best_index), rgba=CHOSEN_RGBA, width=0.04)
         )
     return lines
 
