@@ -129,11 +129,13 @@ class ObstacleCritic(Critic):
         # clearances, within field.error of the truth until `_colliding` makes them exact
         clearance = field.distance_xy(trajectories.x, trajectories.y, in_box=True)
         clearance -= threshold[:, None]
-        inadmissible = _colliding(clearance, trajectories.x, trajectories.y, threshold, field)
+        # and least (K,) along the rollout, of the refined clearances
+        inadmissible, least = _colliding(
+            clearance, trajectories.x, trajectories.y, threshold, field
+        )
         # the continuations only price, so no sampling margin there
         clearance_h = field.distance_xy(x_h, y_h, in_box=True) - base
         clearance_g = field.distance_xy(x_g, y_g, in_box=True) - base
-        least = clearance.min(axis=1)  # (K,) along the rollout
         near = people_in_reach(ctx) if ctx.people else np.zeros(0, dtype=int)
         if len(near):  # each pose against each person's predicted body at the same step
             least_people = people_least_clearance(ctx, trajectories, near)
@@ -348,29 +350,36 @@ def _colliding(
     y: np.ndarray,
     threshold: np.ndarray,
     field: ObstacleField,
-) -> np.ndarray:
-    """(K,) True where a rollout sample has a negative exact clearance.
+) -> tuple[np.ndarray, np.ndarray]:
+    """(K,) True where a rollout sample has a negative exact clearance, and (K,) each
+    candidate's least clearance along the rollout after the refinement.
 
-    The grid decides where it can; the tree answers only the undecided samples of candidates
-    that are not surely colliding already, in two rounds: first each candidate's undecided
-    sample of least grid clearance (the likeliest to collide), then the other undecided
-    samples of the candidates still admissible. Refined clearances are written back in place:
-    exact for every sample of an admissible candidate within the grid's error of its
-    threshold; a colliding candidate's other samples may keep their grid values (it is vetoed,
-    so they price nothing).
+    The grid decides where it can; the tree answers only the undecided samples (within the
+    grid's error of 0) of candidates that are not surely colliding already (a sample below
+    -error), in two rounds: first each candidate's undecided sample of least grid clearance
+    (the likeliest to collide), then the other undecided samples of the candidates still
+    admissible. Refined clearances are written back in place: exact for every sample of an
+    admissible candidate within the grid's error of its threshold; a colliding candidate's
+    other samples may keep their grid values (it is vetoed, so they price nothing). Only the
+    rows whose least clearance lies within the error have undecided samples: a row with a
+    sample below -error is surely colliding, one whose least is above +error is surely free.
     """
-    sure = np.any(clearance < -field.error, axis=1)
-    undecided = clearance <= field.error
-    undecided &= clearance >= -field.error
-    undecided[sure] = False
-    colliding = sure
-    if np.any(undecided):
-        rows, cols = np.nonzero(undecided)
+    error = field.error
+    least = clearance.min(axis=1)
+    colliding = least < -error
+    open_rows = np.flatnonzero(np.abs(least) <= error)
+    if len(open_rows):
+        sub = clearance[open_rows]  # (k, T), every sample >= -error
+        local, cols = np.nonzero(sub <= error)
+        rows = open_rows[local]  # sorted, as np.nonzero's rows are
+        values = sub[local, cols]
         exact_at = field.exact_batch(x[rows, cols], y[rows, cols])
-        # round 1: per candidate, the undecided sample of least clearance (np.nonzero's rows
-        # are sorted, so sorting by (row, clearance) keeps each row's block where it was)
+        # round 1: per candidate, its first undecided sample of least clearance (rows are
+        # sorted: each candidate's samples are one block)
         first = np.flatnonzero(np.r_[True, rows[1:] != rows[:-1]])
-        pick = np.lexsort((clearance[rows, cols], rows))[first]
+        row_least = np.minimum.reduceat(values, first)
+        lowest = np.flatnonzero(values == np.repeat(row_least, np.diff(np.r_[first, len(rows)])))
+        pick = lowest[np.r_[True, rows[lowest[1:]] != rows[lowest[:-1]]]]
         exact = exact_at(pick) - threshold[rows[pick]]
         clearance[rows[pick], cols[pick]] = exact
         colliding[rows[pick[exact < 0.0]]] = True
@@ -381,4 +390,5 @@ def _colliding(
         exact = exact_at(rest) - threshold[rows[rest]]
         clearance[rows[rest], cols[rest]] = exact
         colliding[rows[rest[exact < 0.0]]] = True
-    return colliding
+        least[open_rows] = clearance[open_rows].min(axis=1)
+    return colliding, least
