@@ -155,24 +155,23 @@ def rollout_marker_lines(
     ok = np.ones(k, bool) if admissible is None else np.asarray(admissible, bool)
     shown = np.unique(np.linspace(0, k - 1, min(max_candidates, k)).round().astype(int))
 
-    def points(i: int) -> np.ndarray:
-        return np.stack([x[i], y[i]], axis=1)  # (T, 2)
-
+    rows = np.append(shown, best_index) if 0 <= best_index < k else shown
+    xy = np.empty((len(rows), x.shape[1], 2))  # the drawn rows, one gather
+    xy[:, :, 0] = x[rows]
+    xy[:, :, 1] = y[rows]
     lines = [
         MarkerLine(
             ns="candidates",
             id=int(i),
-            points=points(i),
+            points=xy[n],
             rgba=ADMISSIBLE_RGBA if ok[i] else INADMISSIBLE_RGBA,
             width=0.01,
         )
-        for i in shown
+        for n, i in enumerate(shown.tolist())
         if max_candidates > 0
     ]
     if 0 <= best_index < k:
-        lines.append(
-            MarkerLine(ns="chosen", id=0, points=points(best_index), rgba=CHOSEN_RGBA, width=0.04)
-        )
+        lines.append(MarkerLine(ns="chosen", id=0, points=xy[-1], rgba=CHOSEN_RGBA, width=0.04))
     return lines
 
 
