@@ -133,9 +133,6 @@ class ObstacleCritic(Critic):
         inadmissible, least = _colliding(
             clearance, trajectories.x, trajectories.y, threshold, field
         )
-        # the continuations only price, so no sampling margin there
-        clearance_h = field.distance_xy(x_h, y_h, in_box=True) - base
-        clearance_g = field.distance_xy(x_g, y_g, in_box=True) - base
         near = people_in_reach(ctx) if ctx.people else np.zeros(0, dtype=int)
         if len(near):  # each pose against each person's predicted body at the same step
             least_people = people_least_clearance(ctx, trajectories, near)
@@ -143,12 +140,24 @@ class ObstacleCritic(Critic):
             floor = min(-people_relief(ctx, near), float(least_people[brake]))
             inadmissible |= least_people < floor
             np.minimum(least, least_people, out=least)
+        nav = ctx.navigation() if own.follow_path else None
+        # the rest prices, row by row, so only the admissible candidates (a vetoed one's cost
+        # is inf whatever it would be): in clutter most are vetoed by now
+        cost = np.full(len(trajectories), np.inf)
+        keep = np.flatnonzero(~inadmissible)
+        if len(keep) == 0:
+            return cost
+        if len(keep) < len(trajectories):
+            x_h, y_h, x_g, y_g = x_h[keep], y_h[keep], x_g[keep], y_g[keep]
+        # the continuations only price, so no sampling margin there
+        clearance_h = field.distance_xy(x_h, y_h, in_box=True) - base
+        clearance_g = field.distance_xy(x_g, y_g, in_box=True) - base
+        if len(near):
             for x_c, y_c, clear in ((x_h, y_h, clearance_h), (x_g, y_g, clearance_g)):
                 np.minimum(clear, people_clearance_ahead(ctx, x_c, y_c, near), out=clear)
-        along = (horizon_length, step_c, cfg.obstacle_influence, lookahead)
+        along = (horizon_length[keep], step_c[keep], cfg.obstacle_influence, lookahead)
         ahead_g = _continuation_cost(clearance_g, *along)
         ahead = np.minimum(_continuation_cost(clearance_h, *along), ahead_g)
-        nav = ctx.navigation() if own.follow_path else None
         if nav is not None:
             # The way to the goal is known: a narrow passage between walls on it (a door) is
             # priced for every candidate alike; otherwise, with the cheaper of the two
@@ -158,19 +167,20 @@ class ObstacleCritic(Critic):
             walls = nav.structure_clearance(x_g, y_g) - base
             passage = _ramp(walls.min(axis=1), cfg.obstacle_influence)
             ahead = np.maximum(ahead, passage)
-        cost = np.maximum(_ramp(least, cfg.obstacle_influence), ahead)
+        cost[keep] = np.maximum(_ramp(least[keep], cfg.obstacle_influence), ahead)
 
         if own.braking_check:
             # Within the rollout the collision veto already implies the braking rule; only
             # a stop longer than the rollout needs the continuation.
             stop_distance = step + speed**2 / (2.0 * cfg.limits.max_accel)
-            long_stop = np.flatnonzero(stop_distance > horizon_length + 1e-12)
-            if len(long_stop):
+            long_kept = np.flatnonzero(stop_distance[keep] > horizon_length[keep] + 1e-12)
+            if len(long_kept):
+                long_stop = keep[long_kept]
                 rollout = clearance[long_stop]
                 if len(near):
                     rows = trajectories.subset(long_stop)
                     np.minimum(rollout, people_clearance_samples(ctx, rows, near), out=rollout)
-                path = np.concatenate([rollout, clearance_h[long_stop]], axis=1)
+                path = np.concatenate([rollout, clearance_h[long_kept]], axis=1)
                 free = _free_length(path, step[long_stop], step_c[long_stop], steps, field.error)
                 inadmissible[long_stop] |= stop_distance[long_stop] > free
         return np.where(inadmissible, np.inf, cost)
