@@ -109,17 +109,28 @@ class ObstacleCritic(Critic):
 
         # samples: the rollout (K, T) and two straight continuations (K, extra) from its end,
         # along the end heading and toward the goal
-        s = step_c[:, None] * np.arange(1, extra + 1)
+        along_c = np.arange(1, extra + 1)
         x_end, y_end = trajectories.x[:, -1:], trajectories.y[:, -1:]
         heading = trajectories.theta[:, -1:]
         bearing = ctx.end_goal_bearing(own.follow_path)[:, None]
-        x_h, y_h = x_end + s * np.cos(heading), y_end + s * np.sin(heading)
-        x_g, y_g = x_end + s * np.cos(bearing), y_end + s * np.sin(bearing)
+        directions = (np.cos(heading), np.sin(heading), np.cos(bearing), np.sin(bearing))
+
+        def continuations(rows: np.ndarray | slice, samples: np.ndarray) -> list[np.ndarray]:
+            """x_h, y_h, x_g, y_g at the continuation samples `samples` of the rows."""
+            s = step_c[rows, None] * samples
+            x0, y0 = x_end[rows], y_end[rows]
+            return [x0 + s * d[rows] for d in directions[::2]] + [
+                y0 + s * d[rows] for d in directions[1::2]
+            ]
+
+        # each continuation's coordinates are monotone along it (fl(a + s * c) is monotone in
+        # s): their extremes are at its first and last samples
+        ends = continuations(slice(None), along_c[[0, -1]])  # x_h, x_g, y_h, y_g
         field = ctx.obstacle_field(
-            np.array([trajectories.x.min(), trajectories.x.max(), x_h.min(), x_h.max(),
-                      x_g.min(), x_g.max()]),
-            np.array([trajectories.y.min(), trajectories.y.max(), y_h.min(), y_h.max(),
-                      y_g.min(), y_g.max()]),
+            np.array([trajectories.x.min(), trajectories.x.max(), ends[0].min(), ends[0].max(),
+                      ends[1].min(), ends[1].max()]),
+            np.array([trajectories.y.min(), trajectories.y.max(), ends[2].min(), ends[2].max(),
+                      ends[3].min(), ends[3].max()]),
         )  # fmt: skip
         base = cfg.limits.radius + cfg.safety_margin
         # (K,) collision threshold of each rollout sample [m]: base + step / 2, or, inside
@@ -147,8 +158,8 @@ class ObstacleCritic(Critic):
         keep = np.flatnonzero(~inadmissible)
         if len(keep) == 0:
             return cost
-        if len(keep) < len(trajectories):
-            x_h, y_h, x_g, y_g = x_h[keep], y_h[keep], x_g[keep], y_g[keep]
+        rows = keep if len(keep) < len(trajectories) else slice(None)
+        x_h, x_g, y_h, y_g = continuations(rows, along_c)
         # the continuations only price, so no sampling margin there
         clearance_h = field.distance_xy(x_h, y_h, in_box=True) - base
         clearance_g = field.distance_xy(x_g, y_g, in_box=True) - base
