@@ -162,12 +162,12 @@ def rollout_marker_lines(
     lines = [
         MarkerLine(
             ns="candidates",
-            id=int(i),
+            id=i,
             points=xy[n],
-            rgba=ADMISSIBLE_RGBA if ok[i] else INADMISSIBLE_RGBA,
+            rgba=ADMISSIBLE_RGBA if good else INADMISSIBLE_RGBA,
             width=0.01,
         )
-        for n, i in enumerate(shown.tolist())
+        for n, (i, good) in enumerate(zip(shown.tolist(), ok[shown].tolist(), strict=True))
         if max_candidates > 0
     ]
     if 0 <= best_index < k:
