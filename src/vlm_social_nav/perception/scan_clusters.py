@@ -12,7 +12,9 @@ That is what this module does, in numpy, on the scan's own beam order:
    after Borges and Aldon 2004); a full ring closes (the last point is next to the first);
 2. keep the small segments (width <= max_width; a wall is wider and is dropped here), then
    merge those whose centroids lie within merge_distance (two legs of one person, up to about
-   0.4 m apart mid-stride);
+   0.4 m apart mid-stride), transitively: the near pairs from a KD-tree, then the connected
+   components by label propagation (a transitive closure by squaring the n x n matrix cost
+   about 50 ms for the ~190 small segments of a random 360-beam scan, this under 1 ms);
 3. keep the merged clusters of person size (min_width..max_width, at least min_points).
 
 Why not scikit-learn (DBSCAN): it does not know the beam order, costs about 1 ms per 360
