@@ -12,7 +12,9 @@ That is what this module does, in numpy, on the scan's own beam order:
    after Borges and Aldon 2004); a full ring closes (the last point is next to the first);
 2. keep the small segments (width <= max_width; a wall is wider and is dropped here), then
    merge those whose centroids lie within merge_distance (two legs of one person, up to about
-   0.4 m apart mid-stride);
+   0.4 m apart mid-stride), transitively: the near pairs from a KD-tree, then the connected
+   components by label propagation (a transitive closure by squaring the n x n matrix cost
+   about 50 ms for the ~190 small segments of a random 360-beam scan, this under 1 ms);
 3. keep the merged clusters of person size (min_width..max_width, at least min_points).
 
 Why not scikit-learn (DBSCAN): it does not know the beam order, costs about 1 ms per 360
@@ -25,6 +27,7 @@ from __future__ import annotations
 
 import numpy as np
 from pydantic import ConfigDict, Field
+from scipy.spatial import cKDTree
 
 from vlm_social_nav.finite import FiniteModel
 
@@ -152,15 +155,18 @@ def person_clusters(
     # 2. merge small segments whose centroids are near (the legs of one person) into clusters
     total = np.concatenate([np.zeros((1, 2)), np.cumsum(points, axis=0)])
     centroid = (total[ends[small] + 1] - total[starts[small]]) / count[small, None]
-    diff = centroid[:, None, :] - centroid[None, :, :]
-    reach = (diff[..., 0] ** 2 + diff[..., 1] ** 2 < config.merge_distance**2).astype(float)
-    for _ in range(len(small)):  # transitive closure by squaring: log2(n) rounds
-        grown = (reach @ reach > 0).astype(float)
-        if np.array_equal(grown, reach):
-            break
-        reach = grown
-    root = np.argmax(reach, axis=1)  # the component's lowest segment
-    is_root = root == np.arange(len(small))
+    n_small = len(small)
+    # candidate pairs from a tree (a radius a little wider than merge_distance, so no pair is
+    # missed by the tree's own rounding), then the exact test |c_i - c_j|^2 < merge_distance^2
+    pairs = cKDTree(centroid).query_pairs(config.merge_distance * (1 + 1e-6), output_type="ndarray")
+    i, j = pairs[:, 0], pairs[:, 1]
+    near = (centroid[i, 0] - centroid[j, 0]) ** 2 + (centroid[i, 1] - centroid[j, 1]) ** 2 < (
+        config.merge_distance**2
+    )
+    i, j = i[near], j[near]
+    # the components (transitively near), each labelled by its lowest segment
+    root = _lowest_in_component(n_small, i, j)
+    is_root = root == np.arange(n_small)
     comp = (np.cumsum(is_root) - 1)[root]
     n_comp = int(is_root.sum())
     cluster = np.full(len(ends), -1)
@@ -200,3 +206,24 @@ def person_clusters(
         & ~bad[:n_comp]
     )
     return centre[ok], width[ok]
+
+
+def _lowest_in_component(n: int, i: np.ndarray, j: np.ndarray) -> np.ndarray:
+    """(n,) the lowest node of each node's connected component, for the edges (i, j).
+
+    Labels start as the nodes themselves and only ever take a neighbour's or a label's
+    label, so each stays a node of its own component; both ends of every edge take the
+    smaller label, then every label jumps to its label's label. At the fixed point the
+    label is constant along every edge, so constant on the component, and the component's
+    lowest node, which never changes its own label, holds it.
+    """
+    label = np.arange(n)
+    if len(i) == 0:
+        return label
+    while True:
+        before = label.copy()
+        np.minimum.at(label, i, label[j])
+        np.minimum.at(label, j, label[i])
+        label = label[label]
+        if np.array_equal(label, before):
+            return label

@@ -109,17 +109,28 @@ class ObstacleCritic(Critic):
 
         # samples: the rollout (K, T) and two straight continuations (K, extra) from its end,
         # along the end heading and toward the goal
-        s = step_c[:, None] * np.arange(1, extra + 1)
+        along_c = np.arange(1, extra + 1)
         x_end, y_end = trajectories.x[:, -1:], trajectories.y[:, -1:]
         heading = trajectories.theta[:, -1:]
         bearing = ctx.end_goal_bearing(own.follow_path)[:, None]
-        x_h, y_h = x_end + s * np.cos(heading), y_end + s * np.sin(heading)
-        x_g, y_g = x_end + s * np.cos(bearing), y_end + s * np.sin(bearing)
+        directions = (np.cos(heading), np.sin(heading), np.cos(bearing), np.sin(bearing))
+
+        def continuations(rows: np.ndarray | slice, samples: np.ndarray) -> list[np.ndarray]:
+            """x_h, y_h, x_g, y_g at the continuation samples `samples` of the rows."""
+            s = step_c[rows, None] * samples
+            x0, y0 = x_end[rows], y_end[rows]
+            return [x0 + s * d[rows] for d in directions[::2]] + [
+                y0 + s * d[rows] for d in directions[1::2]
+            ]
+
+        # each continuation's coordinates are monotone along it (fl(a + s * c) is monotone in
+        # s): their extremes are at its first and last samples
+        ends = continuations(slice(None), along_c[[0, -1]])  # x_h, x_g, y_h, y_g
         field = ctx.obstacle_field(
-            np.array([trajectories.x.min(), trajectories.x.max(), x_h.min(), x_h.max(),
-                      x_g.min(), x_g.max()]),
-            np.array([trajectories.y.min(), trajectories.y.max(), y_h.min(), y_h.max(),
-                      y_g.min(), y_g.max()]),
+            np.array([trajectories.x.min(), trajectories.x.max(), ends[0].min(), ends[0].max(),
+                      ends[1].min(), ends[1].max()]),
+            np.array([trajectories.y.min(), trajectories.y.max(), ends[2].min(), ends[2].max(),
+                      ends[3].min(), ends[3].max()]),
         )  # fmt: skip
         base = cfg.limits.radius + cfg.safety_margin
         # (K,) collision threshold of each rollout sample [m]: base + step / 2, or, inside
@@ -129,11 +140,10 @@ class ObstacleCritic(Critic):
         # clearances, within field.error of the truth until `_colliding` makes them exact
         clearance = field.distance_xy(trajectories.x, trajectories.y, in_box=True)
         clearance -= threshold[:, None]
-        inadmissible = _colliding(clearance, trajectories.x, trajectories.y, threshold, field)
-        # the continuations only price, so no sampling margin there
-        clearance_h = field.distance_xy(x_h, y_h, in_box=True) - base
-        clearance_g = field.distance_xy(x_g, y_g, in_box=True) - base
-        least = clearance.min(axis=1)  # (K,) along the rollout
+        # and least (K,) along the rollout, of the refined clearances
+        inadmissible, least = _colliding(
+            clearance, trajectories.x, trajectories.y, threshold, field
+        )
         near = people_in_reach(ctx) if ctx.people else np.zeros(0, dtype=int)
         if len(near):  # each pose against each person's predicted body at the same step
             least_people = people_least_clearance(ctx, trajectories, near)
@@ -141,12 +151,24 @@ class ObstacleCritic(Critic):
             floor = min(-people_relief(ctx, near), float(least_people[brake]))
             inadmissible |= least_people < floor
             np.minimum(least, least_people, out=least)
+        nav = ctx.navigation() if own.follow_path else None
+        # the rest prices, row by row, so only the admissible candidates (a vetoed one's cost
+        # is inf whatever it would be): in clutter most are vetoed by now
+        cost = np.full(len(trajectories), np.inf)
+        keep = np.flatnonzero(~inadmissible)
+        if len(keep) == 0:
+            return cost
+        rows = keep if len(keep) < len(trajectories) else slice(None)
+        x_h, x_g, y_h, y_g = continuations(rows, along_c)
+        # the continuations only price, so no sampling margin there
+        clearance_h = field.distance_xy(x_h, y_h, in_box=True) - base
+        clearance_g = field.distance_xy(x_g, y_g, in_box=True) - base
+        if len(near):
             for x_c, y_c, clear in ((x_h, y_h, clearance_h), (x_g, y_g, clearance_g)):
                 np.minimum(clear, people_clearance_ahead(ctx, x_c, y_c, near), out=clear)
-        along = (horizon_length, step_c, cfg.obstacle_influence, lookahead)
+        along = (horizon_length[keep], step_c[keep], cfg.obstacle_influence, lookahead)
         ahead_g = _continuation_cost(clearance_g, *along)
         ahead = np.minimum(_continuation_cost(clearance_h, *along), ahead_g)
-        nav = ctx.navigation() if own.follow_path else None
         if nav is not None:
             # The way to the goal is known: a narrow passage between walls on it (a door) is
             # priced for every candidate alike; otherwise, with the cheaper of the two
@@ -156,19 +178,20 @@ class ObstacleCritic(Critic):
             walls = nav.structure_clearance(x_g, y_g) - base
             passage = _ramp(walls.min(axis=1), cfg.obstacle_influence)
             ahead = np.maximum(ahead, passage)
-        cost = np.maximum(_ramp(least, cfg.obstacle_influence), ahead)
+        cost[keep] = np.maximum(_ramp(least[keep], cfg.obstacle_influence), ahead)
 
         if own.braking_check:
             # Within the rollout the collision veto already implies the braking rule; only
             # a stop longer than the rollout needs the continuation.
             stop_distance = step + speed**2 / (2.0 * cfg.limits.max_accel)
-            long_stop = np.flatnonzero(stop_distance > horizon_length + 1e-12)
-            if len(long_stop):
+            long_kept = np.flatnonzero(stop_distance[keep] > horizon_length[keep] + 1e-12)
+            if len(long_kept):
+                long_stop = keep[long_kept]
                 rollout = clearance[long_stop]
                 if len(near):
                     rows = trajectories.subset(long_stop)
                     np.minimum(rollout, people_clearance_samples(ctx, rows, near), out=rollout)
-                path = np.concatenate([rollout, clearance_h[long_stop]], axis=1)
+                path = np.concatenate([rollout, clearance_h[long_kept]], axis=1)
                 free = _free_length(path, step[long_stop], step_c[long_stop], steps, field.error)
                 inadmissible[long_stop] |= stop_distance[long_stop] > free
         return np.where(inadmissible, np.inf, cost)
@@ -348,20 +371,45 @@ def _colliding(
     y: np.ndarray,
     threshold: np.ndarray,
     field: ObstacleField,
-) -> np.ndarray:
-    """(K,) True where a rollout sample has a negative exact clearance.
+) -> tuple[np.ndarray, np.ndarray]:
+    """(K,) True where a rollout sample has a negative exact clearance, and (K,) each
+    candidate's least clearance along the rollout after the refinement.
 
-    The grid decides where it can; the tree answers only the undecided samples of candidates
-    that are not surely colliding already. Refined clearances are written back in place.
+    The grid decides where it can; the tree answers only the undecided samples (within the
+    grid's error of 0) of candidates that are not surely colliding already (a sample below
+    -error), in two rounds: first each candidate's undecided sample of least grid clearance
+    (the likeliest to collide), then the other undecided samples of the candidates still
+    admissible. Refined clearances are written back in place: exact for every sample of an
+    admissible candidate within the grid's error of its threshold; a colliding candidate's
+    other samples may keep their grid values (it is vetoed, so they price nothing). Only the
+    rows whose least clearance lies within the error have undecided samples: a row with a
+    sample below -error is surely colliding, one whose least is above +error is surely free.
     """
-    sure = np.any(clearance < -field.error, axis=1)
-    undecided = clearance <= field.error
-    undecided &= clearance >= -field.error
-    undecided[sure] = False
-    colliding = sure
-    if np.any(undecided):
-        rows, cols = np.nonzero(undecided)
-        exact = field.exact_xy(x[rows, cols], y[rows, cols]) - threshold[rows]
-        clearance[rows, cols] = exact
-        colliding[rows[exact < 0.0]] = True
-    return colliding
+    error = field.error
+    least = clearance.min(axis=1)
+    colliding = least < -error
+    open_rows = np.flatnonzero(np.abs(least) <= error)
+    if len(open_rows):
+        sub = clearance[open_rows]  # (k, T), every sample >= -error
+        local, cols = np.nonzero(sub <= error)
+        rows = open_rows[local]  # sorted, as np.nonzero's rows are
+        values = sub[local, cols]
+        exact_at = field.exact_batch(x[rows, cols], y[rows, cols])
+        # round 1: per candidate, its first undecided sample of least clearance (rows are
+        # sorted: each candidate's samples are one block)
+        first = np.flatnonzero(np.r_[True, rows[1:] != rows[:-1]])
+        row_least = np.minimum.reduceat(values, first)
+        lowest = np.flatnonzero(values == np.repeat(row_least, np.diff(np.r_[first, len(rows)])))
+        pick = lowest[np.r_[True, rows[lowest[1:]] != rows[lowest[:-1]]]]
+        exact = exact_at(pick) - threshold[rows[pick]]
+        clearance[rows[pick], cols[pick]] = exact
+        colliding[rows[pick[exact < 0.0]]] = True
+        # round 2: the rest of the candidates not found colliding
+        rest = ~colliding[rows]
+        rest[pick] = False
+        rest = np.flatnonzero(rest)
+        exact = exact_at(rest) - threshold[rows[rest]]
+        clearance[rows[rest], cols[rest]] = exact
+        colliding[rows[rest[exact < 0.0]]] = True
+        least[open_rows] = clearance[open_rows].min(axis=1)
+    return colliding, least
