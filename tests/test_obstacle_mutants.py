@@ -227,10 +227,15 @@ def test_colliding_decides_the_grid_band_exactly_and_only_there() -> None:
     expected = clearance.copy()
     expected[1, 1], expected[2, 1], expected[3, 0], expected[3, 1] = 0.125, -0.125, 0.125, 0.125
     expected[4, 1], expected[5, 1] = 0.0, 0.125
-    colliding = _colliding(clearance, x, y, threshold, field)
+    colliding, least = _colliding(clearance, x, y, threshold, field)
     np.testing.assert_array_equal(colliding, [True, False, True, False, False, False])
     np.testing.assert_allclose(clearance, expected, rtol=0, atol=TIGHT)
-    assert field.exact_queries == 6  # the band samples of rows 1 to 5, none of row 0
+    # each row's least clearance after the refinement: row 0 its sure -0.25; rows 1-5 the
+    # least of the refined row (0.125, -0.125, 0.125, 0, 0.125)
+    np.testing.assert_allclose(least, [-0.25, 0.125, -0.125, 0.125, 0.0, 0.125], rtol=0, atol=TIGHT)
+    # the band samples of rows 1 to 5, none of row 0: row 3's -e first (round 1, free at
+    # 0.125), then its e (round 2, the row still admissible); the others have one each
+    assert field.exact_queries == 6
 
 
 def test_colliding_without_band_samples_asks_nothing() -> None:
@@ -238,8 +243,9 @@ def test_colliding_without_band_samples_asks_nothing() -> None:
     field = one_point_field()
     clearance = np.array([[0.5, -0.5], [0.5, 0.75]])
     before = clearance.copy()
-    colliding = _colliding(clearance, np.ones((2, 2)), np.ones((2, 2)), np.zeros(2), field)
+    colliding, least = _colliding(clearance, np.ones((2, 2)), np.ones((2, 2)), np.zeros(2), field)
     np.testing.assert_array_equal(colliding, [True, False])
+    np.testing.assert_array_equal(least, [-0.5, 0.5])  # the rows' minima, unrefined
     np.testing.assert_array_equal(clearance, before)
     assert field.exact_queries == 0
 
@@ -746,3 +752,19 @@ def test_the_way_to_the_goal_bends_around_a_wall(turned: bool) -> None:
     np.testing.assert_allclose(score(ctx), [1.75], rtol=0, atol=TIGHT)
     ctx = scene([0.5], wall, (4.0, 0.0), turned, cfg=path_config())
     assert score(ctx)[0] <= 1.0 + TIGHT
+
+
+def test_colliding_asks_a_row_no_more_once_its_likeliest_sample_collides() -> None:
+    """Round 1 asks each open row's sample of least grid clearance first: here (0.25, 0) of
+    grid clearance -0.0625, exact |(0.25, 0)| - 0.375 = -0.125 < 0, so the row collides and its
+    other band sample (0.5, 0), grid 0.0625, is never asked (one query); the row's least
+    clearance is the exact -0.125. A row whose likeliest sample is free is asked on (test
+    above, row 3)."""
+    field = one_point_field()
+    clearance = np.array([[0.75, 0.0625, -0.0625]])
+    x, y = np.array([[1.0, 0.5, 0.25]]), np.zeros((1, 3))
+    colliding, least = _colliding(clearance, x, y, np.array([0.375]), field)
+    np.testing.assert_array_equal(colliding, [True])
+    np.testing.assert_allclose(least, [-0.125], rtol=0, atol=TIGHT)
+    assert clearance[0, 1] == 0.0625  # left at its grid value: the row is vetoed anyway
+    assert field.exact_queries == 1
