@@ -17,7 +17,7 @@ from vlm_social_nav.planner.config import DWAConfig
 from vlm_social_nav.planner.critics.base import PlanContext
 from vlm_social_nav.planner.critics.goal import straight_progress
 from vlm_social_nav.planner.critics.heading import HeadingConfig, HeadingCritic
-from vlm_social_nav.planner.critics.social import SocialConfig, SocialCritic, goal_fade
+from vlm_social_nav.planner.critics.social import SocialConfig, SocialCritic, goal_fade, path_turn
 from vlm_social_nav.planner.critics.speed import SpeedCritic
 from vlm_social_nav.planner.rollout import rollout
 from vlm_social_nav.planner.window import DynamicWindow
@@ -102,3 +102,32 @@ def test_speed_cost_brakes_toward_the_goal() -> None:
     far = context()
     critic.prepare(far)
     np.testing.assert_allclose(critic.score(far.trajectories), [0.2 / 0.7, 1.0])
+
+
+def test_path_turn_follows_the_free_space_path_not_the_straight_line() -> None:
+    """The way to the goal is the free-space path. The robot at the origin heading 0, the
+    goal (4, 0) straight ahead behind a wall at x = 2 from y = -3 to y = 1 (a second wall at
+    y = 3 closes the gap above it). The straight line (bearing 0) runs into the wall; the
+    way passes the wall's top end, inflated by the robot's radius 0.177 m, so it heads left,
+    at atan2(1 + 0.177, 2) = 0.53 rad, and below the gap's top, atan2(3 - 0.177, 2) = 0.95.
+    The grid's descent turns in steps of up to 22.5 degrees (0.39 rad): more than 0.53 - 0.39
+    > 0.1 rad left. With path_gain 1 and w_h 0 path_turn is that bearing; the straight line
+    would give 0."""
+
+    def segment(x1: float, y1: float, x2: float, y2: float) -> np.ndarray:
+        n = max(2, int(math.hypot(x2 - x1, y2 - y1) / 0.05) + 1)
+        return np.column_stack([np.linspace(x1, x2, n), np.linspace(y1, y2, n)])
+
+    walls = np.vstack([segment(2.0, -3.0, 2.0, 1.0), segment(-1.0, 3.0, 5.0, 3.0)])
+    state = RobotState(0.0, 0.0, 0.0, 0.2, 0.0)
+    ctx = PlanContext(
+        state=state,
+        goal=np.array([4.0, 0.0]),
+        obstacles=walls,
+        advice=None,
+        config=DWAConfig(),
+        window=DynamicWindow(0.0, 0.5, -1.0, 1.0),
+        trajectories=rollout(state, np.array([[0.2, 0.0]]), dt=0.25, steps=4),
+    )
+    turn = path_turn(ctx, 0.0, SocialConfig(path_gain=1.0))
+    assert 0.1 < turn < math.atan2(3.0 - 0.177, 2.0)
