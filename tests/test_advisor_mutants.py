@@ -406,3 +406,191 @@ def test_thread_mode_a_stuck_query_is_logged_at_its_start_and_reset_abandons_it(
         advisor.close()
     first = log_lines(path)[0]  # no release time in thread mode: the start is its end
     assert (first["t"], first["t_done"], first["error"]) == (0.0, 0.0, "in_flight")
+
+
+# -- the fast layer (reflexes, pre-emption): events, counts and eq. 3 of a reflex -------------
+
+GESTURE = Detection("gesture", (130, 30, 150, 60), score=0.8)
+DOOR = Detection("door", (0, 0, 60, 200), score=0.7)
+# 4 m ahead, 0.3 m left, walking at the robot (0.4 m/s) at 1 m/s: relative -1.4 m/s, closest
+# approach 0.3 m (<= clearance 1) in 4 / 1.4 = 2.86 s (<= ttca 4): the approach rule fires;
+# 4.01 m away, beyond track_cue_range 3: no track cue
+APPROACHING = TrackedPerson(1, 4.0, 0.3, -1.0, 0.0)
+
+
+def fast_tick(advisor: SocialAdvisor, t: float, cues=(PERSON,), people=(), **kwargs):
+    o = obs(t, **kwargs)
+    return advisor.observe(o, list(cues), o.state, list(people))
+
+
+def test_superseded_answers_are_events_counts_and_log_lines_exactly(tmp_path) -> None:
+    """Person at 0 (urgency 0), the approaching track from 0.25 (2), a gesture from 0.5 (3):
+    three queries in flight (max_in_flight 3), each older one superseded. All answer 3 s
+    after their start: 3.0 and 3.25 are dropped, each an event with its own answer and
+    latency, counted (2) and logged with its finish time; 3.5 is the advice."""
+    path = tmp_path / "q.jsonl"
+    answers = ["Move right with slow down", "Move left with slow down", "Move straight with stop"]
+    config = AdvisorConfig(max_in_flight=3, log_path=str(path))
+    advisor = SocialAdvisor(Scripted(answers, latency_s=3.0), config, mode="simulated")
+    advice = None
+    for t in quarter_ticks(0.0, 3.5):
+        cues = (PERSON, GESTURE) if t >= 0.5 else (PERSON,)
+        advice = fast_tick(advisor, t, cues, [APPROACHING] if t >= 0.25 else [])
+    events = advisor.drain_events()
+    assert [e.t for e in events if e.event == "query_started"] == [0.0, 0.25, 0.5]
+    reason = "a newer, more urgent query was asked"
+    assert [e for e in events if e.event == "query_superseded"] == [
+        QueryEvent(3.0, "query_superseded", t_start=0.0, answer=answers[0], latency_s=3.0,
+                   reason=reason),
+        QueryEvent(3.25, "query_superseded", t_start=0.25, answer=answers[1], latency_s=3.0,
+                   reason=reason),
+    ]  # fmt: skip
+    assert advice.source == "vlm" and advice.answer == answers[2]
+    assert advisor.stats()["superseded"] == 2
+    advisor.close()
+    lines = log_lines(path)
+    assert [(r["t"], r["t_done"], r["error"], r["message"]) for r in lines[:2]] == [
+        (0.0, 3.0, "superseded", "a newer query was asked"),
+        (0.25, 3.25, "superseded", "a newer query was asked"),
+    ]
+
+
+def test_a_door_is_more_urgent_than_a_person() -> None:
+    """A door box (urgency 1) seen while the person's query (0) is in flight asks at once,
+    though nobody comes through it (no reflex fires: the urgency is the cue kind's)."""
+    advisor = SocialAdvisor(Scripted(latency_s=3.0), AdvisorConfig(), mode="simulated")
+    fast_tick(advisor, 0.0)
+    fast_tick(advisor, 0.25, (PERSON, DOOR))
+    assert started(advisor) == [0.0, 0.25]
+
+
+def test_of_two_stopping_reflexes_the_more_urgent_acts() -> None:
+    """A gesture and a door in use at once: both reflexes ask "straight with stop" (v_h 0);
+    the tie goes to the more urgent, the gesture (3 > 1). The person 5.5 m ahead walks at the
+    robot at 1 m/s: closing 1 + 0.4 m/s, met in 3.9 s <= the door's horizon 4 s."""
+    config = AdvisorConfig(reflex_rules={"door": {}, "gesture": {}})
+    advisor = SocialAdvisor(Scripted(latency_s=3.0), config, mode="simulated")
+    coming = TrackedPerson(1, 5.5, 0.0, -1.0, 0.0)
+    advice = fast_tick(advisor, 0.0, (PERSON, GESTURE, DOOR), [coming])
+    assert advice.source == "reflex:gesture" and advice.v_h == 0.0
+
+
+def test_a_gesture_seen_again_after_its_hold_is_a_new_reflex_and_the_counts() -> None:
+    """The gesture is seen at 0.25 and 0.5, held (hold_s 1.0) until 1.5, and seen again from
+    1.75 (1.25 s after it was last seen: the old reflex is over), a new onset. The VLM
+    answers after 9 s: every advice here is a reflex. Of the 10 ticks (0 to 2.25) the first
+    has no advice (the person's query in flight), the 9 others are reflex ticks."""
+    config = AdvisorConfig(reflex_rules={"gesture": {}})
+    advisor = SocialAdvisor(Scripted(latency_s=9.0), config, mode="simulated")
+    fresh = advisor.stats()
+    assert fresh["superseded"] == 0 and fresh["reflex_fraction"] == 0.0  # no tick yet
+    seen = {0.25, 0.5, 1.75, 2.0, 2.25}
+    advices = {}
+    for t in quarter_ticks(0.0, 2.25):
+        advices[t] = fast_tick(advisor, t, (PERSON, GESTURE) if t in seen else (PERSON,))
+    assert advices[0.0] is None
+    held = advices[1.5]
+    assert held.source == "reflex:gesture" and (held.issued_at, held.age) == (0.25, 1.25)
+    again = advices[1.75]
+    assert again.source == "reflex:gesture" and (again.issued_at, again.age) == (1.75, 0.0)
+    later = advices[2.25]
+    assert (later.issued_at, later.age) == (1.75, 0.5)
+    stats = advisor.stats()
+    assert stats["ticks"] == 10
+    assert stats["reflex_fraction"] == pytest.approx(0.9)
+    assert stats["active_fraction"] == pytest.approx(0.9)
+
+
+def test_a_reflexs_eq3_uses_the_advisors_limits_and_scoring() -> None:
+    """The approach reflex, "right with slow down" at v = 0.4, with slow down -0.1 and the
+    yaw rate limited to 0.2 rad/s: v_h = 0.4 - 0.1 = 0.3, w_h = -0.3 clamped to -0.2."""
+    scoring = ScoringConfig(speed_delta={"slow down": -0.1, "speed up": 0.15, "constant": 0.0})
+    config = AdvisorConfig(reflex_rules={"approach": {}}, scoring=scoring)
+    limits = RobotLimits(max_yaw_rate=0.2)
+    advisor = SocialAdvisor(Scripted(latency_s=9.0), config, limits=limits, mode="simulated")
+    advice = fast_tick(advisor, 0.0, (PERSON,), [APPROACHING])
+    assert advice.source == "reflex:approach"
+    assert (advice.v_h, advice.w_h) == pytest.approx((0.3, -0.2))
+
+
+def test_an_answer_asked_later_in_the_same_clock_tick_is_newer() -> None:
+    """Two observations at the same clock time t = 1 (min_interval_s 0): the first asks (a
+    person) and is answered at once; the second sees a door too (the cues changed) and asks
+    again. Its answer is the newer one although both queries started at t = 1."""
+    answers = ["Move right with slow down", "Move straight with stop"]
+    config = AdvisorConfig(min_interval_s=0.0, reflex_rules={})
+    advisor = SocialAdvisor(Scripted(answers, latency_s=0.0), config, mode="simulated")
+    assert fast_tick(advisor, 1.0).answer == answers[0]
+    assert fast_tick(advisor, 1.0, (PERSON, DOOR)).answer == answers[1]
+
+
+def test_the_thread_mode_starts_a_worker_per_query_in_flight() -> None:
+    """With reflexes, max_in_flight workers (3) are started with the advisor; without, one."""
+    for reflexes, expected in ((True, 3), (False, 1)):
+        before = vlm_workers()
+        config = AdvisorConfig(reflexes=reflexes, max_in_flight=3)
+        advisor = SocialAdvisor(Scripted(), config, mode="thread")
+        try:
+            assert len(vlm_workers() - before) == expected, reflexes
+        finally:
+            advisor.close()
+
+
+def vlm_workers() -> set[threading.Thread]:
+    return {t for t in threading.enumerate() if t.name == "vsn-vlm-worker" and t.is_alive()}
+
+
+def test_an_unvalidated_reflex_rule_is_named_by_the_advisor() -> None:
+    """model_copy(update=...) (as the policy's shorthands do) skips validation: the advisor
+    itself refuses an unknown rule, naming the field."""
+    config = AdvisorConfig().model_copy(update={"reflex_rules": {"sneeze": {}}})
+    with pytest.raises(ValueError, match=r"^AdvisorConfig\.reflex_rules has reflex 'sneeze'"):
+        SocialAdvisor(Scripted(), config, mode="simulated")
+
+
+def test_the_advisor_goes_on_after_close() -> None:
+    """close() ends the query in flight; observing afterwards asks again (min_interval_s 1
+    after the query at 0: at 1.0) and uses the answer (latency 0.25: at 1.25)."""
+    advisor = SocialAdvisor(Scripted(latency_s=0.25), mode="simulated")
+    tick(advisor, 0.0)
+    advisor.close()
+    assert tick(advisor, 0.5) is None and tick(advisor, 1.0) is None
+    assert tick(advisor, 1.25).answer == "Move right with slow down"
+    assert [e.t for e in advisor.drain_events() if e.event == "query_started"] == [0.0, 1.0]
+
+
+def test_thread_mode_reset_replaces_the_worker_stuck_in_a_query() -> None:
+    """Without reflexes one worker; it hangs in the first query. reset() retires it (it ends
+    once its query returns) and starts a fresh one at once: two new workers alive."""
+    release, entered = threading.Event(), threading.Event()
+
+    class Stuck:
+        name = "stuck"
+
+        def query(self, request: VLMRequest) -> VLMReply:
+            entered.set()
+            release.wait(30.0)
+            return VLMReply(text="Move left with stop", latency_s=0.0)
+
+    before = vlm_workers()
+    config = AdvisorConfig(reflexes=False, query_timeout_s=30.0)
+    advisor = SocialAdvisor(Stuck(), config, mode="thread")
+    try:
+        tick(advisor, 0.0)
+        assert entered.wait(5.0)
+        advisor.reset()
+        assert len(vlm_workers() - before) == 2  # the stuck one and its replacement
+    finally:
+        release.set()
+        advisor.close()
+
+
+def test_the_approach_reflex_acts_on_the_tracks_alone() -> None:
+    """Nothing in the camera's view and the approaching person 4.01 m away (beyond
+    track_cue_range 3): no cue, so no query; the approach rule fires from the track all the
+    same, and its advice ("right with slow down" at 0.4: v_h 0.25) is returned."""
+    advisor = SocialAdvisor(Scripted(latency_s=3.0), AdvisorConfig(), mode="simulated")
+    advice = fast_tick(advisor, 0.0, (), [APPROACHING])
+    assert advice is not None and advice.source == "reflex:approach"
+    assert advice.v_h == pytest.approx(0.25)
+    assert started(advisor) == []
