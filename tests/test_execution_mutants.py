@@ -14,6 +14,7 @@ import time
 import numpy as np
 
 from vlm_social_nav.social.execution import (
+    Done,
     Query,
     SimulatedExecution,
     ThreadExecution,
@@ -189,3 +190,95 @@ def test_close_retires_the_worker_and_a_later_submit_starts_one() -> None:
     while workers() - before and time.monotonic() < deadline:
         time.sleep(0.01)
     assert not workers() - before
+
+
+# -- several workers (the fast layer: one per query that may be in flight) ---------------------
+
+
+def wait_for_workers(before: set[threading.Thread], count: int) -> int:
+    """The number of new workers once it is `count` (retired ones end on their own), or
+    what it is at the deadline."""
+    deadline = time.monotonic() + DEADLINE
+    while len(workers() - before) != count and time.monotonic() < deadline:
+        time.sleep(0.01)
+    return len(workers() - before)
+
+
+def test_workers_are_started_ahead_at_least_one() -> None:
+    """`workers` threads start with the execution; 0 (or less) still starts one."""
+    for asked, expected in ((3, 3), (0, 1)):
+        before = workers()
+        execution = ThreadExecution(run_with(Backend()), timeout_s=5.0, workers=asked)
+        try:
+            assert len(workers() - before) == expected, asked
+        finally:
+            execution.close()
+
+
+def test_two_queries_in_flight_run_at_once_and_the_pool_keeps_its_size() -> None:
+    """Two workers: a stuck query does not hold up the second one, which its own worker
+    answers. With one worker a second query in flight gets an extra worker, and once both
+    are released the pool is back to one (the extra one retired)."""
+    run, release = stuck_then_quick()
+    before = workers()
+    execution = ThreadExecution(run, timeout_s=30.0, workers=2)
+    try:
+        stuck, quick = query(prompt="stuck"), query()
+        execution.submit(stuck)
+        execution.submit(quick)
+        assert wait_done(quick) and not stuck.done.is_set()
+        assert execution.poll(quick, 0.0) == Done(0.0)
+        assert execution.poll(stuck, 0.0) is None  # still in flight (timeout 30 s)
+    finally:
+        release.set()
+        execution.close()
+    assert wait_for_workers(before, 0) == 0
+    # one worker, two queries in flight: an extra worker for the second
+    before = workers()
+    execution = ThreadExecution(run_with(Backend()), timeout_s=5.0, workers=1)
+    try:
+        first, second = query(), query()
+        execution.submit(first)
+        execution.submit(second)
+        assert len(workers() - before) == 2
+        assert wait_done(first) and wait_done(second)
+        assert execution.poll(first, 0.0) is not None
+        assert execution.poll(second, 0.0) is not None
+        assert wait_for_workers(before, 1) == 1  # the pool keeps one
+    finally:
+        execution.close()
+
+
+def test_after_close_submit_and_reset_start_the_full_pool() -> None:
+    """close() retires every worker; the next submit starts `workers` (2) again and hands the
+    query to one of them; so does reset() after close (no query needed)."""
+    before = workers()
+    execution = ThreadExecution(run_with(Backend()), timeout_s=5.0, workers=2)
+    execution.close()
+    assert wait_for_workers(before, 0) == 0
+    q = query()
+    execution.submit(q)
+    assert wait_done(q)
+    assert len(workers() - before) == 2
+    execution.close()
+    assert wait_for_workers(before, 0) == 0
+    execution.reset(abandon=False)
+    assert len(workers() - before) == 2
+    execution.close()
+    assert wait_for_workers(before, 0) == 0
+
+
+def test_reset_with_abandon_leaves_exactly_the_fresh_pool() -> None:
+    """reset(abandon=True) retires the pool (2 workers) and starts a fresh one (2); the next
+    submit uses it rather than starting yet another: 2 workers alive, not 4."""
+    before = workers()
+    execution = ThreadExecution(run_with(Backend()), timeout_s=5.0, workers=2)
+    try:
+        execution.reset(abandon=True)
+        q = query()
+        execution.submit(q)
+        assert wait_done(q)
+        assert execution.poll(q, 0.0) is not None
+        assert wait_for_workers(before, 2) == 2
+    finally:
+        execution.close()
