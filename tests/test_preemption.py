@@ -100,17 +100,20 @@ def test_the_query_log_names_the_superseded_query(tmp_path):
 
 
 class GatedVLM:
-    """The first question waits for `release`; later ones answer at once."""
+    """The first question waits for `release` (`entered` is set once it is in the backend);
+    later ones answer at once."""
 
     name = "gated"
 
     def __init__(self):
         self.release = threading.Event()
+        self.entered = threading.Event()
         self.calls = 0
 
     def query(self, request: VLMRequest) -> VLMReply:
         self.calls += 1
         if self.calls == 1:
+            self.entered.set()
             assert self.release.wait(10.0), "never released"
             return VLMReply(text="Move right with speed up", latency_s=0.0)
         return VLMReply(text="Move straight with stop", latency_s=0.0)
@@ -133,6 +136,9 @@ def test_thread_mode_preempts_and_drops_the_late_stale_answer():
 
     try:
         tick([PERSON])  # the first query: stuck in the backend
+        # its worker must be in the backend before the second query is handed over, or
+        # (on a loaded machine) the second one's worker may call first and be the gated one
+        assert backend.entered.wait(5.0)
         advice = tick([PERSON, GESTURE])
         assert [e.event for e in events] == ["query_started", "query_started"]
         assert advice.source == "reflex:gesture"
