@@ -260,6 +260,12 @@ def test_after_close_submit_and_reset_start_the_full_pool() -> None:
     execution.submit(q)
     assert wait_done(q)
     assert len(workers() - before) == 2
+    # the restarted pool serves the next query too: no third and fourth worker
+    assert execution.poll(q, 0.0) is not None
+    second = query()
+    execution.submit(second)
+    assert wait_done(second)
+    assert wait_for_workers(before, 2) == 2
     execution.close()
     assert wait_for_workers(before, 0) == 0
     execution.reset(abandon=False)
@@ -280,5 +286,24 @@ def test_reset_with_abandon_leaves_exactly_the_fresh_pool() -> None:
         assert wait_done(q)
         assert execution.poll(q, 0.0) is not None
         assert wait_for_workers(before, 2) == 2
+    finally:
+        execution.close()
+
+
+def test_polling_a_finished_query_again_gives_its_outcome_again() -> None:
+    """poll() after the outcome was released (its worker back in the pool) still says done;
+    so does a poll after reset() forgot the query."""
+    execution = ThreadExecution(run_with(Backend()), timeout_s=5.0, workers=1)
+    try:
+        q = query(t_start=1.0)
+        execution.submit(q)
+        assert wait_done(q)
+        assert execution.poll(q, 1.25) == Done(1.25)
+        assert execution.poll(q, 1.5) == Done(1.5)
+        other = query(t_start=2.0)
+        execution.submit(other)
+        assert wait_done(other)
+        execution.reset(abandon=True)
+        assert execution.poll(other, 2.25) == Done(2.25)
     finally:
         execution.close()
