@@ -69,7 +69,8 @@ def run_command(
         typer.Option(
             "--reflexes",
             help="vlm_social_nav's fast layer (beyond the paper: reflexes, pre-emption, eq. 3 "
-            "at the answer's arrival): on, or off (the default: the paper's advisor exactly)",
+            "at the answer's arrival, directions against the way): on (the default), or off "
+            "(the paper's advisor exactly)",
         ),
     ] = None,
     policy_config: Annotated[
