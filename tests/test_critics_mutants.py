@@ -19,7 +19,7 @@ from vlm_social_nav.planner.critics.goal import straight_progress
 from vlm_social_nav.planner.critics.heading import HeadingConfig, HeadingCritic
 from vlm_social_nav.planner.critics.social import SocialConfig, SocialCritic, goal_fade, path_turn
 from vlm_social_nav.planner.critics.speed import SpeedCritic
-from vlm_social_nav.planner.rollout import rollout
+from vlm_social_nav.planner.rollout import Trajectories, rollout
 from vlm_social_nav.planner.window import DynamicWindow
 from vlm_social_nav.types import Advice, RobotState
 
@@ -131,3 +131,60 @@ def test_path_turn_follows_the_free_space_path_not_the_straight_line() -> None:
     )
     turn = path_turn(ctx, 0.0, SocialConfig(path_gain=1.0))
     assert 0.1 < turn < math.atan2(3.0 - 0.177, 2.0)
+
+
+def test_heading_fade_uses_the_end_position() -> None:
+    """The fade's distance is from the last pose, x and y alike. One hand-built trajectory
+    from (0, 0) up the y axis, (0, 1), (0, 1.5), (0, 2), heading 0 throughout; the goal
+    (0, 2.2) lies pi / 2 to the left of the end: cost 0.5, faded by 0.2 m / fade 1 m to 0.1
+    (from the middle pose, 0.7 m away, it would be 0.35)."""
+    state = RobotState(0.0, 0.0, 0.0, 0.0, 0.0)
+    traj = Trajectories(
+        candidates=np.array([[0.5, 0.0]]),
+        x=np.zeros((1, 3)),
+        y=np.array([[1.0, 1.5, 2.0]]),
+        theta=np.zeros((1, 3)),
+        dt=1.0,
+    )
+    ctx = PlanContext(
+        state=state,
+        goal=np.array([0.0, 2.2]),
+        obstacles=np.zeros((0, 2)),
+        advice=None,
+        config=DWAConfig(),
+        window=DynamicWindow(0.0, 0.5, -1.0, 1.0),
+        trajectories=traj,
+    )
+    critic = HeadingCritic(HeadingConfig(follow_path=False, fade=1.0))
+    critic.prepare(ctx)
+    # 1e-12: the only error is rounding of 2.2 - 2.0 and of pi / 2 / pi
+    np.testing.assert_allclose(critic.score(traj), [0.1], rtol=1e-12)
+
+
+def test_heading_follows_the_free_space_path_when_asked() -> None:
+    """follow_path (the default) faces along the free-space path. The wall scene of
+    test_path_turn: the goal (4, 0) straight ahead of the robot heading 0, behind a wall at
+    x = 2 from y = -3 to 1. The straight line's bearing is 0 (cost 0); the path heads left,
+    more than 0.1 rad (see test_path_turn), below atan2(3 - 0.177, 2) = 0.95 rad: the cost is
+    between 0.1 / pi and 0.95 / pi. The end is 0.2 m along, 3.8 m from the goal: no fade."""
+
+    def segment(x1: float, y1: float, x2: float, y2: float) -> np.ndarray:
+        n = max(2, int(math.hypot(x2 - x1, y2 - y1) / 0.05) + 1)
+        return np.column_stack([np.linspace(x1, x2, n), np.linspace(y1, y2, n)])
+
+    walls = np.vstack([segment(2.0, -3.0, 2.0, 1.0), segment(-1.0, 3.0, 5.0, 3.0)])
+    state = RobotState(0.0, 0.0, 0.0, 0.2, 0.0)
+    traj = rollout(state, np.array([[0.2, 0.0]]), dt=0.25, steps=4)
+    ctx = PlanContext(
+        state=state,
+        goal=np.array([4.0, 0.0]),
+        obstacles=walls,
+        advice=None,
+        config=DWAConfig(),
+        window=DynamicWindow(0.0, 0.5, -1.0, 1.0),
+        trajectories=traj,
+    )
+    critic = HeadingCritic(HeadingConfig())
+    critic.prepare(ctx)
+    cost = critic.score(traj)[0]
+    assert 0.1 / math.pi < cost < math.atan2(3.0 - 0.177, 2.0) / math.pi

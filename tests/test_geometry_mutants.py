@@ -121,3 +121,36 @@ def test_the_first_pair_crossed_is_reported() -> None:
     # a tie at step 6 (both on x = 3): the first pair in the group's order
     tie = {"groups": [(1, 2, 3)], "people": {1: (3.0, 1.0), 2: (3.0, -1.0), 3: (3.0, -2.0)}}
     assert geometry.group_crossing(rec(xs, **tie), 3.0, 0.05) == (6, 1, 2)
+
+
+def test_closest_person_skips_the_steps_a_person_is_absent() -> None:
+    """A person missing from some steps (NaN clearance there) still counts at the others."""
+    r = rec([0.0, 0.0], people={2: (3.0, 0.0)})
+    r.steps[0].pedestrians.append(PedestrianStep(1, 1.0, 0.0, 0.0, 0.0, R))  # id 1 at step 0 only
+    # whatever the column order, the closest is id 1: clearance 1 - 0.5 = 0.5
+    # (absent, NaN, at step 1) against 3 - 0.5 = 2.5 for id 2
+    ids = r.pedestrian_ids()
+    assert geometry.closest_person(r) == ids.index(1)
+
+
+def test_a_crossing_back_inside_the_segment_after_one_outside_it() -> None:
+    """Each step's sides are compared with the step before, not with the first step. The
+    pair (2, 1)-(2, -1), the robot heading 180 deg at 1 m/s along (1, 3), (3, 3), (3, 0),
+    (1, 0): side = 2 (x - 2) is -2, 2, 2, -2. Step 1 crosses x = 2 at y = 3 (along = (3 - 1)
+    / -2 = -1: off the segment); step 3 crosses back at (2, 0) (along 0.5), gap 2 - 0.5 = 1.5,
+    across -sign(2) * (1, 0) . (-1, 0) = 1 > 0.05: step 3. Against the first step's side
+    instead, steps 1 and 2 would look crossed, at y = 3 and 1.5, both off the segment."""
+    r = rec([1.0, 3.0, 3.0, 1.0], [3.0, 3.0, 0.0, 0.0], th=math.pi, **GROUP)
+    assert geometry.group_crossing(r, 2.1, 0.05) == (3, 1, 2)
+
+
+def test_an_oblique_crossing_is_placed_where_the_step_meets_the_line() -> None:
+    """The robot at 1 m/s heading atan2(2, 1) through (-1, -6), (1, -2), (3, 2), the pair
+    (2, 1)-(2, -1). side = 2 (x - 2): -6, -2, 2; step 2 crosses at u = -2 / (-2 - 2) = 0.5,
+    hit (1, -2) + 0.5 (2, 4) = (2, 0), along (0 - 1) / -2 = 0.5; normal (-ab_y, ab_x) / 2 =
+    (1, 0), across = -sign(-2) * (1, 0) . (1, 2) / sqrt(5) = 0.447 > 0.05: step 2. Placed
+    wrong (u = 8, the step walked backwards, from the first step's start, or scaled by the
+    step from the start) the hit is at y = 30, -4, -4 or 2, off the segment; and the
+    normal (-ab_y, ab_y) / 2 = (1, -1) gives across (1 - 2) / sqrt(5) < 0."""
+    r = rec([-1.0, 1.0, 3.0], [-6.0, -2.0, 2.0], th=math.atan2(2.0, 1.0), **GROUP)
+    assert geometry.group_crossing(r, 2.1, 0.05) == (2, 1, 2)
