@@ -3,13 +3,19 @@ segment distance (make mutants MODULE=planner/critics/proxemics.py)."""
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
+from vlm_social_nav.planner import CRITICS, DWAConfig, DWAPlanner, PlanContext
 from vlm_social_nav.planner.critics.proxemics import (
     _grid_levels,
     _interpolate_rows,
     _segment_distance,
 )
+from vlm_social_nav.planner.rollout import Trajectories
+from vlm_social_nav.planner.window import dynamic_window
+from vlm_social_nav.types import RobotState, TrackedPerson
 
 
 def grid(vs, ws) -> np.ndarray:
@@ -56,3 +62,119 @@ def test_segment_distance_by_hand() -> None:
     np.testing.assert_allclose(
         _segment_distance(np.array([[4.0]]), np.array([[5.0]]), a, short), [[5.0]]
     )
+
+
+def test_segment_distance_to_a_short_segment() -> None:
+    """A segment shorter than 1 m is not rounded up: from (1.5, 2) to the segment (1, 1) -
+    (1.5, 1), 0.5 m long, the nearest point is its end b, 1 m straight below."""
+    a, b = np.array([[1.0, 1.0]]), np.array([[1.5, 1.0]])
+    np.testing.assert_allclose(
+        _segment_distance(np.array([[1.5]]), np.array([[2.0]]), a, b), [[1.0]], rtol=1e-12
+    )
+
+
+R = DWAConfig().limits.radius  # 0.177 m
+BODY = 0.25  # the person's radius [m]
+PAIR = [TrackedPerson(1, 3.0, 0.8, 0.0, 0.0, BODY), TrackedPerson(2, 3.0, -0.8, 0.0, 0.0, BODY)]
+
+
+def proxemics_cost(
+    poses: list[tuple[float, float]], people: list[TrackedPerson], **settings: object
+) -> np.ndarray:
+    """The critic's cost of one-sample "trajectories" at `poses`, people held where they are
+    (the static model); candidates at 100 m/s so every person is within the reach bound (as
+    in test_proxemics.py)."""
+    config = DWAConfig(prediction="static", critics={"proxemics": settings})
+    xy = np.array(poses, dtype=float)
+    trajectories = Trajectories(
+        candidates=np.column_stack([np.full(len(xy), 100.0), np.zeros(len(xy))]),
+        x=xy[:, 0:1],
+        y=xy[:, 1:2],
+        theta=np.zeros((len(xy), 1)),
+        dt=config.dt,
+    )
+    state = RobotState(0.0, 0.0, 0.0)
+    context = PlanContext(
+        state,
+        np.array([10.0, 0.0]),
+        np.zeros((0, 2)),
+        None,
+        config,
+        dynamic_window(state, config.limits, config.dt),
+        trajectories,
+        people=tuple(people),
+    )
+    critic = CRITICS.get("proxemics")(config.critics["proxemics"])
+    critic.prepare(context)
+    return critic.score(trajectories)
+
+
+def test_group_space_beside_the_segment() -> None:
+    """Where the group space outweighs the members' own: (3.5, 0), 0.5 m off the middle of
+    the pair's segment (3, 0.8) - (3, -0.8): disc gap g = 0.5 - 0.177 = 0.323 m, past the
+    margin 0.2, cost exp(-g^2 / (2 * 0.5^2)) = exp(-0.2087) = 0.8117; each member's personal
+    space there: gap hypot(0.5, 0.8) - 0.177 - 0.25 = 0.5164 m, exp(-0.5 (0.5164 / 0.5)^2)
+    = 0.587, smaller."""
+    g = 0.5 - R
+    personal = math.exp(-0.5 * ((math.hypot(0.5, 0.8) - R - BODY) / 0.5) ** 2)
+    expected = math.exp(-(g * g) / (2.0 * 0.5**2))
+    assert expected > personal
+    # 1e-9: rounding only
+    np.testing.assert_allclose(proxemics_cost([(3.5, 0.0)], PAIR), [expected], rtol=1e-9)
+
+
+def test_the_groups_are_found_with_the_critics_group_config() -> None:
+    """With groups.max_gap 0.5 m the pair (bodies 1.6 - 0.5 = 1.1 m apart) is no group, so
+    between them is not vetoed: only their personal space, gap 0.8 - 0.427 = 0.373 m,
+    exp(-0.5 (0.373 / 0.5)^2)."""
+    cost = proxemics_cost([(3.0, 0.0)], PAIR, groups={"max_gap": 0.5})
+    expected = math.exp(-0.5 * ((0.8 - R - BODY) / 0.5) ** 2)
+    np.testing.assert_allclose(cost, [expected], rtol=1e-9)
+
+
+def test_personal_space_of_a_person_off_the_x_axis() -> None:
+    """A standing person at (0, 1), the robot 0.5 m between bodies to its right, (0.927, 1):
+    exp(-0.5 (0.5 / 0.5)^2) = exp(-0.5)."""
+    stander = TrackedPerson(1, 0.0, 1.0, 0.0, 0.0, BODY)
+    cost = proxemics_cost([(R + BODY + 0.5, 1.0)], [stander])
+    np.testing.assert_allclose(cost, [math.exp(-0.5)], rtol=1e-9)
+
+
+def test_personal_space_of_a_diagonal_walker_across_its_way() -> None:
+    """Walking at (0.45, 0.6) (0.75 m/s, direction u = (0.6, 0.8)): sigma_front =
+    max(2 * 0.75, 0.5) = 1.5 m, side 2/3 * 1.5 = 1 m. The robot d = 0.927 m along n =
+    (-0.8, 0.6) (across its way, 0.5 m between bodies): along 0, side d, scaled to the gap
+    0.5 m: exp(-0.5 (0.5 / 1)^2) = exp(-0.125)."""
+    walker = TrackedPerson(1, 0.0, 0.0, 0.45, 0.6, BODY)
+    d = R + BODY + 0.5
+    cost = proxemics_cost([(-0.8 * d, 0.6 * d)], [walker])
+    np.testing.assert_allclose(cost, [math.exp(-0.125)], rtol=1e-9)
+
+
+def test_a_person_at_exactly_the_standing_speed_walks() -> None:
+    """Speed 0.2 m/s (groups.standing_speed; standing is below it): sigma_front max(0.4,
+    0.5) = 0.5 m, rear 0.25 m. 0.5 m between bodies behind: exp(-0.5 (0.5 / 0.25)^2) =
+    exp(-2), not the standing circle's exp(-0.5)."""
+    walker = TrackedPerson(1, 0.0, 0.0, 0.2, 0.0, BODY)
+    cost = proxemics_cost([(-(R + BODY + 0.5), 0.0)], [walker])
+    np.testing.assert_allclose(cost, [math.exp(-2.0)], rtol=1e-9)
+
+
+def test_personal_space_between_the_v_rows_is_linear_in_v() -> None:
+    """On the planner's 21 x 41 grid only v_rows 5 rows are evaluated (0, 5, 10, 15, 20);
+    row 1 is 1/5 of the way from row 0 to row 5 (evenly spaced v): 0.8 row 0 + 0.2 row 5 of
+    the rows evaluated exactly (v_rows 21). 1e-9: the spacing's rounding only."""
+    people = [
+        TrackedPerson(1, 1.2, 0.4, -0.8, 0.1, BODY),
+        TrackedPerson(2, 0.8, -0.9, 0.0, 0.0, BODY),
+        TrackedPerson(3, 2.5, 0.0, 0.0, 1.0, BODY),
+    ]
+    state = RobotState(0.0, 0.0, 0.2, v=0.4, w=0.1)
+    critics = dict(DWAConfig().critics)
+    fast = DWAPlanner(DWAConfig(critics=critics)).plan(state, (5.0, 0.0), None, people=people)
+    critics["proxemics"] = {"v_rows": 21}
+    exact = DWAPlanner(DWAConfig(critics=critics)).plan(state, (5.0, 0.0), None, people=people)
+    a = fast.costs["proxemics"].reshape(21, 41)
+    b = exact.costs["proxemics"].reshape(21, 41)
+    np.testing.assert_allclose(a[1], 0.8 * b[0] + 0.2 * b[5], rtol=1e-9, atol=1e-12)
+    assert not np.allclose(b[1], 0.8 * b[0] + 0.2 * b[5], rtol=1e-9, atol=1e-12)
