@@ -6,6 +6,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import pytest
 
 from vlm_social_nav.planner import CRITICS, DWAConfig, DWAPlanner, PlanContext
 from vlm_social_nav.planner.critics.proxemics import (
@@ -178,3 +179,55 @@ def test_personal_space_between_the_v_rows_is_linear_in_v() -> None:
     b = exact.costs["proxemics"].reshape(21, 41)
     np.testing.assert_allclose(a[1], 0.8 * b[0] + 0.2 * b[5], rtol=1e-9, atol=1e-12)
     assert not np.allclose(b[1], 0.8 * b[0] + 0.2 * b[5], rtol=1e-9, atol=1e-12)
+
+
+def one_pose_cost(pose: tuple[float, float], person: TrackedPerson, v: float) -> float:
+    """The critic's cost of one candidate at speed v whose only sample (dt 1 s) is `pose`,
+    from the start (0, 0): the critic's reach bound for a person at distance D from the
+    start is D - v - 0.25 - 0.177 (the farthest the candidate can go, the bodies)."""
+    config = DWAConfig(prediction="static")
+    trajectories = Trajectories(
+        candidates=np.array([[v, 0.0]]),
+        x=np.array([[pose[0]]]),
+        y=np.array([[pose[1]]]),
+        theta=np.zeros((1, 1)),
+        dt=1.0,
+    )
+    state = RobotState(0.0, 0.0, 0.0)
+    context = PlanContext(
+        state,
+        np.array([10.0, 0.0]),
+        np.zeros((0, 2)),
+        None,
+        config,
+        dynamic_window(state, config.limits, config.dt),
+        trajectories,
+        people=(person,),
+    )
+    critic = CRITICS.get("proxemics")(config.critics["proxemics"])
+    critic.prepare(context)
+    return float(critic.score(trajectories)[0])
+
+
+def test_the_reach_bound_keeps_every_person_above_the_cutoff() -> None:
+    """The reach is sqrt(2 ln(1 / 0.01)) = 3.035 front sigmas. A standing person (sigma 0.5
+    m, reach 1.517 m) at (3, 0), the candidate 1.573 m along +x at 1.573 m/s: bound and true
+    gap 3 - 1.573 - 0.427 = 1.0 m, within reach: exp(-0.5 (1 / 0.5)^2) = exp(-2). A runner
+    (1.2 m/s along +y: front 2.4 m, side 1.6 m, reach 7.28 m) 2 m between bodies to the
+    candidate's left side: exp(-0.5 (2 / 1.6)^2)."""
+    stander = TrackedPerson(1, 3.0, 0.0, 0.0, 0.0, BODY)
+    v = 3.0 - R - BODY - 1.0
+    assert one_pose_cost((v, 0.0), stander, v) == pytest.approx(math.exp(-2.0), rel=1e-9)
+    runner = TrackedPerson(1, 3.0, 0.0, 0.0, 1.2, BODY)
+    v = 3.0 - R - BODY - 2.0  # the pose to the runner's left (-x of it), across its way
+    cost = one_pose_cost((v, 0.0), runner, v)
+    assert cost == pytest.approx(math.exp(-0.5 * (2.0 / 1.6) ** 2), rel=1e-9)
+
+
+def test_a_person_beyond_the_reach_costs_nothing() -> None:
+    """A standing person's reach is 3.035 * 0.5 = 1.517 m: at a gap of 1.6 m (bound and true
+    alike) it is skipped, cost 0 (not its exp(-0.5 (1.6 / 0.5)^2) = 0.006, below the cutoff
+    0.01)."""
+    stander = TrackedPerson(1, 3.0, 0.0, 0.0, 0.0, BODY)
+    v = 3.0 - R - BODY - 1.6
+    assert one_pose_cost((v, 0.0), stander, v) == 0.0
