@@ -231,3 +231,22 @@ def test_a_person_beyond_the_reach_costs_nothing() -> None:
     stander = TrackedPerson(1, 3.0, 0.0, 0.0, 0.0, BODY)
     v = 3.0 - R - BODY - 1.6
     assert one_pose_cost((v, 0.0), stander, v) == 0.0
+
+
+def test_a_person_exactly_at_the_reach_counts() -> None:
+    """The bound is inclusive: a standing person whose reach bound equals its reach, r =
+    sqrt(2 ln(1 / 0.01)) * 0.5 = 1.517 m, costs exp(-0.5 (r / 0.5)^2) = the cutoff 0.01. The
+    person at (4, 0), the candidate at (1, 0) at 1 m/s (dt 1 s, one step); its body radius
+    b (about 4 - 1 - 0.177 - r = 1.306 m) is searched, a few ulps about, for the one at which
+    the bound's float arithmetic, (4 - 1 - b) - 0.177, is r exactly. rel 1e-6: the cost at
+    a gap of r within a few ulps."""
+    r = float(np.sqrt(2.0 * np.log(1.0 / 0.01)) * 0.5)  # numpy's, as the critic's, to the ulp
+    b = 3.0 - R - r
+    for _ in range(64):
+        bound = (4.0 - 1.0 - b) - R
+        if bound == r:
+            break
+        b = math.nextafter(b, math.inf if bound > r else -math.inf)
+    assert (4.0 - 1.0 - b) - R == r
+    stander = TrackedPerson(1, 4.0, 0.0, 0.0, 0.0, b)
+    assert one_pose_cost((1.0, 0.0), stander, 1.0) == pytest.approx(0.01, rel=1e-6)
