@@ -768,3 +768,35 @@ def test_colliding_asks_a_row_no_more_once_its_likeliest_sample_collides() -> No
     np.testing.assert_allclose(least, [-0.125], rtol=0, atol=TIGHT)
     assert clearance[0, 1] == 0.0625  # left at its grid value: the row is vetoed anyway
     assert field.exact_queries == 1
+
+
+def test_colliding_asks_each_open_row_its_likeliest_sample_once_in_round_one() -> None:
+    """Round 1 asks one sample per open row, the first of its least grid clearance: rows 0
+    and 1 their -0.0625 at (0.25, 0), row 2 the first of its two tied -0.0625, at (-0.25, 0).
+    Each is exact |(+-0.25, 0)| - 0.375 = -0.125 < 0, so every row collides in round 1 and
+    round 2 asks nothing: 3 queries. The other band samples keep their grid values."""
+    field = one_point_field()
+    clearance = np.array(
+        [[0.75, 0.0625, -0.0625], [0.75, 0.0625, -0.0625], [0.75, -0.0625, -0.0625]]
+    )
+    x = np.array([[1.0, 0.5, 0.25], [1.0, 0.5, 0.25], [1.0, -0.25, 0.25]])
+    colliding, least = _colliding(clearance, x, np.zeros((3, 3)), np.full(3, 0.375), field)
+    np.testing.assert_array_equal(colliding, [True, True, True])
+    np.testing.assert_allclose(least, [-0.125, -0.125, -0.125], rtol=0, atol=TIGHT)
+    # never asked: rows 0 and 1's 0.0625, row 2's second tie
+    assert (clearance[0, 1], clearance[1, 1], clearance[2, 2]) == (0.0625, 0.0625, -0.0625)
+    assert field.exact_queries == 3
+
+
+@pytest.mark.parametrize(("obstacle_x", "expected"), [(1.5, 0.75), (1.25, 1.5)])
+def test_one_sample_continuations(obstacle_x: float, expected: float) -> None:
+    """lookahead_samples=1 (the least allowed): at 0.5 m/s the rollout ends at x = 0.5
+    (step 0.125 m), the continuation is 1 - 0.5 = 0.5 m, its one sample at x = 1.0 (heading
+    and goal lines alike, the goal at (10, 0)). Obstacle at 1.5: the sample's clearance is
+    0.5 - 0.375 = 0.125, ramp 1 - 0.125 / 0.5 = 0.75; the rollout's least, at x = 0.5, is
+    1.0 - (0.375 + 0.0625) = 0.5625 > 0.5: ramp 0. Obstacle at 1.25: the sample is hit
+    (0.25 < 0.375), free = 0.5 + 0.5 * 0 = 0.5, cost 2 - 0.5 / 1 = 1.5 (the rollout's ramp
+    1 - 0.3125 / 0.5 = 0.375 is less). Stop 0.125 + 0.25 / 2 = 0.25 < 0.5: no braking check.
+    All points lie on one grid row at multiples of h, where the grid distance is exact."""
+    ctx = make_context(straight([0.5]), [[obstacle_x, 0.0]], cfg=config(lookahead_samples=1))
+    np.testing.assert_allclose(score(ctx), [expected], rtol=0, atol=TIGHT)
