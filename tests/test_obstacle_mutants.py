@@ -800,3 +800,55 @@ def test_one_sample_continuations(obstacle_x: float, expected: float) -> None:
     All points lie on one grid row at multiples of h, where the grid distance is exact."""
     ctx = make_context(straight([0.5]), [[obstacle_x, 0.0]], cfg=config(lookahead_samples=1))
     np.testing.assert_allclose(score(ctx), [expected], rtol=0, atol=TIGHT)
+
+
+CAP = RADIUS + INFLUENCE + SAFETY  # 0.875 m, the field's cap (clouds.distance_cap)
+# far from everything only the rollout's sampling margin prices: its clearance is at most
+# CAP - (BASE + step / 2) = 0.875 - 0.4375 = 0.4375 at 0.5 m/s, ramp 1 - 0.4375 / 0.5
+FAR_ROLLOUT = 0.125
+
+
+@pytest.mark.parametrize(
+    ("goal", "expected"),
+    [
+        # both continuations along +x: the sample at 4 prices, 0.75 > FAR_ROLLOUT
+        ((10.0, 0.0), 0.75),
+        # the goal continuation runs to -x, all capped: clearance 0.875 - 0.375 = 0.5, ramp
+        # 0; the cheaper continuation counts, so only the rollout's FAR_ROLLOUT is left
+        ((-10.0, 0.0), FAR_ROLLOUT),
+    ],
+)
+def test_a_long_continuation_sees_an_obstacle_at_its_last_sample(
+    goal: tuple[float, float], expected: float
+) -> None:
+    """The field's box reaches every continuation's last sample, however far past the cap
+    from the one before: look-ahead 4 m, 2 samples, at 0.5 m/s from (0.5, 0) along +x,
+    step_c = 3.5 / 2 = 1.75: samples at 2.25 and 4.0. The obstacle (4, 0.5) is 0.5 from
+    the last one: clearance 0.5 - 0.375 = 0.125, ramp 1 - 0.125 / 0.5 = 0.75; the one at
+    2.25 is |(1.75, 0.5)| > cap away. Stop 0.25 < 0.5: no braking check. The distances are
+    the cap or on one grid column at a multiple of h: exact."""
+    cfg = config(lookahead=4.0, lookahead_samples=2)
+    ctx = make_context(straight([0.5]), [[4.0, 0.5]], goal=goal, cfg=cfg)
+    np.testing.assert_allclose(score(ctx), [expected], rtol=0, atol=TIGHT)
+
+
+@pytest.mark.parametrize(
+    ("theta", "goal", "obstacle"),
+    [
+        (math.pi, (10.0, 0.0), (2.5, 0.5)),  # heading -x, the goal along +x
+        (-math.pi / 2, (0.0, 10.0), (0.5, 2.5)),  # heading -y, the goal along +y
+        (math.pi / 2, (0.0, -10.0), (0.5, -2.5)),  # heading +y, the goal along -y
+    ],
+)
+def test_a_heading_continuation_away_from_the_obstacle_is_free(
+    theta: float, goal: tuple[float, float], obstacle: tuple[float, float]
+) -> None:
+    """The field's box covers the heading continuation's own extent, not the goal one's:
+    at 0.5 m/s the rollout ends 0.5 m out, look-ahead 4 m, 3 samples, step_c 3.5 / 3 each.
+    The heading continuation runs away from the obstacle (farther than the cap all along:
+    clearance 0.875 - 0.375 = 0.5, ramp 0); the goal continuation passes within about
+    0.71 m of it (priced, ~0.34), but the cheaper one counts: min = 0. Left: the rollout's
+    FAR_ROLLOUT (the obstacle is >= 2.5 m from it, capped). Stop 0.25 < 0.5: no braking."""
+    cfg = config(lookahead=4.0, lookahead_samples=3)
+    ctx = make_context(straight([0.5], theta=theta), [list(obstacle)], goal=goal, cfg=cfg)
+    np.testing.assert_allclose(score(ctx), [FAR_ROLLOUT], rtol=0, atol=TIGHT)
