@@ -8,9 +8,29 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import pytest
 
-from vlm_social_nav.perception.tracking import ScanTracker, ScanTrackerConfig, cv_update
-from vlm_social_nav.types import Detection, RobotState
+from vlm_social_nav.io import InputError
+from vlm_social_nav.perception.tracking import (
+    _OPTIONS,
+    TRACKERS,
+    GroundTruthTracker,
+    GroundTruthTrackerConfig,
+    ScanTracker,
+    ScanTrackerConfig,
+    cv_update,
+    make_tracker,
+    register_tracker,
+    tracker_options,
+)
+from vlm_social_nav.types import (
+    Detection,
+    LaserScan,
+    Observation,
+    PersonState,
+    RobotState,
+    SceneDescription,
+)
 
 
 def born(*points, t=0.0, width=0.3, config=None) -> ScanTracker:
@@ -160,3 +180,162 @@ def test_fuse_marks_only_the_nearest_track_inside_a_box() -> None:
     """Two tracks on the camera axis, 3.9 m and 1.9 m from the camera: the nearer (second) one
     is the person, not the first in array order."""
     assert fused([(4.0, 0.0), (2.0, 0.0)], (50.0, 0.0, 150.0, 50.0)) == [False, True]
+
+
+# -- the registry and make_tracker's errors ---------------------------------------------------
+
+
+class _Dummy:
+    def __init__(self, config: ScanTrackerConfig) -> None:
+        self.config = config
+
+
+def test_a_registered_tracker_is_built_from_its_own_options_model() -> None:
+    """register_tracker stores both the class and the options model under the name."""
+    name = "_survtrack_dummy"
+    try:
+        register_tracker(name, options=ScanTrackerConfig)(_Dummy)
+        assert tracker_options(name) is ScanTrackerConfig
+        built = make_tracker(name, gate=0.7)
+        assert isinstance(built, _Dummy) and built.config.gate == 0.7
+    finally:
+        TRACKERS._entries.pop(name, None)
+        _OPTIONS.pop(name, None)
+
+
+def test_make_tracker_errors_list_allowed_keys_and_join_problems_with_semicolons() -> None:
+    """An unknown key names the model's keys (format_validation_error needs the model for
+    that); two problems become one line, "PROBLEM; PROBLEM"."""
+    with pytest.raises(InputError) as info:
+        make_tracker("scan", gatee=1.0)
+    assert "allowed keys:" in str(info.value) and "confirm_hits" in str(info.value)
+    with pytest.raises(InputError) as info:
+        make_tracker("scan", gate=-1.0, confirm_hits=0)
+    message = str(info.value)
+    assert "\n" not in message and "XX" not in message
+    first, second = message.split("; tracker 'scan'")
+    assert first.startswith("tracker 'scan': field 'gate'")
+    assert second.startswith(": field 'confirm_hits'")
+
+
+# -- ground truth ----------------------------------------------------------------------------
+
+
+def test_ground_truth_range_is_euclidean_and_inclusive_and_velocity_is_rotated() -> None:
+    """max_range 5: a person at (3, 4) is exactly 5 m away (kept), one at (3, 4.5) is
+    sqrt(9 + 20.25) = 5.41 m away (left out, though |x| = 3 < 5). Robot facing +x at the
+    origin: world velocity = robot-frame velocity, so vy = +0.5 stays +0.5."""
+    tracker = GroundTruthTracker(GroundTruthTrackerConfig(max_range=5.0))
+    people = (
+        PersonState(3.0, 4.0, 0.25, 0.5, 0.3, person_id=1),
+        PersonState(3.0, 4.5, 0.0, 0.0, 0.3, person_id=2),
+    )
+    obs = Observation(t=0.0, state=ORIGIN, goal=(0.0, 0.0), scene=SceneDescription(people=people))
+    out = tracker.update(obs)
+    assert [p.id for p in out] == [1]
+    assert (out[0].x, out[0].y, out[0].vx, out[0].vy) == (3.0, 4.0, 0.25, 0.5)
+
+
+# -- update: time, bad poses, confirmation thresholds --------------------------------------
+
+
+def empty_obs(t: float, state: RobotState = ORIGIN) -> Observation:
+    """No scan and no obstacle points: no clusters, every track misses."""
+    return Observation(t=t, state=state, goal=(0.0, 0.0))
+
+
+def test_update_confirms_at_exactly_the_displacement_and_the_hit_count() -> None:
+    """A track born at (0, 0), now at (0.5, 0) at rest with 3 hits: moved exactly
+    confirm_displacement (0.5 m) with exactly confirm_hits (3): a person (>= both). Its miss
+    this tick (no clusters) keeps it: established, 1 miss <= 10, unseen 0.5 s <= 1 s."""
+    tracker = born((0.0, 0.0))
+    tracker.x[0, :2] = (0.5, 0.0)
+    tracker.hits[0] = 3
+    tracker._t = 0.0
+    people = tracker.update(empty_obs(0.5))
+    assert [p.id for p in people] == [1] and people[0].x == 0.5
+
+
+def test_update_at_the_same_time_keeps_the_tracks_and_a_bad_pose_changes_nothing() -> None:
+    """t equal to the last tick is not time running backwards: no reset (the track stays, with
+    one more miss). A non-finite pose at a finite time is ignored entirely: [] and no tick."""
+    tracker = born((2.0, 0.0))
+    tracker.hits[0] = 3
+    tracker._t = 0.0
+    tracker.update(empty_obs(0.0))
+    assert tracker.ids.tolist() == [1] and tracker.misses.tolist() == [1]
+    assert tracker.update(empty_obs(0.5, RobotState(math.nan, 0.0, 0.0))) == []
+    assert tracker._t == 0.0 and tracker.misses.tolist() == [1]
+
+
+def test_ids_stay_integers() -> None:
+    """The id array is integer from the start, so ids reported to planners are ints."""
+    tracker = ScanTracker()
+    assert tracker.ids.dtype.kind == "i"
+    tracker.birth_tracks(np.array([[1.0, 0.0]]), np.full(1, 0.3), 0.0)
+    assert tracker.ids.dtype.kind == "i"
+
+
+def test_correct_weighs_the_measurement_by_its_variance() -> None:
+    """A new track (position variance 0.08^2) corrected by a cluster 1 m away with the same
+    noise variance 0.08^2: gain 0.0064 / (0.0064 + 0.0064) = 1/2, so x = 0.5; the variance
+    halves to 0.0032. Rounding error ~1e-16."""
+    tracker = born((0.0, 0.0))
+    tracker.correct([(0, 0)], np.array([[1.0, 0.0]]), np.array([0.3]), 0.1)
+    np.testing.assert_allclose(tracker.x[0], [0.5, 0.0, 0.0, 0.0], atol=1e-12)
+    np.testing.assert_allclose(tracker.p[0, 0, 0], 0.0032, rtol=1e-12)
+
+
+# -- measure: empty results, the ring, the centre offset -----------------------------------
+
+
+def test_measure_returns_empty_arrays_of_the_documented_shapes() -> None:
+    """(0, 2) positions and (0,) widths, for a scan with a non-finite increment and for one with
+    no returns."""
+    tracker = ScanTracker()
+    for inc in (math.nan, 0.01):
+        scan = LaserScan(
+            ranges=np.full(10, np.inf), angle_min=0.0, angle_increment=inc, range_max=30.0
+        )
+        z, width = tracker.measure(Observation(t=0.0, state=ORIGIN, goal=(0.0, 0.0), scan=scan))
+        assert z.shape == (0, 2) and width.shape == (0,)
+
+
+def seam_ranges(beams: int) -> np.ndarray:
+    """Beams 0..4 at 1 m (a 4 degree, 0.07 m wide leg), the last beam at 0.3 m, the rest empty.
+    If the beams close a ring, the last beam is the leg's neighbour and 0.7 m nearer: the leg is
+    background and dropped; if not, the leg is a cluster."""
+    ranges = np.full(beams, np.inf)
+    ranges[:5] = 1.0
+    ranges[-1] = 0.3
+    return ranges
+
+
+def test_measure_full_ring_joins_the_last_beam_to_the_first() -> None:
+    """360 beams of 1 degree close the circle (360 deg >= 360 deg - 1e-6 rad): no cluster. 350
+    beams (350 deg = 6.109 rad < 2 pi) do not: the leg is kept."""
+    tracker = ScanTracker()
+    for beams, expected in ((360, 0), (350, 1)):
+        inc = math.radians(1.0)
+        scan = LaserScan(
+            ranges=seam_ranges(beams), angle_min=-math.pi, angle_increment=inc, range_max=30.0
+        )
+        z, _ = tracker.measure(Observation(t=0.0, state=ORIGIN, goal=(0.0, 0.0), scan=scan))
+        assert len(z) == expected, beams
+
+
+def test_measure_obstacle_points_are_a_ring_and_get_the_centre_offset() -> None:
+    """The simulator's obstacle points close a ring: the same leg-and-nearer-point layout gives
+    no cluster. Alone, a leg at 0.5 m (points at -4..4 deg) is moved 0.05 m outward: its
+    centroid at d = 0.5 * mean(cos(k deg)) on the x axis becomes d + 0.05."""
+    tracker = ScanTracker()
+    angles = np.radians(np.arange(-2.0, 3.0))
+    leg = np.stack([np.cos(angles), np.sin(angles)], axis=1)
+    near = 0.3 * np.array([[math.cos(math.radians(-3.0)), math.sin(math.radians(-3.0))]])
+    ring = Observation(t=0.0, state=ORIGIN, goal=(0.0, 0.0), obstacles=np.concatenate([leg, near]))
+    assert len(tracker.measure(ring)[0]) == 0
+    wide = np.radians(np.arange(-4.0, 5.0))  # 9 points, 0.07 m wide at 0.5 m
+    leg = 0.5 * np.stack([np.cos(wide), np.sin(wide)], axis=1)
+    z, _ = tracker.measure(Observation(t=0.0, state=ORIGIN, goal=(0.0, 0.0), obstacles=leg))
+    d = 0.5 * float(np.mean(np.cos(wide)))
+    np.testing.assert_allclose(z, [[d + 0.05, 0.0]], atol=1e-12)
