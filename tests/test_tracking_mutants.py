@@ -313,10 +313,15 @@ def seam_ranges(beams: int) -> np.ndarray:
 
 def test_measure_full_ring_joins_the_last_beam_to_the_first() -> None:
     """360 beams of 1 degree close the circle (360 deg >= 360 deg - 1e-6 rad): no cluster. 350
-    beams (350 deg = 6.109 rad < 2 pi) do not: the leg is kept."""
+    beams (350 deg = 6.109 rad < 2 pi) do not: the leg is kept. The tolerance is inclusive:
+    360 beams spanning exactly 2 pi - 1e-6 (float-exact for this increment) are a ring."""
     tracker = ScanTracker()
-    for beams, expected in ((360, 0), (350, 1)):
-        inc = math.radians(1.0)
+    short = (2 * math.pi - 1e-6) / 360  # 360 of these make exactly 2 pi - 1e-6: still a ring
+    for beams, inc, expected in (
+        (360, math.radians(1.0), 0),
+        (360, short, 0),
+        (350, math.radians(1.0), 1),
+    ):
         scan = LaserScan(
             ranges=seam_ranges(beams), angle_min=-math.pi, angle_increment=inc, range_max=30.0
         )
