@@ -344,3 +344,12 @@ def test_measure_obstacle_points_are_a_ring_and_get_the_centre_offset() -> None:
     z, _ = tracker.measure(Observation(t=0.0, state=ORIGIN, goal=(0.0, 0.0), obstacles=leg))
     d = 0.5 * float(np.mean(np.cos(wide)))
     np.testing.assert_allclose(z, [[d + 0.05, 0.0]], atol=1e-12)
+
+
+def test_association_gate_holds_for_a_gate_above_the_filler_cost() -> None:
+    """Regression: out-of-gate costs are replaced by a 1e6 filler for the assignment; with a
+    gate of 1.5e6 m the filler itself passed the `<= gate` check, so a cluster 1.6e6 m away
+    (beyond the gate) was paired. The check reads the real distance."""
+    tracker = born((0.0, 0.0), config=ScanTrackerConfig(gate=1.5e6))
+    pairs, left = tracker.associate(np.array([[1.6e6, 0.0]]))
+    assert pairs == [] and left.tolist() == [0]

@@ -361,7 +361,7 @@ class ScanTracker:
         cost = np.hypot(*(self.x[:, None, :2] - z[None, :, :]).transpose(2, 0, 1))
         gated = np.where(cost <= self.config.gate, cost, 1e6)
         rows, cols = linear_sum_assignment(gated)
-        ok = gated[rows, cols] <= self.config.gate
+        ok = cost[rows, cols] <= self.config.gate  # not `gated`: a gate above the 1e6 filler
         pairs = list(zip(rows[ok].tolist(), cols[ok].tolist(), strict=True))
         left = np.ones(k, dtype=bool)
         left[cols[ok]] = False
