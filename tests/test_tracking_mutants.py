@@ -330,14 +330,17 @@ def test_measure_full_ring_joins_the_last_beam_to_the_first() -> None:
 
 
 def test_measure_obstacle_points_are_a_ring_and_get_the_centre_offset() -> None:
-    """The simulator's obstacle points close a ring: the same leg-and-nearer-point layout gives
-    no cluster. Alone, a leg at 0.5 m (points at -4..4 deg) is moved 0.05 m outward: its
+    """The simulator's obstacle points close a ring: a leg (points 0..4 at 1 m), a lone far
+    point, then a point 0.3 m away next to the leg's first point only through the ring: no
+    cluster. Alone, a leg at 0.5 m (points at -4..4 deg) is moved 0.05 m outward: its
     centroid at d = 0.5 * mean(cos(k deg)) on the x axis becomes d + 0.05."""
     tracker = ScanTracker()
     angles = np.radians(np.arange(-2.0, 3.0))
     leg = np.stack([np.cos(angles), np.sin(angles)], axis=1)
     near = 0.3 * np.array([[math.cos(math.radians(-3.0)), math.sin(math.radians(-3.0))]])
-    ring = Observation(t=0.0, state=ORIGIN, goal=(0.0, 0.0), obstacles=np.concatenate([leg, near]))
+    far = np.array([[0.0, 3.0]])  # between them: a lone point, farther than the leg's end
+    points = np.concatenate([leg, far, near])
+    ring = Observation(t=0.0, state=ORIGIN, goal=(0.0, 0.0), obstacles=points)
     assert len(tracker.measure(ring)[0]) == 0
     wide = np.radians(np.arange(-4.0, 5.0))  # 9 points, 0.07 m wide at 0.5 m
     leg = 0.5 * np.stack([np.cos(wide), np.sin(wide)], axis=1)
