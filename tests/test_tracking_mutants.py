@@ -356,3 +356,11 @@ def test_association_gate_holds_for_a_gate_above_the_filler_cost() -> None:
     tracker = born((0.0, 0.0), config=ScanTrackerConfig(gate=1.5e6))
     pairs, left = tracker.associate(np.array([[1.6e6, 0.0]]))
     assert pairs == [] and left.tolist() == [0]
+
+
+def test_association_prefers_the_track_within_the_gate_even_at_its_edge() -> None:
+    """Tracks 0.75 m (beyond the 0.5 m gate) and exactly 0.5 m (inclusive: within) from one
+    cluster: the cluster goes to the second track; only an out-of-gate track gets the filler."""
+    tracker = born((0.75, 0.0), (0.5, 0.0))
+    pairs, left = tracker.associate(np.array([[0.0, 0.0]]))
+    assert pairs == [(1, 0)] and left.tolist() == []
