@@ -242,8 +242,10 @@ class ScanTrackerConfig(FiniteModel):
     gate: float = Field(
         0.5,
         gt=0.0,
+        le=100.0,
         description="a cluster farther than this from a track's predicted position is not "
-        "assigned to it [m]",
+        "assigned to it [m], at most 100 (no person moves farther between two scans; it keeps "
+        "every in-gate total below the assignment's 1e6 filler cost)",
     )
     confirm_hits: int = Field(
         3, ge=1, description="hits before a tentative track is established (N of M-of-N) [-]"
@@ -361,7 +363,7 @@ class ScanTracker:
         cost = np.hypot(*(self.x[:, None, :2] - z[None, :, :]).transpose(2, 0, 1))
         gated = np.where(cost <= self.config.gate, cost, 1e6)
         rows, cols = linear_sum_assignment(gated)
-        ok = gated[rows, cols] <= self.config.gate
+        ok = cost[rows, cols] <= self.config.gate  # not `gated`: a gate above the 1e6 filler
         pairs = list(zip(rows[ok].tolist(), cols[ok].tolist(), strict=True))
         left = np.ones(k, dtype=bool)
         left[cols[ok]] = False
