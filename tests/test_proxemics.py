@@ -18,7 +18,7 @@ BODY = 0.25  # the person's radius [m]
 
 
 def proxemics_cost(
-    poses: list[tuple[float, float]], people: list[TrackedPerson], **settings: float
+    poses: list[tuple[float, float]], people: list[TrackedPerson], **settings: object
 ) -> np.ndarray:
     """The critic's cost of one-sample "trajectories" at `poses`, people held where they are
     (the static model, so the hand numbers need no motion); the candidates' speed is set

@@ -8,6 +8,7 @@ import math
 import numpy as np
 import pytest
 
+from test_proxemics import proxemics_cost
 from vlm_social_nav.planner import CRITICS, DWAConfig, DWAPlanner, PlanContext
 from vlm_social_nav.planner.critics.proxemics import (
     _grid_levels,
@@ -77,37 +78,6 @@ def test_segment_distance_to_a_short_segment() -> None:
 R = DWAConfig().limits.radius  # 0.177 m
 BODY = 0.25  # the person's radius [m]
 PAIR = [TrackedPerson(1, 3.0, 0.8, 0.0, 0.0, BODY), TrackedPerson(2, 3.0, -0.8, 0.0, 0.0, BODY)]
-
-
-def proxemics_cost(
-    poses: list[tuple[float, float]], people: list[TrackedPerson], **settings: object
-) -> np.ndarray:
-    """The critic's cost of one-sample "trajectories" at `poses`, people held where they are
-    (the static model); candidates at 100 m/s so every person is within the reach bound (as
-    in test_proxemics.py)."""
-    config = DWAConfig(prediction="static", critics={"proxemics": settings})
-    xy = np.array(poses, dtype=float)
-    trajectories = Trajectories(
-        candidates=np.column_stack([np.full(len(xy), 100.0), np.zeros(len(xy))]),
-        x=xy[:, 0:1],
-        y=xy[:, 1:2],
-        theta=np.zeros((len(xy), 1)),
-        dt=config.dt,
-    )
-    state = RobotState(0.0, 0.0, 0.0)
-    context = PlanContext(
-        state,
-        np.array([10.0, 0.0]),
-        np.zeros((0, 2)),
-        None,
-        config,
-        dynamic_window(state, config.limits, config.dt),
-        trajectories,
-        people=tuple(people),
-    )
-    critic = CRITICS.get("proxemics")(config.critics["proxemics"])
-    critic.prepare(context)
-    return critic.score(trajectories)
 
 
 def test_group_space_beside_the_segment() -> None:
