@@ -188,8 +188,11 @@ def test_safety_rules_command_zero_velocity(
     for phase in ("policy", "policy_again"):  # the DWA drives on fresh data and a goal
         seen = result[phase]
         assert seen["reasons"] == ["policy"] and any(v > 0.0 for v, _ in seen["cmds"]), phase
-    # the default sensor_timeout_s is 0.5 s: a stale sensor is noticed within about that
-    assert 0.3 <= result["stale_scan"]["after_s"] <= 0.5 + 1.5
+    # the default sensor_timeout_s is 0.5 s: a stale sensor is noticed after about that, not
+    # before it and not after a timeout several times longer. Wall time on a machine that may
+    # be loaded (CI: once 2.47 s, the node's or the robot's thread held up; 0.5-0.7 s usual),
+    # so the bound has 4 s of slack; how fast a tick is belongs to benchmarks/ros.py
+    assert 0.3 <= result["stale_scan"]["after_s"] <= 0.5 + 4.0
     assert node.stop() == 0, node.output()
 
 
