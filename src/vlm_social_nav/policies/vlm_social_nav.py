@@ -36,12 +36,8 @@ from vlm_social_nav.types import Command, Observation, StepInfo
 from vlm_social_nav.vlm.base import backend_options_model, make_backend
 
 
-class VLMSocialNavOptions(FiniteModel):
-    """Options of the `vlm_social_nav` policy (`make_policy("vlm_social_nav", vlm=..., ...)`).
-
-    Names and configs; the physical settings, each with its unit, are the fields of
-    AdvisorConfig (docs/social.md) and DWAConfig (docs/planner.md).
-    """
+class VLMFields(FiniteModel):
+    """The VLM of the `vlm_social_nav` policy: a backend spec and its options."""
 
     model_config = ConfigDict(extra="forbid")
 
@@ -49,13 +45,24 @@ class VLMSocialNavOptions(FiniteModel):
         "oracle",
         description="VLM backend spec SCHEME[:ARG] (make_backend): default 'oracle' (the "
         "simulator's ground truth written as an answer), or openai:MODEL, hf:PATH, "
-        "replay:FILE.jsonl, faulty:SPEC?...",
+        "replay:FILE.jsonl, student[:PATH], faulty:SPEC?...",
     )
     vlm_options: dict[str, Any] = Field(
         default_factory=dict,
         description="keyword options of the backend (e.g. OracleConfig or OpenAIConfig "
         "fields); default {}",
     )
+
+
+class SocialNavFields(FiniteModel):
+    """Everything of the policy but its VLM: perception, tracking, advisor, planner, mode.
+
+    Shared by `vlm_social_nav` (VLMSocialNavOptions) and `vlm_social_nav_student`
+    (policies/vlm_social_nav_student.py), which differ only in who answers.
+    """
+
+    model_config = ConfigDict(extra="forbid")
+
     detector: str = Field(
         "ground_truth",
         description="detector name (make_detector): default 'ground_truth' (simulation), or "
@@ -112,6 +119,17 @@ class VLMSocialNavOptions(FiniteModel):
         if isinstance(value, dict) and "social_speed_limit" not in value:
             return {**value, "social_speed_limit": SocialSpeedLimitConfig()}
         return value
+
+
+class VLMSocialNavOptions(SocialNavFields, VLMFields):
+    """Options of the `vlm_social_nav` policy (`make_policy("vlm_social_nav", vlm=..., ...)`).
+
+    Names and configs; the physical settings, each with its unit, are the fields of
+    AdvisorConfig (docs/social.md) and DWAConfig (docs/planner.md). Field order: the VLM's
+    first (pydantic takes the bases' fields last base first).
+    """
+
+    model_config = ConfigDict(extra="forbid")
 
 
 @register_policy("vlm_social_nav", options=VLMSocialNavOptions)
