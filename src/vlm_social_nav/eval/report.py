@@ -36,8 +36,18 @@ PAPER_TABLE_I: dict[str, dict[str, dict[str, Any]]] = {
         "vlm_social_nav": {"success": 100.0, "collision": 9.52, "user_study": "4.04 ± 0.74"},
     },
 }
-POLICY_LABELS = {"bc": "BC", "dwa": "DWA", "vlm_social_nav": "VLM-Social-Nav"}
-POLICY_COLORS = {"bc": "#2ca02c", "dwa": "#1f77b4", "vlm_social_nav": "#d62728"}
+POLICY_LABELS = {
+    "bc": "BC",
+    "dwa": "DWA",
+    "vlm_social_nav": "VLM-Social-Nav",
+    "vlm_social_nav_student": "VLM-Social-Nav (student)",
+}
+POLICY_COLORS = {
+    "bc": "#2ca02c",
+    "dwa": "#1f77b4",
+    "vlm_social_nav": "#d62728",
+    "vlm_social_nav_student": "#ff7f0e",
+}
 # (results.json key, label, unit, digits) of the social metrics shown with their 95% CI
 KEY_METRICS: tuple[tuple[str, str, str, int], ...] = (
     ("min_person_distance", "min. clearance to a person", "m", 2),
@@ -121,10 +131,12 @@ def table_markdown(results: dict[str, Any]) -> str:
         "## Success rate / collision rate (%)",
         "",
     ]
+    # the paper's columns only for the methods the paper ran (not the student)
+    in_paper = [p for p in policies if any(p in row for row in PAPER_TABLE_I.values())]
     header = (
         ["scenario"]
         + [f"{_policy_label(p)} (ours, sim)" for p in policies]
-        + [f"{_policy_label(p)} (paper, real robot)" for p in policies]
+        + [f"{_policy_label(p)} (paper, real robot)" for p in in_paper]
     )
     lines += ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
     for sc, cells in scenarios.items():
@@ -133,7 +145,7 @@ def table_markdown(results: dict[str, Any]) -> str:
             for p in policies
         ]
         paper = []
-        for p in policies:
+        for p in in_paper:
             ref = PAPER_TABLE_I.get(sc, {}).get(p)
             paper.append(
                 "–" if ref is None else f"{_fmt(ref['success'], 2)} / {_fmt(ref['collision'], 2)}"
