@@ -21,6 +21,7 @@ mode "thread" (the query runs on a worker thread and the control tick never wait
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import Any, Literal, get_args
 
 from pydantic import ConfigDict, Field, field_validator
@@ -33,7 +34,7 @@ from vlm_social_nav.policies.base import checked_observation, register_policy
 from vlm_social_nav.social.advisor import AdvisorConfig, SocialAdvisor
 from vlm_social_nav.social.prompt import PromptConfig
 from vlm_social_nav.types import Command, Observation, StepInfo
-from vlm_social_nav.vlm.base import backend_options_model, make_backend
+from vlm_social_nav.vlm.base import VLMBackend, backend_options_model, make_backend
 
 
 class VLMSocialNavOptions(FiniteModel):
@@ -116,11 +117,20 @@ class VLMSocialNavOptions(FiniteModel):
 
 @register_policy("vlm_social_nav", options=VLMSocialNavOptions)
 class VLMSocialNavPolicy:
-    """Detector -> SocialAdvisor -> DWAPlanner(advice); see the module docstring."""
+    """Detector -> SocialAdvisor -> DWAPlanner(advice); see the module docstring.
+
+    `wrap_backend` (not an option: code only): called with the backend built from
+    `options.vlm`, returns the backend the advisor asks instead, e.g. a recorder of every
+    question and answer (`vlm_social_nav.distill.collect`); None: the backend itself.
+    """
 
     name = "vlm_social_nav"
 
-    def __init__(self, options: VLMSocialNavOptions | None = None) -> None:
+    def __init__(
+        self,
+        options: VLMSocialNavOptions | None = None,
+        wrap_backend: Callable[[VLMBackend], VLMBackend] | None = None,
+    ) -> None:
         options = options if options is not None else VLMSocialNavOptions()
         self.vlm_spec = options.vlm
         self.mode = options.mode
@@ -142,6 +152,8 @@ class VLMSocialNavPolicy:
         self.backend = make_backend(
             options.vlm, **self._backend_options(options.vlm, options.vlm_options)
         )
+        if wrap_backend is not None:
+            self.backend = wrap_backend(self.backend)
         self.advisor = SocialAdvisor(
             self.backend, self.advisor_config, limits=self.planner_config.limits, mode=self.mode
         )

@@ -1,0 +1,372 @@
+"""Collect a distillation dataset: what a teacher VLM answers at the advisor's query moments.
+
+From the simulator (`collect`): the real `vlm_social_nav` policy drives each episode
+(scenario x seed, in that order) through `eval.runner.EpisodeRunner`, exactly as `vsn run`
+and `vsn bench` do, so the queries are asked at the moments the advisor's gating chooses.
+The teacher backend is wrapped by a `RecordingBackend` that keeps every question (the
+prompt, the camera frame, the simulator's scene) and its reply. After the episode each
+recorded question is matched, in order, with the record's `query_started` events (its time,
+cues and ego state): one sample per query the advisor started (superseded ones included: the
+teacher answered them). A query whose backend raised is not a sample (no answer); it is
+counted in dataset.json under `failed`. With a deterministic teacher (the oracle) the
+dataset is a pure function of (teacher, scenarios, seeds, options): two collects give the
+same manifest byte for byte.
+
+From an advisor query log (`collect_query_log`): the JSONL written with
+`AdvisorConfig.log_images` (`social.querylog`), one sample per record with an answer and a
+logged frame, in the order the queries were started. The log holds no cues and no angular
+velocity: `cues` is [] and `w` 0.0; `v` is read from the prompt.
+
+The dataset folder is written whole or not at all (`dataset.DatasetWriter`).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from pydantic import ConfigDict, Field
+
+from vlm_social_nav.distill.dataset import (
+    IMAGES,
+    DatasetWriter,
+    DistillSample,
+    scene_to_json,
+)
+from vlm_social_nav.finite import FiniteModel
+from vlm_social_nav.io import InputError
+from vlm_social_nav.vlm.base import (
+    DEFAULT_MAX_ANSWER_CHARS,
+    VLMBackend,
+    VLMReply,
+    VLMRequest,
+    bound_reply,
+)
+
+# (episodes done, episodes in all, what the last one gave: episode, samples, termination)
+Progress = Callable[[int, int, dict[str, Any]], None]
+
+
+def _packaged_scenarios() -> list[str]:
+    from vlm_social_nav.sim.scenario import scenario_names
+
+    return scenario_names()
+
+
+class CollectConfig(FiniteModel):
+    """What `collect` runs: the teacher, the episodes, the policy's and world's settings."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    teacher: str = Field(
+        "oracle", description="the teacher's VLM spec (make_backend); default 'oracle'"
+    )
+    scenarios: list[str] = Field(
+        default_factory=_packaged_scenarios,
+        min_length=1,
+        description="scenario names or YAML paths, in this order; default every packaged one",
+    )
+    seeds: list[int] = Field(
+        default_factory=lambda: [0], min_length=1, description="episode seeds; default [0]"
+    )
+    policy_options: dict[str, Any] = Field(
+        default_factory=dict,
+        description="more options of the vlm_social_nav policy (e.g. advisor: {...}); 'vlm' "
+        "is the teacher; default {} (the policy's defaults, as in vsn bench)",
+    )
+    world_config: dict[str, Any] = Field(
+        default_factory=dict, description="WorldConfig fields; default {} (its defaults)"
+    )
+    timeout_s: float | None = Field(
+        None,
+        gt=0,
+        description="end each episode after this much simulated time instead of the "
+        "scenario's timeout [s] (short collects, tests); default None (the scenario's)",
+    )
+
+
+@dataclass(frozen=True)
+class RecordedQuery:
+    """One question the advisor asked and what the backend did with it."""
+
+    request: VLMRequest
+    reply: VLMReply | None
+    error: BaseException | None
+
+
+class RecordingBackend:
+    """Asks `inner` and keeps every request with its reply (or error), in call order.
+
+    Everything else (attributes such as the oracle's `last_rule`) is `inner`'s.
+    """
+
+    def __init__(self, inner: VLMBackend) -> None:
+        self.inner = inner
+        self.name = getattr(inner, "name", type(inner).__name__)
+        self.calls: list[RecordedQuery] = []
+
+    def query(self, request: VLMRequest) -> VLMReply:
+        try:
+            reply = self.inner.query(request)
+        except Exception as exc:
+            self.calls.append(RecordedQuery(request, None, exc))
+            raise
+        self.calls.append(RecordedQuery(request, reply, None))
+        return reply
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self.inner, name)
+
+
+def episode_name(scenario: str, seed: int) -> str:
+    """The episode group key, e.g. 'frontal_approach-s0003'."""
+    return f"{scenario}-s{seed:04d}"
+
+
+def _sample(
+    sample_id: str,
+    episode: str,
+    scenario: str,
+    seed: int | None,
+    t: float,
+    prompt: str,
+    v: float,
+    w: float,
+    cues: list[str],
+    teacher: str,
+    answer: str,
+    scene: dict[str, Any] | None,
+) -> DistillSample:
+    from vlm_social_nav.social.answer import parse_answer
+
+    behavior = parse_answer(answer)
+    return DistillSample(
+        id=sample_id,
+        episode=episode,
+        scenario=scenario,
+        seed=seed,
+        t=t,
+        image=f"{IMAGES}/{sample_id}.png",
+        prompt=prompt,
+        v=v,
+        w=w,
+        cues=sorted(cues),
+        teacher=teacher,
+        answer=answer,
+        direction=None if behavior is None else behavior.direction,
+        speed=None if behavior is None else behavior.speed,
+        scene=scene,
+    )
+
+
+def run_episode_samples(
+    scenario: Any,
+    seed: int,
+    config: CollectConfig,
+    max_answer_chars: int = DEFAULT_MAX_ANSWER_CHARS,
+) -> tuple[list[tuple[DistillSample, np.ndarray]], dict[str, Any]]:
+    """One episode of the vlm_social_nav policy with the recorded teacher: its samples (with
+    their frames) and what happened (termination, queries, failed, no_image)."""
+    from vlm_social_nav.eval.runner import EpisodeRunner
+    from vlm_social_nav.policies.vlm_social_nav import VLMSocialNavOptions, VLMSocialNavPolicy
+    from vlm_social_nav.sim.world import WorldConfig
+
+    options = {**config.policy_options, "vlm": config.teacher}
+    model = VLMSocialNavOptions.model_validate(options)
+    recorders: list[RecordingBackend] = []
+
+    def wrap(backend: VLMBackend) -> VLMBackend:
+        recorders.append(RecordingBackend(backend))
+        return recorders[-1]
+
+    policy = VLMSocialNavPolicy(model, wrap_backend=wrap)
+    try:
+        runner = EpisodeRunner(
+            scenario, policy, WorldConfig(**config.world_config), policy_options=options
+        )
+        record = runner.run(seed)
+    finally:
+        policy.close()
+    calls = recorders[0].calls
+    starts = [q for step in record.steps for q in step.queries if q.event == "query_started"]
+    if len(starts) != len(calls):  # the advisor asks the backend once per started query
+        raise RuntimeError(
+            f"{record.scenario} seed {seed}: {len(starts)} queries started but the teacher "
+            f"was asked {len(calls)} times"
+        )
+    episode = episode_name(record.scenario, seed)
+    samples: list[tuple[DistillSample, np.ndarray]] = []
+    failed = no_image = 0
+    for k, (event, call) in enumerate(zip(starts, calls, strict=True)):
+        if call.reply is None:
+            failed += 1
+            continue
+        if call.request.image is None:
+            no_image += 1
+            continue
+        reply = bound_reply(call.reply, max_answer_chars)
+        sample = _sample(
+            f"{episode}-q{k:03d}",
+            episode,
+            record.scenario,
+            seed,
+            float(event.t),
+            call.request.prompt,
+            float(event.v if event.v is not None else 0.0),
+            float(event.w if event.w is not None else 0.0),
+            list(event.cues),
+            config.teacher,
+            reply.text,
+            scene_to_json(call.request.scene),
+        )
+        samples.append((sample, np.asarray(call.request.image)))
+    info = {
+        "episode": episode,
+        "termination": record.termination,
+        "queries": len(starts),
+        "samples": len(samples),
+        "failed": failed,
+        "no_image": no_image,
+    }
+    return samples, info
+
+
+def collect(
+    out: str | Path,
+    config: CollectConfig | None = None,
+    force: bool = False,
+    progress: Progress | None = None,
+) -> dict[str, Any]:
+    """Run every (scenario, seed) episode with the recorded teacher into dataset folder `out`.
+
+    ValueError (one line naming `out`) for an existing non-empty `out` unless `force` (then
+    it is replaced, only once the new dataset is complete). Returns dataset.json's content.
+    """
+    from vlm_social_nav.sim.scenario import load_scenario
+    from vlm_social_nav.social.advisor import AdvisorConfig
+
+    config = config or CollectConfig()
+    scenarios = [load_scenario(s) for s in config.scenarios]
+    if config.timeout_s is not None:
+        scenarios = [s.model_copy(update={"timeout": config.timeout_s}) for s in scenarios]
+    advisor = AdvisorConfig.model_validate(config.policy_options.get("advisor") or {})
+    total = len(scenarios) * len(config.seeds)
+    episodes: list[dict[str, Any]] = []
+    start = time.perf_counter()
+    with DatasetWriter(out, force) as writer:
+        for scenario in scenarios:
+            for seed in config.seeds:
+                samples, info = run_episode_samples(
+                    scenario, seed, config, advisor.max_answer_chars
+                )
+                for sample, image in samples:
+                    writer.add(sample, image)
+                episodes.append(info)
+                if progress is not None:
+                    progress(len(episodes), total, info)
+        summary = {
+            "source": "simulator",
+            "teacher": config.teacher,
+            "scenarios": [s.name for s in scenarios],
+            "seeds": list(config.seeds),
+            "config": config.model_dump(mode="json"),
+            "episodes": episodes,
+            "queries": sum(e["queries"] for e in episodes),
+            "failed": sum(e["failed"] for e in episodes),
+            "no_image": sum(e["no_image"] for e in episodes),
+        }
+        data = writer.commit(summary)
+    data["wall_s"] = time.perf_counter() - start  # not written: the files hold no wall time
+    return data
+
+
+def collect_query_log(
+    log: str | Path,
+    out: str | Path,
+    force: bool = False,
+) -> dict[str, Any]:
+    """A dataset from an advisor query log (JSONL with its `<stem>.images/` frames).
+
+    One sample per record with an answer and a logged frame, ordered by the query's start
+    time `t` (then file order); records without an answer (a failure) or without a frame are
+    counted, not kept. InputError naming the log and line for a line that is not a JSON
+    object or lacks a field, and naming the frame for an unreadable one.
+    """
+    import imageio.v3 as iio
+
+    from vlm_social_nav.vlm.oracle import ego_speed
+
+    log = Path(log)
+    if not log.is_file():
+        raise InputError(f"query log {log} does not exist")
+    records: list[tuple[float, int, dict[str, Any]]] = []
+    for number, line in enumerate(log.read_text(encoding="utf-8").splitlines(), start=1):
+        if not line.strip():
+            continue
+        try:
+            record = json.loads(line)
+        except json.JSONDecodeError as exc:
+            raise InputError(f"{log}:{number}: not JSON ({exc.msg})") from None
+        if not isinstance(record, dict):
+            raise InputError(f"{log}:{number}: expected a JSON object")
+        for key in ("t", "prompt"):
+            if key not in record:
+                raise InputError(f"{log}:{number}: field {key!r} is missing")
+        t = record["t"]
+        if not isinstance(t, int | float) or isinstance(t, bool) or not math.isfinite(t):
+            raise InputError(f"{log}:{number}: field 't' must be a finite number, got {t!r}")
+        if not isinstance(record["prompt"], str):
+            raise InputError(f"{log}:{number}: field 'prompt' must be a string")
+        records.append((float(t), number, record))
+    records.sort(key=lambda item: (item[0], item[1]))
+    stem = log.stem
+    no_answer = no_image = 0
+    with DatasetWriter(out, force) as writer:
+        for k, (t, number, record) in enumerate(records):
+            answer = record.get("answer")
+            if not isinstance(answer, str):
+                no_answer += 1
+                continue
+            image_file = record.get("image_file")
+            if not image_file:
+                no_image += 1
+                continue
+            path = log.parent / image_file
+            try:
+                image = np.asarray(iio.imread(path))
+            except Exception as exc:
+                raise InputError(f"{path} (frame of {log}:{number}): cannot read: {exc}") from None
+            v = ego_speed(record["prompt"])
+            sample = _sample(
+                f"{stem}-q{k:04d}",
+                stem,
+                f"log:{stem}",
+                None,
+                t,
+                record["prompt"],
+                0.0 if v is None else v,
+                0.0,
+                [],
+                str(record.get("backend") or "unknown"),
+                answer,
+                None,
+            )
+            writer.add(sample, image)
+        teachers = sorted({s.teacher for s in writer.samples})
+        summary = {
+            "source": "query_log",
+            "log": str(log),
+            "teacher": teachers[0] if len(teachers) == 1 else teachers,
+            "scenarios": [f"log:{stem}"],
+            "seeds": [],
+            "queries": len(records),
+            "no_answer": no_answer,
+            "no_image": no_image,
+        }
+        return writer.commit(summary)
