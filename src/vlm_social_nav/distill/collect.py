@@ -339,7 +339,7 @@ def collect_query_log(
                 continue
             path = log.parent / image_file
             try:
-                image = np.asarray(iio.imread(path))
+                image = np.asarray(iio.imread(path, plugin="pillow"))
             except Exception as exc:
                 raise InputError(f"{path} (frame of {log}:{number}): cannot read: {exc}") from None
             v = ego_speed(record["prompt"])

@@ -143,7 +143,7 @@ def load_image(dir: str | Path, sample: DistillSample) -> np.ndarray:
     if not path.is_file():
         raise InputError(f"{path}: image of sample {sample.id!r} is missing")
     try:
-        image = np.asarray(iio.imread(path))
+        image = np.asarray(iio.imread(path, plugin="pillow"))
     except Exception as exc:
         raise InputError(f"{path}: cannot read the image of sample {sample.id!r}: {exc}") from None
     if image.dtype != np.uint8 or image.ndim != 3 or image.shape[2] != 3:

@@ -1,0 +1,182 @@
+"""`vlm_social_nav.distill.collect.collect`: the teacher's answers at the advisor's query
+moments of real (short) vlm_social_nav episodes. Pins down: one sample per query the advisor
+started (checked against a plain run's query events), the frames at the camera's shape,
+determinism for a seed, no half-written dataset, the oracle agreeing with itself, and the
+policy's `wrap_backend` hook."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+
+from vlm_social_nav.distill.collect import CollectConfig, collect
+from vlm_social_nav.distill.dataset import load_image, read_manifest
+from vlm_social_nav.eval.runner import EpisodeRunner
+from vlm_social_nav.policies.base import make_policy
+from vlm_social_nav.sim.scenario import load_scenario
+from vlm_social_nav.sim.world import WorldConfig
+
+# narrow_doorway asks its first questions within 3 s of simulated time (2 per seed), so a
+# 3 s episode is short (well under a second of wall time) and still has queries.
+SCENARIO = "narrow_doorway"
+TIMEOUT_S = 3.0
+CAMERA = {"width": 96, "height": 64}  # not the default 320 x 240: the frames follow the config
+CONFIG = CollectConfig(
+    scenarios=[SCENARIO],
+    seeds=[0, 1],
+    timeout_s=TIMEOUT_S,
+    world_config={"camera": CAMERA},
+)
+
+
+@pytest.fixture(scope="module")
+def dataset(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, dict[str, Any]]:
+    out = tmp_path_factory.mktemp("distill") / "ds"
+    return out, collect(out, CONFIG)
+
+
+def reference_queries(seed: int) -> list[Any]:
+    """The query_started events of the same episode run the plain way (no recorder)."""
+    scenario = load_scenario(SCENARIO).model_copy(update={"timeout": TIMEOUT_S})
+    policy = make_policy("vlm_social_nav")
+    try:
+        record = EpisodeRunner(scenario, policy, WorldConfig(camera=CAMERA)).run(seed)
+    finally:
+        policy.close()
+    return [q for s in record.steps for q in s.queries if q.event == "query_started"], record
+
+
+def test_one_sample_per_started_query(dataset: tuple[Path, dict[str, Any]]) -> None:
+    """Episodes in seed order; per episode one sample per query_started event of a plain run
+    of the same episode, with its time, cues and ego state, and the answer that run's advisor
+    got for it."""
+    out, data = dataset
+    samples = read_manifest(out)
+    assert [e["episode"] for e in data["episodes"]] == [
+        "narrow_doorway-s0000",
+        "narrow_doorway-s0001",
+    ]
+    for seed in (0, 1):
+        starts, record = reference_queries(seed)
+        mine = [s for s in samples if s.seed == seed]
+        assert len(starts) > 0
+        assert len(mine) == len(starts)
+        assert [s.t for s in mine] == [q.t for q in starts]
+        assert [s.cues for s in mine] == [sorted(q.cues) for q in starts]
+        assert [(s.v, s.w) for s in mine] == [(q.v, q.w) for q in starts]
+        answered = {
+            q.t_start: q.answer
+            for st in record.steps
+            for q in st.queries
+            if q.event == "query_answered"
+        }
+        for s in mine:
+            if s.t in answered:
+                assert s.answer == answered[s.t]
+            assert s.episode == f"narrow_doorway-s000{seed}"
+            assert s.teacher == "oracle" and s.scenario == "narrow_doorway"
+            assert s.labelled and f"Move {s.direction} with {s.speed}" == s.answer
+            assert s.scene is not None
+            assert "- linear velocity: " in s.prompt
+    assert data["queries"] == len(samples) and data["failed"] == 0
+    assert data["counts"]["samples"] == len(samples)
+
+
+def test_frames_have_the_cameras_shape(dataset: tuple[Path, dict[str, Any]]) -> None:
+    """Every frame is readable, HxWx3 uint8 at the configured camera size (64 x 96), and a
+    real render (not one flat colour)."""
+    out, _ = dataset
+    for s in read_manifest(out):
+        image = load_image(out, s)
+        assert image.shape == (CAMERA["height"], CAMERA["width"], 3)
+        assert image.dtype == np.uint8
+        assert image.std() > 0
+
+
+def test_deterministic_for_a_seed(dataset: tuple[Path, dict[str, Any]], tmp_path: Path) -> None:
+    """A second collect of the same config gives the same manifest and frames byte for
+    byte, and the same dataset.json."""
+    out, _ = dataset
+    again = tmp_path / "again"
+    collect(again, CONFIG)
+    assert (again / "manifest.jsonl").read_bytes() == (out / "manifest.jsonl").read_bytes()
+    assert (again / "dataset.json").read_bytes() == (out / "dataset.json").read_bytes()
+    names = sorted(p.name for p in (out / "images").iterdir())
+    assert names == sorted(p.name for p in (again / "images").iterdir())
+    for name in names:
+        assert (again / "images" / name).read_bytes() == (out / "images" / name).read_bytes()
+
+
+def test_oracle_agrees_with_itself(dataset: tuple[Path, dict[str, Any]]) -> None:
+    """The oracle re-asked (fresh per episode, in manifest order, scene from the JSON) gives
+    every answer it gave during the collect."""
+    from vlm_social_nav.distill.evaluate import evaluate
+
+    out, data = dataset
+    report = evaluate(out, "oracle")
+    assert report["n"] == data["counts"]["labelled"] > 0
+    assert (report["agreement"], report["direction"], report["speed"]) == (1.0, 1.0, 1.0)
+    assert report["failed"] == report["unparsed"] == report["skipped"] == 0
+
+
+def test_exception_leaves_nothing(tmp_path: Path) -> None:
+    """An exception after the first episode (from the progress callback) leaves no dataset
+    folder and no temp folder."""
+    calls = []
+
+    def progress(done: int, total: int, info: dict[str, Any]) -> None:
+        calls.append((done, total, info["episode"]))
+        raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        collect(tmp_path / "ds", CONFIG, progress=progress)
+    assert calls == [(1, 2, "narrow_doorway-s0000")]
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_refuses_existing_output(tmp_path: Path) -> None:
+    """A non-empty output folder is refused before any episode runs unless force."""
+    out = tmp_path / "ds"
+    out.mkdir()
+    (out / "keep.txt").write_text("mine")
+    with pytest.raises(ValueError, match="exists and is not empty"):
+        collect(out, CONFIG.model_copy(update={"seeds": [0]}))
+    assert (out / "keep.txt").read_text() == "mine"
+    collect(out, CONFIG.model_copy(update={"seeds": [0]}), force=True)
+    assert not (out / "keep.txt").exists() and (out / "manifest.jsonl").is_file()
+
+
+def test_wrap_backend_sees_every_query() -> None:
+    """The vlm_social_nav policy's `wrap_backend` hook: the advisor asks the wrapper, which
+    sees one call per started query (the advisor's own count)."""
+    from vlm_social_nav.policies.vlm_social_nav import VLMSocialNavOptions, VLMSocialNavPolicy
+    from vlm_social_nav.vlm.base import VLMReply, VLMRequest
+
+    class Counting:
+        name = "counting"
+
+        def __init__(self, inner: Any) -> None:
+            self.inner, self.calls = inner, 0
+
+        def query(self, request: VLMRequest) -> VLMReply:
+            self.calls += 1
+            return self.inner.query(request)
+
+    wrappers: list[Counting] = []
+
+    def wrap(backend: Any) -> Counting:
+        wrappers.append(Counting(backend))
+        return wrappers[-1]
+
+    policy = VLMSocialNavPolicy(VLMSocialNavOptions(), wrap_backend=wrap)
+    assert policy.backend is wrappers[0] and policy.advisor.backend is wrappers[0]
+    scenario = load_scenario(SCENARIO).model_copy(update={"timeout": TIMEOUT_S})
+    try:
+        EpisodeRunner(scenario, policy).run(0)
+        queries = policy.stats()["queries"]
+    finally:
+        policy.close()
+    assert queries > 0 and wrappers[0].calls == queries
