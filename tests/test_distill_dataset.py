@@ -306,7 +306,7 @@ def test_query_log_bad_line(tmp_path: Path, line: str, expected: str) -> None:
 def test_query_log_missing_or_corrupt_frame(tmp_path: Path) -> None:
     """A missing log, or a logged frame that cannot be read: one line naming the file; no
     dataset folder is left."""
-    with pytest.raises(InputError, match="query log .*nope.jsonl does not exist"):
+    with pytest.raises(InputError, match=r"query log .*nope\.jsonl does not exist"):
         collect_query_log(tmp_path / "nope.jsonl", tmp_path / "ds")
     (tmp_path / "q.images").mkdir()
     (tmp_path / "q.images" / "a.png").write_bytes(b"junk")
@@ -386,7 +386,7 @@ def test_evaluate_empty_and_bad_input(tmp_path: Path) -> None:
     assert (report["n"], report["skipped"], report["agreement"]) == (0, 1, None)
     write(tmp_path / "ds2", [sample(0)])
     (tmp_path / "ds2" / "images" / "q0.png").write_bytes(b"junk")
-    with pytest.raises(InputError, match="q0.png: cannot read"):
+    with pytest.raises(InputError, match=r"q0\.png: cannot read"):
         evaluate(tmp_path / "ds2", "oracle")
     with pytest.raises(ValueError, match="unknown VLM spec 'nonsense:x'"):
         evaluate(tmp_path / "ds", "nonsense:x")

@@ -113,7 +113,6 @@ def collect_command(
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn
 
     from vlm_social_nav.distill.collect import CollectConfig, collect
-
     from vlm_social_nav.sim.scenario import load_scenario
 
     try:
