@@ -4,6 +4,7 @@ anything is written."""
 
 from __future__ import annotations
 
+import itertools
 import json
 from pathlib import Path
 
@@ -76,7 +77,10 @@ def test_collect_refuses_existing_output_unless_force(collected: Path) -> None:
         (["--scenarios", ","], ["--scenarios"]),
         (["--timeout", "-1", "--scenarios", "narrow_doorway"], ["timeout_s"]),
         (["--teacher", "nonsense:x", *TINY], ["nonsense:x"]),
-        (["--bag", "some.bag"], ["--bag", "not implemented yet"]),
+        (["--bag", "some.bag"], ["--bag some.bag does not exist"]),
+        (["--bag", ".", "--teacher", "replay:x.jsonl"], ["--weights"]),
+        (["--bag", ".", "--pose-weights", "p.pt"], ["--teacher oracle"]),
+        (["--bag", ".", "--scenarios", "crowd"], ["--scenarios and --bag: give one source"]),
     ],
 )
 def test_collect_bad_input_one_line(tmp_path: Path, args: list[str], needles: list[str]) -> None:
@@ -84,6 +88,40 @@ def test_collect_bad_input_one_line(tmp_path: Path, args: list[str], needles: li
     result = runner.invoke(app, ["distill", "collect", "--out", str(tmp_path / "ds"), *args])
     one_error_line(result, *needles)
     assert list(tmp_path.iterdir()) == []
+
+
+def test_collect_policy_config_errors(tmp_path: Path) -> None:
+    """--policy-config: a field the policy rejects, or 'vlm', is one line naming the file."""
+    config = tmp_path / "p.yaml"
+    config.write_text("advisor: {min_interval_s: -1}\n")
+    out = ["distill", "collect", "--out", str(tmp_path / "ds"), *TINY]
+    one_error_line(
+        runner.invoke(app, [*out, "--policy-config", str(config)]), "p.yaml", "min_interval_s"
+    )
+    config.write_text("vlm: openai:gpt-4o\n")
+    one_error_line(
+        runner.invoke(app, [*out, "--policy-config", str(config)]), "p.yaml", "--teacher"
+    )
+    assert not (tmp_path / "ds").exists()
+
+
+def test_collect_policy_config_applies(tmp_path: Path, collected: Path) -> None:
+    """--policy-config reaches the advisor: with min_interval_s 2.5 s and no refresh, fewer
+    queries are asked than with the defaults (min 1 s) in the same 3 s episode, and the
+    config is kept in dataset.json."""
+    config = tmp_path / "p.yaml"
+    config.write_text("advisor: {min_interval_s: 2.5, refresh_after_s: null}\n")
+    out = tmp_path / "ds"
+    result = runner.invoke(
+        app, ["distill", "collect", "--out", str(out), *TINY, "--policy-config", str(config)]
+    )
+    assert result.exit_code == 0, result.output
+    spaced = read_manifest(out)
+    assert 0 < len(spaced) < len(read_manifest(collected))
+    times = [s.t for s in spaced]
+    assert all(b - a >= 2.5 - 1e-9 for a, b in itertools.pairwise(times))
+    data = json.loads((out / "dataset.json").read_text())
+    assert data["config"]["policy_options"]["advisor"]["min_interval_s"] == 2.5
 
 
 def test_collect_out_is_a_file(tmp_path: Path) -> None:
@@ -118,7 +156,7 @@ def test_collect_from_query_log(tmp_path: Path) -> None:
         ["distill", "collect", "--out", str(tmp_path / "ds2"), "--query-log",
          str(tmp_path / "q.jsonl"), "--scenarios", "crowd"],
     )  # fmt: skip
-    one_error_line(both, "--query-log and --scenarios")
+    one_error_line(both, "--scenarios and --query-log: give one source")
     missing = runner.invoke(
         app, ["distill", "collect", "--out", str(tmp_path / "ds3"), "--query-log", "nope.jsonl"]
     )
@@ -174,3 +212,39 @@ def test_train_without_dataset_one_line(tmp_path: Path) -> None:
     )
     one_error_line(result, str(tmp_path / "nope"))
     assert not (tmp_path / "s.pt").exists()
+
+
+def test_collect_bag_command(tmp_path: Path, tiny_yolo_weights: dict[str, str]) -> None:
+    """`--bag` runs the replay-bag path with the --policy-config options (a `replay:`
+    teacher answering in file order, every person box a cue, the detector's conf as in
+    test_replay_bag): exit 0, one JSON line whose
+    counts are those of the dataset written; missing weights: one line naming them, no
+    folder."""
+    from test_replay_bag import write_bag
+    from vlm_social_nav.data.bags import TopicMap
+
+    write_bag(tmp_path / "b", "ros2", TopicMap(), compressed=False)
+    log = tmp_path / "teacher.jsonl"
+    log.write_text('{"key": "k", "answer": "Move right with slow down"}\n')
+    config = tmp_path / "policy.yaml"
+    config.write_text(
+        "vlm_options: {match: order}\nadvisor: {min_person_height_px: 0.0, min_score: 0.0}\n"
+        "detector_options: {conf: 0.0001}\n"
+    )
+    out = tmp_path / "ds"
+    args = ["distill", "collect", "--out", str(out), "--bag", str(tmp_path / "b"),
+            "--teacher", f"replay:{log}", "--imgsz", "320", "--device", "cpu",
+            "--policy-config", str(config)]  # fmt: skip
+    result = runner.invoke(app, [*args, "--pose-weights", tiny_yolo_weights["pose"]])
+    assert result.exit_code == 0, result.output
+    summary = json.loads(result.stdout.strip().splitlines()[-1])
+    data = json.loads((out / "dataset.json").read_text())
+    samples = read_manifest(out)
+    assert summary["bags"] == 1 and summary["samples"] == len(samples) == data["queries"] > 0
+    assert summary["failed"] == 0
+    assert {(s.direction, s.speed) for s in samples} == {("right", "slow down")}
+    missing = runner.invoke(
+        app, [*args[:3], str(tmp_path / "ds2"), *args[4:], "--weights", str(tmp_path / "y.pt")]
+    )
+    one_error_line(missing, "y.pt")
+    assert not (tmp_path / "ds2").exists()

@@ -180,3 +180,57 @@ def test_wrap_backend_sees_every_query() -> None:
     finally:
         policy.close()
     assert queries > 0 and wrappers[0].calls == queries
+
+
+# -- rosbags, through the replay-bag path ---------------------------------------------------
+
+
+def test_collect_from_bags(tmp_path: Path, tiny_yolo_weights: dict[str, str]) -> None:
+    """Two small bags (test_replay_bag's: 3 s, frames at 4 Hz stamped i / 4 + 0.03 s) with a
+    `replay:` teacher: one sample per query_started tick event of a plain replay of the
+    same bag, each with the bag frame that was the newest at its time (raw frames: exact
+    pixels), no scene, the bag's stem as episode."""
+    from test_replay_bag import IMAGE_HZ, frame, make_test_policy, write_bag
+    from vlm_social_nav.data.bags import TopicMap
+    from vlm_social_nav.distill.collect import collect_bags
+    from vlm_social_nav.replay.bag import BagReplayConfig, replay_bag
+
+    log = tmp_path / "teacher.jsonl"
+    log.write_text('{"key": "k", "answer": "Move right with slow down", "latency_s": 0.5}\n')
+    bags = [tmp_path / "first", tmp_path / "second.bag"]
+    write_bag(bags[0], "ros2", TopicMap(), compressed=False)
+    write_bag(bags[1], "ros1", TopicMap(), compressed=False)
+    replay = BagReplayConfig(dt=0.1, goal_lookahead_s=1.0)
+    detector = {
+        "pose_weights": tiny_yolo_weights["pose"],
+        "imgsz": 320,
+        "conf": 1e-4,
+        "device": "cpu",
+    }  # fmt: skip  (make_test_policy's)
+    options = {
+        "vlm_options": {"match": "order"},
+        "advisor": {"min_person_height_px": 0.0, "min_score": 0.0},
+    }
+    data = collect_bags(
+        bags, tmp_path / "ds", f"replay:{log}", detector, replay=replay, policy_options=options
+    )
+    samples = read_manifest(tmp_path / "ds")
+    for path in bags:
+        policy = make_test_policy(tiny_yolo_weights, str(log))
+        try:
+            ticks, _ = replay_bag(path, policy, TopicMap(), replay)
+        finally:
+            policy.close()
+        starts = [q for k in ticks for q in k.queries if q["event"] == "query_started"]
+        mine = [s for s in samples if s.episode == path.stem]
+        assert len(starts) > 0 and len(mine) == len(starts)
+        assert [s.t for s in mine] == [q["t"] for q in starts]
+        for s in mine:
+            assert s.scenario == f"bag:{path.stem}" and s.seed is None and s.scene is None
+            assert (s.direction, s.speed) == ("right", "slow down")
+            newest = int((s.t - 0.03) * IMAGE_HZ + 1e-9)  # the frame stamped newest / 4 + 0.03
+            np.testing.assert_array_equal(load_image(tmp_path / "ds", s), frame(newest))
+    assert data["source"] == "bags" and data["queries"] == len(samples)
+    with pytest.raises(ValueError, match="same name 'first'"):
+        collect_bags([bags[0], bags[0]], tmp_path / "ds2", f"replay:{log}", detector)
+    assert not (tmp_path / "ds2").exists()

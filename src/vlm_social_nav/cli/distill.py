@@ -74,13 +74,43 @@ def collect_command(
     ] = None,
     bag: Annotated[
         list[Path] | None,
-        typer.Option("--bag", help="frames of a rosbag through the replay-bag path (not yet)"),
+        typer.Option(
+            "--bag",
+            help="a rosbag (rosbag2 folder or ROS 1 .bag; repeat for more): its frames "
+            "through the replay-bag path, people by YOLO (--weights / --pose-weights)",
+        ),
     ] = None,
+    topics: Annotated[
+        str | None,
+        typer.Option("--topics", help="--bag: KIND=/topic,... for image, scan, odom, cmd_vel"),
+    ] = None,
+    scand: Annotated[
+        bool, typer.Option("--scand", help="--bag: SCAND Jackal topic names (--topics wins)")
+    ] = False,
+    weights: Annotated[
+        Path | None, typer.Option("--weights", help="--bag: YOLO detection weights (.pt)")
+    ] = None,
+    pose_weights: Annotated[
+        Path | None, typer.Option("--pose-weights", help="--bag: YOLO pose weights (.pt)")
+    ] = None,
+    imgsz: Annotated[int, typer.Option("--imgsz", help="--bag: YOLO inference size [px]")] = 640,
+    device: Annotated[
+        str | None, typer.Option("--device", help="--bag: torch device (cpu, cuda:0)")
+    ] = None,
+    dt: Annotated[float, typer.Option("--dt", help="--bag: replay tick period [s]")] = 0.1,
     query_log: Annotated[
         Path | None,
         typer.Option(
             "--query-log",
             help="an advisor query log (JSONL written with advisor.log_images) instead of episodes",
+        ),
+    ] = None,
+    policy_config: Annotated[
+        Path | None,
+        typer.Option(
+            "--policy-config",
+            help="YAML mapping of vlm_social_nav policy options (advisor, prompt, "
+            "vlm_options, ...; not vlm: that is --teacher)",
         ),
     ] = None,
     force: Annotated[
@@ -91,16 +121,21 @@ def collect_command(
     the prompt, the ego state, the cues, the raw and parsed answer (docs/distill.md)."""
     from vlm_social_nav.distill.dataset import check_output
 
-    if bag:
-        fail("--bag: collecting from rosbag frames is not implemented yet; use --query-log")
+    sources = [name for name, given in (("--scenarios", scenarios is not None),
+               ("--bag", bool(bag)), ("--query-log", query_log is not None)) if given]  # fmt: skip
+    if len(sources) > 1:
+        fail(f"{' and '.join(sources)}: give one source")
     check_out_dir(out)
     try:
         check_output(out, force)
+        options = {} if policy_config is None else _policy_options(policy_config)
     except ValueError as exc:
         fail(exc)
+    if bag:
+        _collect_bags(bag, out, teacher, topics, scand, weights, pose_weights, imgsz, device, dt,
+                      options, force)  # fmt: skip
+        return
     if query_log is not None:
-        if scenarios is not None:
-            fail("--query-log and --scenarios: give one source")
         from vlm_social_nav.distill.collect import collect_query_log
 
         try:
@@ -119,7 +154,11 @@ def collect_command(
         names = None if scenarios is None else parse_names(scenarios, "--scenarios")
         for name in names or ():
             load_scenario(name)  # a bad name is one line before the bar starts
-        fields: dict[str, Any] = {"teacher": teacher, "seeds": parse_seeds(seeds)}
+        fields: dict[str, Any] = {
+            "teacher": teacher,
+            "seeds": parse_seeds(seeds),
+            "policy_options": options,
+        }
         if names is not None:
             fields["scenarios"] = names
         if timeout is not None:
@@ -152,6 +191,81 @@ def collect_command(
             }
         )
     )
+
+
+def _policy_options(path: Path) -> dict[str, Any]:
+    """The vlm_social_nav options of a --policy-config file; InputError naming the file and
+    field for one the policy rejects, or for a 'vlm' key."""
+    from vlm_social_nav.eval.overrides import check_policy_options
+    from vlm_social_nav.io import InputError, load_yaml_mapping
+
+    options = load_yaml_mapping(path, "vlm_social_nav policy options")
+    if "vlm" in options:
+        raise InputError(f"{path}: field 'vlm': the teacher is --teacher, not a policy option")
+    check_policy_options("vlm_social_nav", options, str(path))
+    return options
+
+
+def _collect_bags(
+    bags: list[Path],
+    out: Path,
+    teacher: str,
+    topics: str | None,
+    scand: bool,
+    weights: Path | None,
+    pose_weights: Path | None,
+    imgsz: int,
+    device: str | None,
+    dt: float,
+    options: dict[str, Any],
+    force: bool,
+) -> None:
+    """`vsn distill collect --bag ...`: the replay-bag path with the teacher recorded."""
+    import math
+
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn
+
+    from vlm_social_nav.data.bags import TopicMap
+    from vlm_social_nav.distill.collect import collect_bags
+    from vlm_social_nav.perception.offline import MissingWeightsError
+    from vlm_social_nav.replay.bag import SCAND_JACKAL_TOPICS, BagReplayConfig
+
+    for path in bags:
+        if not path.exists():
+            fail(f"--bag {path} does not exist")
+    if weights is None and pose_weights is None:
+        fail("--bag: a bag has no ground truth: give --weights (YOLO people) and/or --pose-weights")
+    if teacher == "oracle":
+        fail("--bag with --teacher oracle: the oracle needs the simulator's scene; give a VLM "
+             "(for example openai:gpt-4o)")  # fmt: skip
+    if not math.isfinite(dt):
+        fail(f"--dt {dt}: must be a finite number of seconds")
+    flags = {"weights": weights, "pose_weights": pose_weights, "imgsz": imgsz, "device": device}
+    # the flags over the --policy-config file's detector_options (e.g. conf)
+    detector = {**dict(options.pop("detector_options", None) or {}),
+                **{k: v for k, v in flags.items() if v is not None}}  # fmt: skip
+    columns = (TextColumn("collect"), BarColumn(), MofNCompleteColumn())
+    try:
+        spec = ",".join(s for s in (SCAND_JACKAL_TOPICS if scand else "", topics or "") if s)
+        topic_map = TopicMap.parse(spec or None)
+        replay = BagReplayConfig(dt=dt)
+        with Progress(*columns, TextColumn("{task.description}")) as bar:
+            task = bar.add_task("", total=len(bags))
+
+            def progress(done: int, total: int, info: dict[str, Any]) -> None:
+                bar.update(task, completed=done, description=f"{info['episode']}: "
+                           f"{info['samples']} samples")  # fmt: skip
+
+            data = collect_bags(
+                bags, out, teacher, detector,
+                topics=topic_map, replay=replay, policy_options=options, force=force,
+                progress=progress,
+            )  # fmt: skip
+    except (MissingWeightsError, ValueError, ModuleNotFoundError) as exc:
+        fail(exc)
+    counts = data["counts"]
+    typer.echo(json.dumps({"out": str(out), "bags": len(bags), "samples": counts["samples"],
+                           "labelled": counts["labelled"], "failed": data["failed"]}))  # fmt: skip
 
 
 @distill_app.command("train")

@@ -12,6 +12,12 @@ counted in dataset.json under `failed`. With a deterministic teacher (the oracle
 dataset is a pure function of (teacher, scenarios, seeds, options): two collects give the
 same manifest byte for byte.
 
+From rosbags (`collect_bags`): the same policy, with the YOLO detector, on each bag's
+frames through the replay-bag path (`replay.bag.replay_bag`, as `vsn replay-bag` runs it),
+the teacher wrapped the same way; the samples are matched with the replay ticks'
+`query_started` events. A bag has no scene (`scene` is null) and no seed; its episode and
+scenario are its stem and "bag:<stem>".
+
 From an advisor query log (`collect_query_log`): the JSONL written with
 `AdvisorConfig.log_images` (`social.querylog`), one sample per record with an answer and a
 logged frame, in the order the queries were started. The log holds no cues and no angular
@@ -165,6 +171,63 @@ def _sample(
     )
 
 
+@dataclass(frozen=True)
+class StartedQuery:
+    """What a `query_started` event says of a query: when, the ego state, the cues."""
+
+    t: float  # [s]
+    v: float  # [m/s]
+    w: float  # [rad/s]
+    cues: list[str]
+
+
+def match_samples(
+    where: str,
+    episode: str,
+    scenario: str,
+    seed: int | None,
+    teacher: str,
+    starts: list[StartedQuery],
+    calls: list[RecordedQuery],
+    max_answer_chars: int,
+    id_digits: int = 3,
+) -> tuple[list[tuple[DistillSample, np.ndarray]], int, int]:
+    """The samples of one episode (or bag): the k-th started query with the k-th question
+    the teacher got, id EPISODE-qK. Returns (samples with their frames, failed, no_image):
+    a question the teacher failed, or one without a frame, is no sample. RuntimeError when
+    the counts differ (the advisor asks the backend once per started query)."""
+    if len(starts) != len(calls):
+        raise RuntimeError(
+            f"{where}: {len(starts)} queries started but the teacher was asked {len(calls)} times"
+        )
+    samples: list[tuple[DistillSample, np.ndarray]] = []
+    failed = no_image = 0
+    for k, (start, call) in enumerate(zip(starts, calls, strict=True)):
+        if call.reply is None:
+            failed += 1
+            continue
+        if call.request.image is None:
+            no_image += 1
+            continue
+        reply = bound_reply(call.reply, max_answer_chars)
+        sample = _sample(
+            f"{episode}-q{k:0{id_digits}d}",
+            episode,
+            scenario,
+            seed,
+            start.t,
+            call.request.prompt,
+            start.v,
+            start.w,
+            start.cues,
+            teacher,
+            reply.text,
+            scene_to_json(call.request.scene),
+        )
+        samples.append((sample, np.asarray(call.request.image)))
+    return samples, failed, no_image
+
+
 def run_episode_samples(
     scenario: Any,
     seed: int,
@@ -193,39 +256,21 @@ def run_episode_samples(
         record = runner.run(seed)
     finally:
         policy.close()
-    calls = recorders[0].calls
-    starts = [q for step in record.steps for q in step.queries if q.event == "query_started"]
-    if len(starts) != len(calls):  # the advisor asks the backend once per started query
-        raise RuntimeError(
-            f"{record.scenario} seed {seed}: {len(starts)} queries started but the teacher "
-            f"was asked {len(calls)} times"
-        )
+    events = [q for step in record.steps for q in step.queries if q.event == "query_started"]
+    starts = [
+        StartedQuery(float(q.t), float(q.v or 0.0), float(q.w or 0.0), list(q.cues)) for q in events
+    ]
     episode = episode_name(record.scenario, seed)
-    samples: list[tuple[DistillSample, np.ndarray]] = []
-    failed = no_image = 0
-    for k, (event, call) in enumerate(zip(starts, calls, strict=True)):
-        if call.reply is None:
-            failed += 1
-            continue
-        if call.request.image is None:
-            no_image += 1
-            continue
-        reply = bound_reply(call.reply, max_answer_chars)
-        sample = _sample(
-            f"{episode}-q{k:03d}",
-            episode,
-            record.scenario,
-            seed,
-            float(event.t),
-            call.request.prompt,
-            float(event.v if event.v is not None else 0.0),
-            float(event.w if event.w is not None else 0.0),
-            list(event.cues),
-            config.teacher,
-            reply.text,
-            scene_to_json(call.request.scene),
-        )
-        samples.append((sample, np.asarray(call.request.image)))
+    samples, failed, no_image = match_samples(
+        f"{record.scenario} seed {seed}",
+        episode,
+        record.scenario,
+        seed,
+        config.teacher,
+        starts,
+        recorders[0].calls,
+        max_answer_chars,
+    )
     info = {
         "episode": episode,
         "termination": record.termination,
@@ -284,6 +329,111 @@ def collect(
         data = writer.commit(summary)
     data["wall_s"] = time.perf_counter() - start  # not written: the files hold no wall time
     return data
+
+
+def collect_bags(
+    bags: list[str | Path],
+    out: str | Path,
+    teacher: str,
+    detector_options: dict[str, Any],
+    topics: Any = None,
+    replay: Any = None,
+    policy_options: dict[str, Any] | None = None,
+    force: bool = False,
+    progress: Progress | None = None,
+) -> dict[str, Any]:
+    """Run the vlm_social_nav policy (detector 'yolo' with `detector_options`, the teacher
+    recorded) over each bag (`replay.bag.replay_bag` with `topics`, a TopicMap, and
+    `replay`, a BagReplayConfig) into dataset folder `out`. ValueError, one line, for an
+    existing non-empty `out` unless `force`, for two bags of the same stem, and for what
+    replay_bag refuses (a missing bag or topic). Returns dataset.json's content."""
+    from vlm_social_nav.policies.vlm_social_nav import VLMSocialNavOptions, VLMSocialNavPolicy
+    from vlm_social_nav.replay.bag import BagReplayConfig, replay_bag
+    from vlm_social_nav.social.advisor import AdvisorConfig
+
+    paths = [Path(b) for b in bags]
+    stems: dict[str, Path] = {}
+    for path in paths:
+        if path.stem in stems:
+            raise ValueError(f"bags {stems[path.stem]} and {path} have the same name {path.stem!r}")
+        stems[path.stem] = path
+    replay = replay or BagReplayConfig()
+    options = {
+        "planner": {"dt": replay.dt},
+        **(policy_options or {}),
+        "vlm": teacher,
+        "detector": "yolo",
+        "detector_options": detector_options,
+        "mode": "simulated",
+    }
+    model = VLMSocialNavOptions.model_validate(options)
+    max_chars = AdvisorConfig.model_validate(options.get("advisor") or {}).max_answer_chars
+    recorders: list[RecordingBackend] = []
+
+    def wrap(backend: VLMBackend) -> VLMBackend:
+        recorders.append(RecordingBackend(backend))
+        return recorders[-1]
+
+    episodes: list[dict[str, Any]] = []
+    with DatasetWriter(out, force) as writer:
+        for path in paths:
+            policy = VLMSocialNavPolicy(model, wrap_backend=wrap)
+            try:
+                ticks, _ = replay_bag(path, policy, topics, replay)
+            finally:
+                policy.close()
+            events = [q for k in ticks for q in k.queries if q["event"] == "query_started"]
+            starts = [
+                StartedQuery(
+                    float(q["t"]),
+                    float(q.get("v") or 0.0),
+                    float(q.get("w") or 0.0),
+                    list(q.get("cues") or ()),
+                )
+                for q in events
+            ]
+            stem = path.stem
+            samples, failed, no_image = match_samples(
+                f"bag {path}",
+                stem,
+                f"bag:{stem}",
+                None,
+                teacher,
+                starts,
+                recorders[-1].calls,
+                max_chars,
+                id_digits=4,
+            )
+            for sample, image in samples:
+                writer.add(sample, image)
+            info = {
+                "episode": stem,
+                "bag": str(path),
+                "ticks": len(ticks),
+                "queries": len(starts),
+                "samples": len(samples),
+                "failed": failed,
+                "no_image": no_image,
+            }
+            episodes.append(info)
+            if progress is not None:
+                progress(len(episodes), len(paths), info)
+        summary = {
+            "source": "bags",
+            "teacher": teacher,
+            "scenarios": [f"bag:{p.stem}" for p in paths],
+            "seeds": [],
+            "config": {
+                "replay": replay.model_dump(mode="json"),
+                "topics": None if topics is None else topics.model_dump(),
+                "policy_options": {k: v for k, v in options.items() if k != "detector_options"},
+            },
+            "episodes": episodes,
+            "queries": sum(e["queries"] for e in episodes),
+            "failed": sum(e["failed"] for e in episodes),
+            "no_image": sum(e["no_image"] for e in episodes),
+        }
+        return writer.commit(summary)
 
 
 def collect_query_log(
