@@ -49,6 +49,8 @@ REDUCED: dict[tuple[str, ...], list[str]] = {
     ("ablate",): ["--runs", "1", "--scenarios", "frontal_approach", "--jobs", "1"],
     ("bc", "collect"): ["--episodes", "2"],
     ("bc", "train"): ["--epochs", "2"],
+    ("distill", "collect"): ["--scenarios", "narrow_doorway", "--seeds", "0", "--timeout", "3"],
+    ("distill", "train"): ["--epochs", "1"],
 }
 # programs not run, and why
 SKIPPED = {
@@ -71,6 +73,9 @@ SIMULATING = {
     ("run",),
     ("bc", "collect"),
     ("bc", "train"),
+    ("distill", "collect"),
+    ("distill", "train"),
+    ("distill", "eval"),  # reads what a collect before it wrote
 }
 FULL = os.environ.get("DOCS_CHECK_FULL") == "1"
 # an example needs an external resource when its text has one of these
@@ -152,7 +157,7 @@ def _subcommand(tokens: list[str]) -> tuple[str, ...]:
         if not re.fullmatch(r"[a-z][a-z0-9-]*", token):
             break
         path.append(token)
-        if token != "bc":
+        if token not in ("bc", "distill"):
             break
     return tuple(path)
 
