@@ -234,3 +234,63 @@ def test_collect_from_bags(tmp_path: Path, tiny_yolo_weights: dict[str, str]) ->
     with pytest.raises(ValueError, match="same name 'first'"):
         collect_bags([bags[0], bags[0]], tmp_path / "ds2", f"replay:{log}", detector)
     assert not (tmp_path / "ds2").exists()
+
+
+def test_thread_mode_refused(tmp_path: Path) -> None:
+    """The advisor must run in simulated mode (every question asked inside its tick)."""
+    config = CONFIG.model_copy(update={"policy_options": {"mode": "thread"}})
+    with pytest.raises(ValueError, match="mode='thread': collect runs the advisor in mode"):
+        collect(tmp_path / "ds", config)
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_recorder_keeps_calls_and_errors() -> None:
+    """RecordingBackend passes requests through, keeps each with its reply or the error
+    (re-raised), and forwards other attributes to the wrapped backend."""
+    from vlm_social_nav.distill.collect import RecordingBackend
+    from vlm_social_nav.vlm.base import VLMError, VLMReply, VLMRequest
+
+    class Inner:
+        name = "inner"
+        last_rule = "gesture"
+
+        def query(self, request: VLMRequest) -> VLMReply:
+            if request.prompt == "bad":
+                raise VLMError("no")
+            return VLMReply(text=f"echo {request.prompt}", latency_s=0.5)
+
+    recorder = RecordingBackend(Inner())
+    assert recorder.query(VLMRequest("a")).text == "echo a"
+    with pytest.raises(VLMError, match="no"):
+        recorder.query(VLMRequest("bad"))
+    assert [(c.request.prompt, c.reply, type(c.error)) for c in recorder.calls] == [
+        ("a", VLMReply("echo a", 0.5), type(None)),
+        ("bad", None, VLMError),
+    ]
+    assert recorder.name == "inner" and recorder.last_rule == "gesture"
+
+
+def test_failing_teacher(tmp_path: Path) -> None:
+    """A teacher that fails some questions (HTTP 500) and talks nonsense on others: a failed
+    question is no sample (its index is skipped in the ids) and is counted; a nonsense answer
+    is an unlabelled sample. Checked against a plain run with the same faulty teacher."""
+    teacher = "faulty:oracle?error_rate=0.4&nonsense_rate=0.4&seed=0"
+    config = CONFIG.model_copy(update={"teacher": teacher, "seeds": [0], "timeout_s": 6.0})
+    data = collect(tmp_path / "ds", config)
+    samples = read_manifest(tmp_path / "ds")
+    scenario = load_scenario(SCENARIO).model_copy(update={"timeout": 6.0})
+    policy = make_policy("vlm_social_nav", vlm=teacher)
+    try:
+        record = EpisodeRunner(scenario, policy, WorldConfig(camera=CAMERA)).run(0)
+    finally:
+        policy.close()
+    events = [q for s in record.steps for q in s.queries]
+    started = [q.t for q in events if q.event == "query_started"]
+    http = {q.t_start for q in events if q.event == "query_failed" and q.kind == "http_error"}
+    nonsense = {q.t_start for q in events if q.event == "query_failed" and q.kind == "unparseable"}
+    assert http and nonsense  # the seed gives both kinds here
+    assert data["failed"] == len(http) and data["queries"] == len(started)
+    kept = [k for k, t in enumerate(started) if t not in http]
+    assert [s.id for s in samples] == [f"narrow_doorway-s0000-q{k:03d}" for k in kept]
+    assert {s.t for s in samples if not s.labelled} == nonsense
+    assert data["counts"]["unlabelled"] == len(nonsense)

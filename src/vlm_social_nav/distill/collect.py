@@ -127,6 +127,8 @@ class RecordingBackend:
         return reply
 
     def __getattr__(self, name: str) -> Any:
+        if name == "inner":  # not set yet (a copy being built): no recursion
+            raise AttributeError(name)
         return getattr(self.inner, name)
 
 
@@ -242,6 +244,10 @@ def run_episode_samples(
 
     options = {**config.policy_options, "vlm": config.teacher}
     model = VLMSocialNavOptions.model_validate(options)
+    if model.mode != "simulated":  # a worker thread may still be asking when the episode ends
+        raise ValueError(
+            f"policy option mode={model.mode!r}: collect runs the advisor in mode 'simulated'"
+        )
     recorders: list[RecordingBackend] = []
 
     def wrap(backend: VLMBackend) -> VLMBackend:
