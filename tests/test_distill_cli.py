@@ -75,7 +75,11 @@ def test_collect_refuses_existing_output_unless_force(collected: Path) -> None:
         (["--seeds", "9..1"], ["--seeds '9..1'"]),
         (["--scenarios", "no_such_place"], ["no_such_place"]),
         (["--scenarios", ","], ["--scenarios"]),
-        (["--timeout", "-1", "--scenarios", "narrow_doorway"], ["timeout_s"]),
+        (
+            ["--timeout", "-1", "--scenarios", "narrow_doorway"],
+            ["--timeout -1.0: must be a positive"],
+        ),
+        (["--timeout", "nan", "--scenarios", "narrow_doorway"], ["--timeout nan"]),
         (["--teacher", "nonsense:x", *TINY], ["nonsense:x"]),
         (["--bag", "some.bag"], ["--bag some.bag does not exist"]),
         (["--bag", ".", "--teacher", "replay:x.jsonl"], ["--weights"]),

@@ -4,6 +4,7 @@ training and agreement with its teacher (issue 12, docs/distill.md)."""
 from __future__ import annotations
 
 import json
+import math
 from pathlib import Path
 from typing import Annotated, Any
 
@@ -162,6 +163,8 @@ def collect_command(
         if names is not None:
             fields["scenarios"] = names
         if timeout is not None:
+            if not (math.isfinite(timeout) and timeout > 0):
+                raise ValueError(f"--timeout {timeout}: must be a positive number of seconds")
             fields["timeout_s"] = timeout
         config = CollectConfig(**fields)
     except ValueError as exc:
@@ -221,8 +224,6 @@ def _collect_bags(
     force: bool,
 ) -> None:
     """`vsn distill collect --bag ...`: the replay-bag path with the teacher recorded."""
-    import math
-
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn
 
     from vlm_social_nav.data.bags import TopicMap
