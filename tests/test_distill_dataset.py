@@ -124,6 +124,47 @@ def test_refuses_non_empty_folder_unless_force(tmp_path: Path) -> None:
     DatasetWriter(empty).__exit__(None, None, None)  # an empty folder is fine
 
 
+def test_writer_folders(tmp_path: Path) -> None:
+    """The temp folder is a hidden '.NAME.partial-*' beside the output (same filesystem for
+    the rename); missing parent folders of the output, and of a frame's path, are made; a
+    frame is PNG whatever its file name says; a file as output is refused."""
+    out = tmp_path / "a" / "b" / "ds"
+    with DatasetWriter(out) as writer:
+        assert writer.tmp.parent == out.parent
+        assert writer.tmp.name.startswith(".ds.partial-")
+        s = sample(0).model_copy(update={"image": "frames/x/q0.frame"})
+        writer.add(s, frame(0))
+        writer.commit({})
+    assert (out / "frames" / "x" / "q0.frame").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    np.testing.assert_array_equal(load_image(out, read_manifest(out)[0]), frame(0))
+    (tmp_path / "f").write_text("x")
+    with pytest.raises(ValueError, match=f"{tmp_path / 'f'} is a file, not a dataset folder"):
+        DatasetWriter(tmp_path / "f")
+
+
+def test_writer_refuses_paths_outside(tmp_path: Path) -> None:
+    """A sample whose frame path leaves the folder is refused before anything is written."""
+    with DatasetWriter(tmp_path / "ds") as writer:
+        for bad in ("../escape.png", str(tmp_path / "abs.png")):
+            s = sample(0).model_copy(update={"image": bad})
+            with pytest.raises(ValueError, match="sample 'q0': field 'image'"):
+                writer.add(s, frame(0))
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_dataset_json_format_and_nan(tmp_path: Path) -> None:
+    """dataset.json is indented by 1 with sorted keys ('counts' before 'teacher'); a NaN in
+    the summary is refused and leaves nothing."""
+    write(tmp_path / "ds", [sample(0)])
+    text = (tmp_path / "ds" / "dataset.json").read_text()
+    assert text.startswith('{\n "counts": {\n  "direction": {')
+    assert text.endswith('\n "teacher": "oracle"\n}\n')
+    with pytest.raises(ValueError), DatasetWriter(tmp_path / "ds2") as writer:
+        writer.add(sample(0), frame(0))
+        writer.commit({"wall_s": float("nan")})
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["ds"]
+
+
 def test_writer_rejects_bad_frames_and_duplicate_ids(tmp_path: Path) -> None:
     """Frames must be HxWx3 uint8; an id is used once."""
     with DatasetWriter(tmp_path / "ds") as writer:
@@ -138,12 +179,13 @@ def test_writer_rejects_bad_frames_and_duplicate_ids(tmp_path: Path) -> None:
 
 def test_missing_folder_or_manifest(tmp_path: Path) -> None:
     """A folder without a manifest: one line naming DIR/manifest.jsonl."""
-    with pytest.raises(InputError, match="is not a folder"):
+    with pytest.raises(InputError, match=f"dataset '{tmp_path / 'nope'}' is not a folder"):
         read_manifest(tmp_path / "nope")
     with pytest.raises(InputError) as err:
         read_manifest(tmp_path)
-    assert str(tmp_path / "manifest.jsonl") in str(err.value)
-    assert "\n" not in str(err.value)
+    assert str(err.value) == (
+        f"{tmp_path / 'manifest.jsonl'}: no manifest in dataset folder '{tmp_path}'"
+    )
 
 
 def manifest_with(tmp_path: Path, second_line: str) -> Path:
@@ -152,6 +194,36 @@ def manifest_with(tmp_path: Path, second_line: str) -> Path:
     path = tmp_path / "ds" / "manifest.jsonl"
     path.write_text(path.read_text() + second_line + "\n\n")
     return path
+
+
+def test_blank_line_between_samples(tmp_path: Path) -> None:
+    """A blank line in the middle is skipped, the lines after it still read."""
+    write(tmp_path / "ds", [sample(0)])
+    path = tmp_path / "ds" / "manifest.jsonl"
+    path.write_text(path.read_text() + "\n   \n" + good_line() + "\n")
+    assert [s.id for s in read_manifest(tmp_path / "ds")] == ["q0", "q1"]
+
+
+def test_two_bad_fields_one_line(tmp_path: Path) -> None:
+    """Two bad fields of one line: both named, joined by '; ' on one line; an unknown key
+    lists the allowed keys."""
+    path = manifest_with(tmp_path, good_line(v="fast", colour="red"))
+    with pytest.raises(InputError) as err:
+        read_manifest(tmp_path / "ds")
+    message = str(err.value)
+    assert "\n" not in message
+    assert f"{path}:2: field 'v'" in message
+    assert f"; {path}:2: field 'colour'" in message
+    assert "allowed keys: id, episode, scenario" in message
+
+
+def test_manifest_not_utf8(tmp_path: Path) -> None:
+    """A manifest that is not UTF-8 text: one line naming it."""
+    write(tmp_path / "ds", [sample(0)])
+    path = tmp_path / "ds" / "manifest.jsonl"
+    path.write_bytes(b"\xff\xfe{}\n")
+    with pytest.raises(InputError, match=f"{path}: cannot read: .*utf-8"):
+        read_manifest(tmp_path / "ds")
 
 
 def good_line(**changes: Any) -> str:
@@ -227,6 +299,11 @@ def test_scene_json_round_trip() -> None:
     assert scene_to_json(None) is None and scene_from_json(None) is None
     with pytest.raises(InputError, match="where: not a scene description"):
         scene_from_json({"people": [{"x": 1.0}]}, "where")
+    with pytest.raises(InputError, match=r"^scene: not a scene description"):
+        scene_from_json({"doors": [{"x": 1.0}]})
+    # a missing list is an empty one
+    assert scene_from_json({"doors": []}) == SceneDescription()
+    assert scene_from_json({"people": []}) == SceneDescription()
 
 
 # -- an advisor query log -> a dataset -------------------------------------------------------
@@ -390,3 +467,123 @@ def test_evaluate_empty_and_bad_input(tmp_path: Path) -> None:
         evaluate(tmp_path / "ds2", "oracle")
     with pytest.raises(ValueError, match="unknown VLM spec 'nonsense:x'"):
         evaluate(tmp_path / "ds", "nonsense:x")
+
+
+class Probe:
+    """A backend that answers from a table (prompt -> answer) and keeps every request."""
+
+    name = "probe"
+
+    def __init__(self, answers: dict[str, str], requests: list[Any]) -> None:
+        self.answers, self.requests = answers, requests
+
+    def query(self, request: Any) -> Any:
+        from vlm_social_nav.vlm.base import VLMError, VLMReply
+
+        self.requests.append(request)
+        if request.prompt not in self.answers:
+            raise VLMError("no answer")
+        return VLMReply(text=self.answers[request.prompt], latency_s=0.0)
+
+
+@pytest.mark.parametrize("deterministic", [True, False])
+def test_evaluate_requests_backends_and_progress(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, deterministic: bool
+) -> None:
+    """What the backend is asked: per labelled sample in manifest order, its prompt, its
+    frame, its scene (as a SceneDescription), simulated=True. A deterministic backend is
+    built once per episode (episodes a, b: 2 builds), another once; the rules of the
+    collect's policy (dataset.json: prompt rules left-hand) go to a backend with a `rules`
+    option (the oracle's). Two failures and two unparseable answers are counted as such;
+    progress is called after each sample."""
+    import vlm_social_nav.vlm.base as base
+    from vlm_social_nav.distill.evaluate import evaluate
+
+    scene = SceneDescription(people=(PersonState(2.0, 0.5, -1.0, 0.0, 0.25),))
+    samples = [
+        sample(0).model_copy(update={"episode": "a", "scene": scene_to_json(scene)}),
+        sample(1).model_copy(update={"episode": "a"}),
+        sample(2, None, None).model_copy(update={"episode": "a"}),
+        sample(3).model_copy(update={"episode": "b"}),
+        sample(4).model_copy(update={"episode": "b"}),
+        sample(5).model_copy(update={"episode": "b"}),
+    ]
+    with DatasetWriter(tmp_path / "ds") as writer:
+        for s in samples:
+            writer.add(s, frame(int(s.id[1:])))
+        writer.commit({"config": {"policy_options": {"prompt": {"rules": "left-hand"}}}})
+    requests: list[Any] = []
+    builds: list[dict[str, Any]] = []
+    answers = {
+        samples[0].prompt: "Move left with stop",
+        samples[3].prompt: "hmm",
+        samples[4].prompt: "what?",
+    }  # fmt: skip  (q1 and q5 fail)
+
+    def make(spec: str, **options: Any) -> Probe:
+        assert spec == "oracle"
+        builds.append(options)
+        return Probe(answers, requests)
+
+    monkeypatch.setattr(base, "make_backend", make)
+    monkeypatch.setattr(base, "is_deterministic", lambda spec: deterministic)
+    calls: list[tuple[int, int]] = []
+    report = evaluate(tmp_path / "ds", "oracle", progress=lambda i, n: calls.append((i, n)))
+    assert builds == [{"rules": "left-hand"}] * (2 if deterministic else 1)
+    assert [r.prompt for r in requests] == [samples[i].prompt for i in (0, 1, 3, 4, 5)]
+    assert requests[0].scene == scene and requests[1].scene is None
+    assert all(r.simulated for r in requests)
+    for r, i in zip(requests, (0, 1, 3, 4, 5), strict=True):
+        np.testing.assert_array_equal(r.image, frame(i))
+    assert calls == [(1, 5), (2, 5), (3, 5), (4, 5), (5, 5)]
+    assert (report["n"], report["failed"], report["unparsed"], report["skipped"]) == (5, 2, 2, 1)
+    assert report["agreement"] == 0.2 and report["dataset"] == str(tmp_path / "ds")
+
+
+def test_evaluate_rules_only_where_known(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """No `rules` for a backend without that option (replay), nor when dataset.json has no
+    collect config or is not JSON; the advisor's prompt rules count too (advisor.prompt)."""
+    import vlm_social_nav.vlm.base as base
+    from vlm_social_nav.distill.evaluate import evaluate
+
+    builds: list[tuple[str, dict[str, Any]]] = []
+
+    def make(spec: str, **options: Any) -> Probe:
+        builds.append((spec, options))
+        return Probe({}, [])
+
+    monkeypatch.setattr(base, "make_backend", make)
+    advisor = {"config": {"policy_options": {"advisor": {"prompt": {"rules": "left-hand"}}}}}
+    for name, summary in (("adv", advisor), ("none", {"teacher": "x"})):
+        with DatasetWriter(tmp_path / name) as writer:
+            writer.add(sample(0), frame(0))
+            writer.commit(summary)
+    evaluate(tmp_path / "adv", "oracle")
+    evaluate(tmp_path / "adv", "replay:whatever.jsonl")
+    evaluate(tmp_path / "none", "oracle")
+    (tmp_path / "none" / "dataset.json").write_text("{not json")
+    evaluate(tmp_path / "none", "oracle")
+    (tmp_path / "none" / "dataset.json").unlink()
+    evaluate(tmp_path / "none", "oracle")
+    assert builds == [
+        ("oracle", {"rules": "left-hand"}),
+        ("replay:whatever.jsonl", {}),
+        ("oracle", {}),
+        ("oracle", {}),
+        ("oracle", {}),
+    ]
+
+
+def test_evaluate_teachers_and_bad_scene(tmp_path: Path) -> None:
+    """The report's teacher: the one name, a sorted list of several; a sample whose scene is
+    not a scene description: one line naming the manifest and the sample."""
+    from vlm_social_nav.distill.evaluate import evaluate
+
+    two = [sample(0).model_copy(update={"teacher": "zeta"}), sample(1, None, None)]
+    write(tmp_path / "ds", two)
+    (tmp_path / "empty.jsonl").write_text("")
+    report = evaluate(tmp_path / "ds", f"replay:{tmp_path / 'empty.jsonl'}")
+    assert report["teacher"] == ["oracle", "zeta"] and report["failed"] == 1
+    write(tmp_path / "bad", [sample(0).model_copy(update={"scene": {"people": [{"x": 1}]}})])
+    with pytest.raises(InputError, match=r"manifest\.jsonl: sample 'q0': not a scene"):
+        evaluate(tmp_path / "bad", "oracle")

@@ -73,7 +73,7 @@ class DistillSample(FiniteModel):
 
     def to_line(self) -> str:
         """The manifest line: JSON with sorted keys (equal samples give equal bytes)."""
-        return json.dumps(self.model_dump(mode="json"), sort_keys=True, allow_nan=False)
+        return json.dumps(self.model_dump(), sort_keys=True)  # finite numbers only (the model)
 
 
 def manifest_path(dir: str | Path) -> Path:
@@ -122,7 +122,8 @@ def read_manifest(dir: str | Path) -> list[DistillSample]:
 
 
 def _check_sample(sample: DistillSample, where: str) -> None:
-    """Class names from the paper's lists, an image path inside the folder."""
+    """Class names from the paper's lists, an image path inside the folder; InputError
+    naming `where` and the field otherwise."""
     if sample.direction is not None and sample.direction not in DIRECTIONS:
         raise InputError(
             f"{where}: field 'direction': {sample.direction!r} is not one of {list(DIRECTIONS)}"
@@ -182,8 +183,9 @@ def check_output(out: str | Path, force: bool) -> None:
 class DatasetWriter:
     """Writes a dataset into a temp folder beside `out`; `commit()` renames it to `out`.
 
-    Use as a context manager: an exception inside removes the temp folder and leaves `out`
-    as it was. With `force`, an existing `out` is replaced at commit (only then).
+    Use as a context manager: leaving it removes the temp folder (after `commit` it is gone
+    already), so an exception leaves `out` as it was. With `force`, an existing `out` is
+    replaced at commit (only then).
     """
 
     def __init__(self, out: str | Path, force: bool = False) -> None:
@@ -194,21 +196,22 @@ class DatasetWriter:
         (self.tmp / IMAGES).mkdir()
         self.samples: list[DistillSample] = []
         self._ids: set[str] = set()
-        self._committed = False
 
     def __enter__(self) -> DatasetWriter:
         return self
 
     def __exit__(self, kind: Any, exc: Any, tb: Any) -> None:
-        if not self._committed:
-            shutil.rmtree(self.tmp, ignore_errors=True)
+        shutil.rmtree(self.tmp, ignore_errors=True)  # nothing there after a commit
 
     def add(self, sample: DistillSample, image: np.ndarray) -> None:
-        """Write the sample's frame as PNG (at `sample.image`) and keep the sample."""
+        """Write the sample's frame as PNG (at `sample.image`, whatever its suffix) and keep
+        the sample. ValueError for a repeated id, a path outside the folder, a frame that is
+        not HxWx3 uint8."""
         import imageio.v3 as iio
 
         if sample.id in self._ids:
             raise ValueError(f"sample id {sample.id!r} is used twice")
+        _check_sample(sample, f"sample {sample.id!r}")
         frame = np.asarray(image)
         if frame.dtype != np.uint8 or frame.ndim != 3 or frame.shape[2] != 3:
             raise ValueError(
@@ -222,21 +225,21 @@ class DatasetWriter:
         self.samples.append(sample)
 
     def commit(self, summary: dict[str, Any]) -> dict[str, Any]:
-        """Write manifest.jsonl and dataset.json (the summary plus the class counts) and
-        rename the folder to `out` (an existing `out` is replaced). Returns dataset.json."""
-        lines = [s.to_line() + "\n" for s in self.samples]
-        (self.tmp / MANIFEST).write_text("".join(lines), encoding="utf-8")
+        """Write manifest.jsonl and dataset.json (the summary plus the class counts: JSON,
+        indent 1, keys sorted; ValueError for NaN or inf) and rename the folder to `out` (an
+        existing `out` is replaced). Returns dataset.json's content."""
         data = {**summary, "counts": class_counts(self.samples)}
         text = json.dumps(data, indent=1, sort_keys=True, allow_nan=False) + "\n"
         (self.tmp / SUMMARY).write_text(text, encoding="utf-8")
-        old = None
-        if self.out.exists():
+        lines = [s.to_line() + "\n" for s in self.samples]
+        (self.tmp / MANIFEST).write_text("".join(lines), encoding="utf-8")
+        if self.out.exists():  # --force: the old dataset goes only now
             old = self.out.with_name(f".{self.out.name}.old-{os.getpid()}")
             os.replace(self.out, old)
-        os.replace(self.tmp, self.out)
-        self._committed = True
-        if old is not None:
+            os.replace(self.tmp, self.out)
             shutil.rmtree(old, ignore_errors=True)
+        else:
+            os.replace(self.tmp, self.out)
         return data
 
 

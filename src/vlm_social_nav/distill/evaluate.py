@@ -19,7 +19,9 @@ that, the oracle evaluated on a dataset it taught agrees on every sample. Any ot
 
 from __future__ import annotations
 
+import json
 from collections.abc import Callable
+from itertools import groupby
 from pathlib import Path
 from typing import Any
 
@@ -52,25 +54,19 @@ def _class_table(
 
 def _backend_options(spec: str, dir: Path) -> dict[str, Any]:
     """The `rules` the collect's policy gave a backend that has a `rules` option (the oracle
-    follows the advisor's rule set, `policies.vlm_social_nav`), from dataset.json."""
-    import json
-
+    follows the advisor's rule set, `policies.vlm_social_nav`), from DIR/dataset.json; {}
+    for any other backend, or without a collect config (a log's or bag's dataset is
+    collected by a VLM that reads its rules in the prompt)."""
+    from vlm_social_nav.policies.vlm_social_nav import VLMSocialNavOptions
     from vlm_social_nav.vlm.base import backend_options_model
 
     model = backend_options_model(spec)
     if model is None or "rules" not in model.model_fields:
         return {}
-    summary = dir / "dataset.json"
-    if not summary.is_file():
-        return {}
     try:
-        data = json.loads(summary.read_text(encoding="utf-8"))
-        from vlm_social_nav.policies.vlm_social_nav import VLMSocialNavOptions
-
-        options = dict(data["config"]["policy_options"])
-        options.pop("vlm", None)
-        policy = VLMSocialNavOptions.model_validate(options)
-    except Exception:  # a log's dataset, or no config: the backend's own default
+        data = json.loads((dir / "dataset.json").read_bytes())
+        policy = VLMSocialNavOptions.model_validate(data["config"]["policy_options"])
+    except (OSError, ValueError, KeyError, TypeError):
         return {}
     prompt = policy.prompt or policy.advisor.prompt
     return {"rules": prompt.rules}
@@ -99,33 +95,32 @@ def evaluate(
     options = _backend_options(spec, dir)
     per_episode = is_deterministic(spec)
     backend = None if per_episode else make_backend(spec, **options)
-    episode: str | None = None
-    both = direction_hits = speed_hits = unparsed = failed = 0
+    both = direction_hits = speed_hits = unparsed = failed = asked = 0
     by_direction: list[tuple[str, bool]] = []
     by_speed: list[tuple[str, bool]] = []
     by_pair: list[tuple[str, bool]] = []
-    for i, sample in enumerate(labelled):
-        if per_episode and sample.episode != episode:
+    for _, episode in groupby(labelled, key=lambda s: s.episode):
+        if per_episode:
             backend = make_backend(spec, **options)
-            episode = sample.episode
-        assert backend is not None
-        answer = _ask(backend, dir, sample)
-        if answer is None:
-            failed += 1
-            behavior = None
-        else:
-            behavior = parse_answer(bound_reply(answer).text)
-            unparsed += behavior is None
-        d_ok = behavior is not None and behavior.direction == sample.direction
-        s_ok = behavior is not None and behavior.speed == sample.speed
-        direction_hits += d_ok
-        speed_hits += s_ok
-        both += d_ok and s_ok
-        by_direction.append((str(sample.direction), d_ok))
-        by_speed.append((str(sample.speed), s_ok))
-        by_pair.append((f"{sample.direction}|{sample.speed}", d_ok and s_ok))
-        if progress is not None:
-            progress(i + 1, len(labelled))
+        for sample in episode:
+            answer = _ask(backend, dir, sample)
+            if answer is None:
+                failed += 1
+                behavior = None
+            else:
+                behavior = parse_answer(bound_reply(answer).text)
+                unparsed += behavior is None
+            d_ok = behavior is not None and behavior.direction == sample.direction
+            s_ok = behavior is not None and behavior.speed == sample.speed
+            direction_hits += d_ok
+            speed_hits += s_ok
+            both += d_ok and s_ok
+            by_direction.append((str(sample.direction), d_ok))
+            by_speed.append((str(sample.speed), s_ok))
+            by_pair.append((f"{sample.direction}|{sample.speed}", d_ok and s_ok))
+            asked += 1
+            if progress is not None:
+                progress(asked, len(labelled))
     pairs = tuple(sorted({k for k, _ in by_pair}))
     n = len(labelled)
     teachers = sorted({s.teacher for s in samples})
