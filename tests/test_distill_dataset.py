@@ -587,3 +587,25 @@ def test_evaluate_teachers_and_bad_scene(tmp_path: Path) -> None:
     write(tmp_path / "bad", [sample(0).model_copy(update={"scene": {"people": [{"x": 1}]}})])
     with pytest.raises(InputError, match=r"manifest\.jsonl: sample 'q0': not a scene"):
         evaluate(tmp_path / "bad", "oracle")
+
+
+def test_forced_commit_survives_an_undeletable_old_dataset(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """With force, the new dataset is in place even when the old one (moved aside) cannot be
+    deleted: removing it is cleanup, not part of the write."""
+    import os
+
+    out = tmp_path / "ds"
+    write(out, [sample(0)])
+    with DatasetWriter(out, force=True) as writer:
+        writer.add(sample(1), frame(1))
+
+        def refuse(*args: Any, **kwargs: Any) -> None:
+            raise PermissionError("read-only")
+
+        monkeypatch.setattr(os, "unlink", refuse)
+        data = writer.commit({})
+    monkeypatch.undo()
+    assert data["counts"]["samples"] == 1
+    assert [s.id for s in read_manifest(out)] == ["q1"]

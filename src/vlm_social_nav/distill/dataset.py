@@ -95,7 +95,7 @@ def read_manifest(dir: str | Path) -> list[DistillSample]:
     samples: list[DistillSample] = []
     seen: dict[str, int] = {}
     try:
-        text = path.read_text(encoding="utf-8")
+        text = path.read_bytes().decode("utf-8")
     except (OSError, UnicodeDecodeError) as exc:
         raise InputError(f"{path}: cannot read: {exc}") from None
     for number, line in enumerate(text.splitlines(), start=1):
