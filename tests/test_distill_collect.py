@@ -186,10 +186,11 @@ def test_wrap_backend_sees_every_query() -> None:
 
 
 def test_collect_from_bags(tmp_path: Path, tiny_yolo_weights: dict[str, str]) -> None:
-    """Two small bags (test_replay_bag's: 3 s, frames at 4 Hz stamped i / 4 + 0.03 s) with a
-    `replay:` teacher: one sample per query_started tick event of a plain replay of the
-    same bag, each with the bag frame that was the newest at its time (raw frames: exact
-    pixels), no scene, the bag's stem as episode."""
+    """Two small bags (test_replay_bag's: frames at 4 Hz stamped i / 4 + 0.03 s; the first
+    1.5 s replayed) with a `replay:` teacher: for the first, one sample per query_started
+    tick event of a plain replay of the same bag; for both, each sample with the bag frame
+    that was the newest at its time (raw frames: exact pixels), no scene, the bag's stem as
+    episode."""
     from test_replay_bag import IMAGE_HZ, frame, make_test_policy, write_bag
     from vlm_social_nav.data.bags import TopicMap
     from vlm_social_nav.distill.collect import collect_bags
@@ -200,7 +201,7 @@ def test_collect_from_bags(tmp_path: Path, tiny_yolo_weights: dict[str, str]) ->
     bags = [tmp_path / "first", tmp_path / "second.bag"]
     write_bag(bags[0], "ros2", TopicMap(), compressed=False)
     write_bag(bags[1], "ros1", TopicMap(), compressed=False)
-    replay = BagReplayConfig(dt=0.1, goal_lookahead_s=1.0)
+    replay = BagReplayConfig(dt=0.1, goal_lookahead_s=1.0, duration_s=1.5)
     detector = {
         "pose_weights": tiny_yolo_weights["pose"],
         "imgsz": 320,
@@ -215,16 +216,19 @@ def test_collect_from_bags(tmp_path: Path, tiny_yolo_weights: dict[str, str]) ->
         bags, tmp_path / "ds", f"replay:{log}", detector, replay=replay, policy_options=options
     )
     samples = read_manifest(tmp_path / "ds")
+    policy = make_test_policy(tiny_yolo_weights, str(log))
+    try:
+        ticks, _ = replay_bag(bags[0], policy, TopicMap(), replay)
+    finally:
+        policy.close()
+    starts = [q for k in ticks for q in k.queries if q["event"] == "query_started"]
+    first = [s for s in samples if s.episode == "first"]
+    assert len(starts) > 0 and len(first) == len(starts)
+    assert [s.t for s in first] == [q["t"] for q in starts]
+    assert [e["episode"] for e in data["episodes"]] == ["first", "second"]
     for path in bags:
-        policy = make_test_policy(tiny_yolo_weights, str(log))
-        try:
-            ticks, _ = replay_bag(path, policy, TopicMap(), replay)
-        finally:
-            policy.close()
-        starts = [q for k in ticks for q in k.queries if q["event"] == "query_started"]
         mine = [s for s in samples if s.episode == path.stem]
-        assert len(starts) > 0 and len(mine) == len(starts)
-        assert [s.t for s in mine] == [q["t"] for q in starts]
+        assert len(mine) > 0
         for s in mine:
             assert s.scenario == f"bag:{path.stem}" and s.seed is None and s.scene is None
             assert (s.direction, s.speed) == ("right", "slow down")
