@@ -21,6 +21,7 @@ os.environ.setdefault("HYPOTHESIS_STORAGE_DIRECTORY", tempfile.mkdtemp(prefix="v
 os.environ.setdefault("VSN_CACHE_DIR", tempfile.mkdtemp(prefix="vsn-cache-"))  # ultralytics cfg
 
 
+
 def _build_tiny_yolo_weights(folder):
     """Randomly initialised YOLO models from ultralytics' bundled yaml files, saved as .pt."""
     import torch

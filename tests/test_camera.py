@@ -15,22 +15,12 @@ from vlm_social_nav.types import Command
 
 
 def room(pedestrians=(), start=(0.0, 0.0, 0.0)):
-    walls = [
-        {"segment": [-5, 3, 8, 3]},
-        {"segment": [-5, -3, 8, -3]},
-        {"segment": [-5, -3, -5, 3]},
-        {"segment": [8, -3, 8, 3]},
-    ]
-    return parse_scenario(
-        {
-            "name": "camera_room",
-            "expected": "none",
-            "timeout": 10.0,
-            "map": {"walls": walls},
-            "robot": {"start": list(start), "goal": [4.0, 0.0]},
-            "pedestrians": list(pedestrians),
-        }
-    )
+    walls = [{"segment": [-5, 3, 8, 3]}, {"segment": [-5, -3, 8, -3]},
+             {"segment": [-5, -3, -5, 3]}, {"segment": [8, -3, 8, 3]}]
+    return parse_scenario({
+        "name": "camera_room", "expected": "none", "timeout": 10.0, "map": {"walls": walls},
+        "robot": {"start": list(start), "goal": [4.0, 0.0]}, "pedestrians": list(pedestrians),
+    })
 
 
 STANDING = {"start": [3.0, 0.3], "waypoints": [[-3.0, 0.3]], "start_delay": 100.0}
@@ -46,9 +36,8 @@ def test_projection_of_points_in_front_of_the_camera():
     left_up = pos + np.array([2.0, 0.5, 0.25])
     pix, depth = project_points(np.stack([ahead, left_up]), pos, mat, cam)
     assert pix[0] == pytest.approx([cam.width / 2, cam.height / 2])
-    assert pix[1] == pytest.approx(
-        [cam.width / 2 - cam.focal * 0.25, cam.height / 2 - cam.focal * 0.125]
-    )
+    assert pix[1] == pytest.approx([cam.width / 2 - cam.focal * 0.25,
+                                    cam.height / 2 - cam.focal * 0.125])
     assert depth == pytest.approx([2.0, 2.0])
     assert cam.fovx == pytest.approx(2 * np.degrees(np.arctan(160 / cam.focal)))
 
@@ -127,14 +116,8 @@ def test_osmesa_renders_too(tmp_path):
         "w.close()\n"
     )
     env = dict(os.environ, MUJOCO_GL="osmesa", PYOPENGL_PLATFORM="osmesa")
-    done = subprocess.run(
-        [sys.executable, "-c", script],
-        env=env,
-        capture_output=True,
-        text=True,
-        timeout=120,
-        cwd=tmp_path,
-    )
+    done = subprocess.run([sys.executable, "-c", script], env=env, capture_output=True,
+                          text=True, timeout=120, cwd=tmp_path)
     assert done.returncode == 0, done.stderr[-2000:]
     shape, std = done.stdout.strip().rsplit(" ", 1)
     assert shape == "(240, 320, 3)" and float(std) > 10.0

@@ -13,22 +13,13 @@ from vlm_social_nav.types import Command, GroundTruthSource, Observation, RobotS
 
 
 def room(pedestrians=(), walls=(), start=(0.0, 0.0, 0.0)):
-    outer = [
-        {"segment": [-5, 3, 9, 3]},
-        {"segment": [-5, -3, 9, -3]},
-        {"segment": [-5, -3, -5, 3]},
-        {"segment": [9, -3, 9, 3]},
-    ]
-    return parse_scenario(
-        {
-            "name": "gt_room",
-            "expected": "none",
-            "timeout": 10.0,
-            "map": {"walls": outer + list(walls)},
-            "robot": {"start": list(start), "goal": [4.0, 0.0]},
-            "pedestrians": list(pedestrians),
-        }
-    )
+    outer = [{"segment": [-5, 3, 9, 3]}, {"segment": [-5, -3, 9, -3]},
+             {"segment": [-5, -3, -5, 3]}, {"segment": [9, -3, 9, 3]}]
+    return parse_scenario({
+        "name": "gt_room", "expected": "none", "timeout": 10.0,
+        "map": {"walls": outer + list(walls)},
+        "robot": {"start": list(start), "goal": [4.0, 0.0]}, "pedestrians": list(pedestrians),
+    })
 
 
 def by_kind(detections, kind):
@@ -80,7 +71,8 @@ def test_auto_uses_segmentation_only_when_the_frame_was_rendered(monkeypatch):
     obs = world.reset(0)
     calls = []
     truth = obs.truth
-    monkeypatch.setattr(truth, "from_segmentation", lambda: calls.append("seg") or [])
+    monkeypatch.setattr(truth, "from_segmentation",
+                        lambda: calls.append("seg") or [])
     monkeypatch.setattr(truth, "from_projection", lambda: calls.append("proj") or [])
     detector = make_detector("ground_truth")
     detector.detect(obs)
@@ -91,12 +83,8 @@ def test_auto_uses_segmentation_only_when_the_frame_was_rendered(monkeypatch):
 
 
 def test_gesture_is_detected_only_while_shown():
-    ped = {
-        "start": [3.0, 0.0],
-        "waypoints": [[-4.0, 1.5]],
-        "speed": 1.0,
-        "events": [{"action": "gesture", "when": {"at_time": 0.5}, "duration": 3.0}],
-    }
+    ped = {"start": [3.0, 0.0], "waypoints": [[-4.0, 1.5]], "speed": 1.0,
+           "events": [{"action": "gesture", "when": {"at_time": 0.5}, "duration": 3.0}]}
     world = World(room([ped], start=(-1.0, 0.0, 0.0)))
     world.reset(0)
     detector = make_detector("ground_truth")

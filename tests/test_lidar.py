@@ -21,16 +21,10 @@ def room(pedestrians=(), start=(0.0, 0.0, 0.0)):
         {"segment": [-HALF_X, -HALF_Y, -HALF_X, HALF_Y], "thickness": THICK},
         {"segment": [HALF_X, -HALF_Y, HALF_X, HALF_Y], "thickness": THICK},
     ]
-    return parse_scenario(
-        {
-            "name": "lidar_room",
-            "expected": "none",
-            "timeout": 10.0,
-            "map": {"walls": walls},
-            "robot": {"start": list(start), "goal": [4.0, 0.0]},
-            "pedestrians": list(pedestrians),
-        }
-    )
+    return parse_scenario({
+        "name": "lidar_room", "expected": "none", "timeout": 10.0, "map": {"walls": walls},
+        "robot": {"start": list(start), "goal": [4.0, 0.0]}, "pedestrians": list(pedestrians),
+    })
 
 
 def noiseless(**lidar) -> WorldConfig:
@@ -57,7 +51,8 @@ def test_ranges_match_the_walls(start):
     expected = analytic_room_ranges(start[0], start[1], start[2] + scan.angles)
     np.testing.assert_allclose(scan.ranges, expected, atol=1e-4)  # MJCF writes 4 decimals
     # world-frame hit points are the scan's points moved by the pose
-    np.testing.assert_allclose(obs.obstacles, robot_to_world(scan.points(), obs.state), atol=1e-9)
+    np.testing.assert_allclose(obs.obstacles, robot_to_world(scan.points(), obs.state),
+                               atol=1e-9)
 
 
 def test_the_robot_does_not_see_itself_and_far_walls_are_out_of_range():
@@ -83,8 +78,7 @@ def test_range_to_a_standing_person_is_the_distance_to_the_near_leg():
     # a beam 3 degrees off passes beside the legs and reaches the far wall
     off = int(np.argmin(np.abs(scan.angles - math.radians(3.0))))
     assert scan.ranges[off] == pytest.approx(
-        analytic_room_ranges(0.0, 0.0, np.array([scan.angles[off]]))[0], abs=1e-6
-    )
+        analytic_room_ranges(0.0, 0.0, np.array([scan.angles[off]]))[0], abs=1e-6)
 
 
 def test_a_higher_beam_hits_the_torso():

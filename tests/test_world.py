@@ -315,9 +315,8 @@ def test_robot_margin_scales_only_the_robots_social_force():
     behavior = RobotAwareSocialForce(robot_margin=0.3)
     behavior.position = (0.0, 0.0)
     person = core.Neighbor(position=(1.0, 0.0), radius=0.25, velocity=(0.0, 0.0))
-    robot = core.Neighbor(
-        position=(1.0, 0.0), radius=0.177, velocity=(0.0, 0.0), id=ROBOT_NEIGHBOR_ID
-    )
+    robot = core.Neighbor(position=(1.0, 0.0), radius=0.177, velocity=(0.0, 0.0),
+                          id=ROBOT_NEIGHBOR_ID)
     plain = -17.5 * math.exp(-10.0 / 3.0)
     assert behavior.neighbor_repulsion_force(person)[0] == pytest.approx(plain, rel=1e-6)
     assert behavior.neighbor_repulsion_force(robot)[0] == pytest.approx(plain * math.e, rel=1e-6)
@@ -356,11 +355,8 @@ def test_people_following_the_robot_keep_a_walking_headway():
 
 
 def test_a_standing_pair_faces_each_other_and_stays_put():
-    sc = room(
-        groups=[{"kind": "standing", "center": [1.0, 0.5], "radius": 0.7, "yaw": 0.0}],
-        start=(-4.0, -2.0, 0.0),
-        goal=(-3.0, -2.0),
-    )
+    sc = room(groups=[{"kind": "standing", "center": [1.0, 0.5], "radius": 0.7, "yaw": 0.0}],
+              start=(-4.0, -2.0, 0.0), goal=(-3.0, -2.0))
     world = World(sc)
     world.reset(seed=0)
     assert world.groups == [(0, 1)]
@@ -376,19 +372,9 @@ def test_a_standing_pair_faces_each_other_and_stays_put():
 
 
 def test_a_walking_pair_stays_abreast_for_5_s():
-    sc = room(
-        groups=[
-            {
-                "kind": "walking",
-                "start": [4.0, 0.0],
-                "waypoints": [[-4.5, 0.0]],
-                "spacing": 0.75,
-                "speed": 1.0,
-            }
-        ],
-        start=(-4.0, -2.5, 0.0),
-        goal=(-3.0, -2.5),
-    )
+    sc = room(groups=[{"kind": "walking", "start": [4.0, 0.0], "waypoints": [[-4.5, 0.0]],
+                       "spacing": 0.75, "speed": 1.0}],
+              start=(-4.0, -2.5, 0.0), goal=(-3.0, -2.5))
     world = World(sc)
     world.reset(seed=0)
     for _ in range(50):
@@ -404,8 +390,7 @@ def test_group_members_get_ids_after_the_listed_pedestrians():
     sc = room(
         pedestrians=[{"start": [0.0, 2.0], "waypoints": [[0.0, 2.2]]}],
         groups=[{"kind": "walking", "start": [4.0, 0.0], "waypoints": [[-4.0, 0.0]]}],
-        start=(-4.0, -2.5, 0.0),
-        goal=(-3.0, -2.5),
+        start=(-4.0, -2.5, 0.0), goal=(-3.0, -2.5),
     )
     world = World(sc)
     world.reset(seed=0)
@@ -416,12 +401,8 @@ def test_group_members_get_ids_after_the_listed_pedestrians():
 
 
 def test_a_waving_person_is_marked_waving_and_faces_the_robot():
-    ped = {
-        "start": [3.0, 1.0],
-        "waypoints": [[-4.0, 1.0]],
-        "speed": 1.0,
-        "events": [{"action": "wave", "when": {"at_time": 0.5}, "duration": 3.0}],
-    }
+    ped = {"start": [3.0, 1.0], "waypoints": [[-4.0, 1.0]], "speed": 1.0,
+           "events": [{"action": "wave", "when": {"at_time": 0.5}, "duration": 3.0}]}
     world = World(room(pedestrians=[ped]))
     world.reset(seed=0)
     flags = []

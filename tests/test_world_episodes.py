@@ -35,7 +35,6 @@ def test_scenario_runs_to_an_outcome_and_is_reproducible(tmp_path: Path, scenari
     # the person really comes near the robot: a real interaction for a plain DWA
     closest = min(
         ((s["x"] - p["x"]) ** 2 + (s["y"] - p["y"]) ** 2) ** 0.5
-        for s in first["steps"]
-        for p in s["pedestrians"]
+        for s in first["steps"] for p in s["pedestrians"]
     )
     assert closest < 2.0

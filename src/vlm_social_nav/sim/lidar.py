@@ -47,11 +47,7 @@ class Lidar:
         self._dist = np.zeros(n)
 
     def scan(
-        self,
-        data: mujoco.MjData,
-        x: float,
-        y: float,
-        theta: float,
+        self, data: mujoco.MjData, x: float, y: float, theta: float,
         rng: np.random.Generator | None,
     ) -> tuple[LaserScan, np.ndarray]:
         """The scan in the robot frame and the world-frame hit points (M, 2)."""
@@ -61,18 +57,8 @@ class Lidar:
         self._vec[:, 1] = np.sin(world_angles)
         origin = np.array([x, y, cfg.height])
         mujoco.mj_multiRay(
-            self.model,
-            data,
-            origin,
-            self._vec.reshape(-1),
-            None,
-            True,
-            self.exclude_body,
-            self._geomid,
-            self._dist,
-            None,
-            cfg.beams,
-            cfg.range_max,
+            self.model, data, origin, self._vec.reshape(-1), None, True, self.exclude_body,
+            self._geomid, self._dist, None, cfg.beams, cfg.range_max,
         )
         ranges = self._dist.copy()
         hit = (self._geomid >= 0) & (ranges >= 0)
@@ -84,9 +70,7 @@ class Lidar:
             [x + ranges[hit] * self._vec[hit, 0], y + ranges[hit] * self._vec[hit, 1]], axis=1
         )
         scan = LaserScan(
-            ranges=ranges,
-            angle_min=self.angle_min,
-            angle_increment=self.angle_increment,
+            ranges=ranges, angle_min=self.angle_min, angle_increment=self.angle_increment,
             range_max=cfg.range_max,
         )
         return scan, points

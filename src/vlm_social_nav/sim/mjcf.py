@@ -49,16 +49,10 @@ class StaticBox:
     def corners(self) -> np.ndarray:
         """The four footprint corners (4, 2) in the world frame, counter-clockwise."""
         c, s = math.cos(self.yaw), math.sin(self.yaw)
-        local = np.array(
-            [[self.hx, self.hy], [-self.hx, self.hy], [-self.hx, -self.hy], [self.hx, -self.hy]]
-        )
-        return np.stack(
-            [
-                self.cx + c * local[:, 0] - s * local[:, 1],
-                self.cy + s * local[:, 0] + c * local[:, 1],
-            ],
-            axis=1,
-        )
+        local = np.array([[self.hx, self.hy], [-self.hx, self.hy], [-self.hx, -self.hy],
+                          [self.hx, -self.hy]])
+        return np.stack([self.cx + c * local[:, 0] - s * local[:, 1],
+                         self.cy + s * local[:, 0] + c * local[:, 1]], axis=1)
 
     def edges(self) -> list[tuple[float, float, float, float]]:
         k = self.corners().tolist()
@@ -70,80 +64,33 @@ def static_boxes(scenario: Scenario, geometry: GeometryConfig) -> list[StaticBox
     boxes: list[StaticBox] = []
     for i, wall in enumerate(scenario.map.walls):
         x1, y1, x2, y2 = wall.segment
-        boxes.append(
-            StaticBox(
-                name=f"wall{i}",
-                kind="wall",
-                cx=(x1 + x2) / 2,
-                cy=(y1 + y2) / 2,
-                hx=math.hypot(x2 - x1, y2 - y1) / 2,
-                hy=wall.thickness / 2,
-                yaw=math.atan2(y2 - y1, x2 - x1),
-                z0=0.0,
-                z1=geometry.wall_height,
-            )
-        )
+        boxes.append(StaticBox(
+            name=f"wall{i}", kind="wall", cx=(x1 + x2) / 2, cy=(y1 + y2) / 2,
+            hx=math.hypot(x2 - x1, y2 - y1) / 2, hy=wall.thickness / 2,
+            yaw=math.atan2(y2 - y1, x2 - x1), z0=0.0, z1=geometry.wall_height))
     for i, box in enumerate(scenario.map.boxes):
-        boxes.append(
-            StaticBox(
-                name=f"box{i}",
-                kind="box",
-                cx=box.center[0],
-                cy=box.center[1],
-                hx=box.size[0] / 2,
-                hy=box.size[1] / 2,
-                yaw=box.yaw,
-                z0=0.0,
-                z1=box.height,
-            )
-        )
+        boxes.append(StaticBox(
+            name=f"box{i}", kind="box", cx=box.center[0], cy=box.center[1],
+            hx=box.size[0] / 2, hy=box.size[1] / 2, yaw=box.yaw, z0=0.0, z1=box.height))
     for i, door in enumerate(scenario.map.doors):
         ux, uy = math.cos(door.yaw), math.sin(door.yaw)
         post = geometry.door_post_width
         offset = door.width / 2 + post / 2
         for side, sign in (("a", 1.0), ("b", -1.0)):
-            boxes.append(
-                StaticBox(
-                    name=f"door{i}_post_{side}",
-                    kind="door",
-                    cx=door.center[0] + sign * offset * ux,
-                    cy=door.center[1] + sign * offset * uy,
-                    hx=post / 2,
-                    hy=geometry.door_frame_depth / 2,
-                    yaw=door.yaw,
-                    z0=0.0,
-                    z1=geometry.door_height + post,
-                    door=i,
-                )
-            )
-        boxes.append(
-            StaticBox(
-                name=f"door{i}_lintel",
-                kind="door",
-                cx=door.center[0],
-                cy=door.center[1],
-                hx=door.width / 2 + post,
-                hy=geometry.door_frame_depth / 2,
-                yaw=door.yaw,
-                z0=geometry.door_height,
-                z1=geometry.door_height + post,
-                door=i,
-            )
-        )
+            boxes.append(StaticBox(
+                name=f"door{i}_post_{side}", kind="door",
+                cx=door.center[0] + sign * offset * ux, cy=door.center[1] + sign * offset * uy,
+                hx=post / 2, hy=geometry.door_frame_depth / 2, yaw=door.yaw,
+                z0=0.0, z1=geometry.door_height + post, door=i))
+        boxes.append(StaticBox(
+            name=f"door{i}_lintel", kind="door", cx=door.center[0], cy=door.center[1],
+            hx=door.width / 2 + post, hy=geometry.door_frame_depth / 2, yaw=door.yaw,
+            z0=geometry.door_height, z1=geometry.door_height + post, door=i))
         if geometry.wall_height > geometry.door_height + post:
-            boxes.append(
-                StaticBox(
-                    name=f"door{i}_header",
-                    kind="wall",
-                    cx=door.center[0],
-                    cy=door.center[1],
-                    hx=door.width / 2,
-                    hy=0.05,
-                    yaw=door.yaw,
-                    z0=geometry.door_height + post,
-                    z1=geometry.wall_height,
-                )
-            )
+            boxes.append(StaticBox(
+                name=f"door{i}_header", kind="wall", cx=door.center[0], cy=door.center[1],
+                hx=door.width / 2, hy=0.05, yaw=door.yaw,
+                z0=geometry.door_height + post, z1=geometry.wall_height))
     return boxes
 
 
@@ -186,15 +133,15 @@ def _robot_xml(radius: float, height: float, mount: MountSpec) -> str:
     return f"""
     <body name="robot" mocap="true" pos="0 0 0">
       <geom name="robot_base" type="cylinder" pos="0 0 {height / 2:.4f}"
-            size="{radius:.4f} {height / 2:.4f}" rgba="{COLORS["robot"]}"/>
+            size="{radius:.4f} {height / 2:.4f}" rgba="{COLORS['robot']}"/>
       <geom name="robot_plate" type="cylinder" pos="0 0 {height:.4f}"
-            size="{radius:.4f} 0.006" rgba="{COLORS["robot_plate"]}"/>
+            size="{radius:.4f} 0.006" rgba="{COLORS['robot_plate']}"/>
       <geom name="robot_lidar" type="cylinder" pos="0 0 {mount.lidar_height:.4f}"
             size="0.05 0.036" rgba="0.1 0.1 0.1 1"/>
       <geom name="robot_mast" type="box"
             pos="{mount.camera_forward - 0.05:.4f} 0 {(height + mast_top) / 2:.4f}"
             size="0.015 0.015 {max(0.01, (mast_top - height) / 2):.4f}"
-            rgba="{COLORS["robot_plate"]}"/>
+            rgba="{COLORS['robot_plate']}"/>
       <geom name="robot_camera" type="box"
             pos="{mount.camera_forward - 0.03:.4f} 0 {mount.camera_height:.4f}"
             size="0.015 0.09 0.015" rgba="0.1 0.1 0.1 1"/>

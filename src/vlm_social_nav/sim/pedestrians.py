@@ -66,30 +66,24 @@ class PedestrianConfig(FiniteModel):
         10.0, ge=0.0, description="SocialForce wall potential strength u_a [m^2/s^2]"
     )
     wall_range: float = Field(
-        0.1,
-        gt=0.0,
-        description="SocialForce wall potential range u_r [m] (navground: 0.2, "
-        "which stops people in front of a 0.95 m door)",
+        0.1, gt=0.0, description="SocialForce wall potential range u_r [m] (navground: 0.2, "
+        "which stops people in front of a 0.95 m door)"
     )
     sensing_range: float = Field(
         4.0, gt=0.0, description="walls and people farther than this are ignored [m]"
     )
     see_robot: bool = Field(True, description="the robot is a neighbour pedestrians avoid")
     robot_margin: float = Field(
-        0.0,
-        ge=0.0,
-        description="extra distance people keep from the robot [m]: SocialForce "
+        0.0, ge=0.0, description="extra distance people keep from the robot [m]: SocialForce "
         "feels the robot as V(b - robot_margin), ORCA as a disc this much wider (see the "
-        "module docstring; 0: the robot is a plain Helbing-Molnar neighbour)",
+        "module docstring; 0: the robot is a plain Helbing-Molnar neighbour)"
     )
     gesture_raise_time: float = Field(
         0.5, gt=0.0, description="time to raise the arm (stop gesture or wave) [s]"
     )
     gesture_visible: float = Field(
-        0.8,
-        gt=0.0,
-        le=1.0,
-        description="arm raised at least this much counts as gesturing (or waving)",
+        0.8, gt=0.0, le=1.0, description="arm raised at least this much counts as gesturing "
+        "(or waving)"
     )
 
 
@@ -193,9 +187,7 @@ class Crowd:
     """All pedestrians of a world, stepped together."""
 
     def __init__(
-        self,
-        pedestrians: list[Pedestrian],
-        edges: list[tuple[float, float, float, float]],
+        self, pedestrians: list[Pedestrian], edges: list[tuple[float, float, float, float]],
         config: PedestrianConfig,
     ):
         self.pedestrians = pedestrians
@@ -204,11 +196,7 @@ class Crowd:
         self.segments = [core.LineSegment((x1, y1), (x2, y2)) for x1, y1, x2, y2 in self.edges]
 
     def step(
-        self,
-        t: float,
-        dt: float,
-        robot_xy: np.ndarray,
-        robot_velocity: np.ndarray,
+        self, t: float, dt: float, robot_xy: np.ndarray, robot_velocity: np.ndarray,
         robot_radius: float,
     ) -> list[PedestrianEvent]:
         """Advance everyone from time t to t + dt; returns the script events that happened."""
@@ -267,19 +255,13 @@ class Crowd:
 
     # -- motion ----------------------------------------------------------------------------
     def _move(
-        self,
-        ped: Pedestrian,
-        dt: float,
-        snapshot: list,
-        robot_xy: np.ndarray,
-        robot_velocity: np.ndarray,
-        robot_radius: float,
+        self, ped: Pedestrian, dt: float, snapshot: list, robot_xy: np.ndarray,
+        robot_velocity: np.ndarray, robot_radius: float,
     ) -> None:
         cfg = self.config
         if ped.mode == "walk":
-            desired = self._desired_velocity(
-                ped, dt, snapshot, robot_xy, robot_velocity, robot_radius
-            )
+            desired = self._desired_velocity(ped, dt, snapshot, robot_xy, robot_velocity,
+                                             robot_radius)
         else:
             desired = np.zeros(2)
         change = desired - ped.velocity
@@ -292,13 +274,11 @@ class Crowd:
         speed = float(np.hypot(*ped.velocity))
         if ped.mode in ("gesture", "wave"):
             to_robot = robot_xy - ped.position
-            ped.yaw = _turn_towards(
-                ped.yaw, math.atan2(to_robot[1], to_robot[0]), cfg.turn_rate * dt
-            )
+            ped.yaw = _turn_towards(ped.yaw, math.atan2(to_robot[1], to_robot[0]),
+                                    cfg.turn_rate * dt)
         elif speed > 0.1:
-            ped.yaw = _turn_towards(
-                ped.yaw, math.atan2(ped.velocity[1], ped.velocity[0]), cfg.turn_rate * dt
-            )
+            ped.yaw = _turn_towards(ped.yaw, math.atan2(ped.velocity[1], ped.velocity[0]),
+                                    cfg.turn_rate * dt)
         ped.phase = (ped.phase + 2 * math.pi * speed * dt / STRIDE) % (2 * math.pi)
         target_amplitude = min(1.0, speed / 1.2)
         ped.amplitude += (target_amplitude - ped.amplitude) * min(1.0, dt / 0.3)
@@ -313,13 +293,8 @@ class Crowd:
             ped.wave = max(0.0, ped.wave - raise_step)
 
     def _desired_velocity(
-        self,
-        ped: Pedestrian,
-        dt: float,
-        snapshot: list,
-        robot_xy: np.ndarray,
-        robot_velocity: np.ndarray,
-        robot_radius: float,
+        self, ped: Pedestrian, dt: float, snapshot: list, robot_xy: np.ndarray,
+        robot_velocity: np.ndarray, robot_radius: float,
     ) -> np.ndarray:
         behavior = ped.behavior
         behavior.position = tuple(ped.position)
@@ -338,14 +313,9 @@ class Crowd:
         ]
         if self.config.see_robot and np.hypot(*(robot_xy - ped.position)) < near + robot_radius:
             # SocialForce reads the margin from the id, ORCA from the wider radius.
-            neighbors.append(
-                core.Neighbor(
-                    position=tuple(robot_xy),
-                    radius=robot_radius + self.config.robot_margin,
-                    velocity=tuple(robot_velocity),
-                    id=ROBOT_NEIGHBOR_ID,
-                )
-            )
+            neighbors.append(core.Neighbor(
+                position=tuple(robot_xy), radius=robot_radius + self.config.robot_margin,
+                velocity=tuple(robot_velocity), id=ROBOT_NEIGHBOR_ID))
         state = behavior.environment_state
         state.neighbors = neighbors
         if len(self.edges):
