@@ -8,8 +8,11 @@ Run: `python -m vlm_social_nav.ros.ros2_node --ros-args --params-file ros2_param
 no `launch` wheel).
 
 Parameters are declared with the package defaults under dotted names (`planner.dt`,
-`topics.scan`); mappings are JSON strings. Subscriptions run in their own callback group on a
-multi-threaded executor, so a slow tick never delays the sensor callbacks; the VLM runs on the
+`topics.scan`); mappings are JSON strings. The subscriptions and the timer run on a
+single-threaded executor; the timer only wakes the node's control thread, which ticks the
+policy and publishes, so a slow tick never delays the sensor callbacks (rclpy's
+MultiThreadedExecutor, used before, cost about 4 ms more per scan + odom + image -> cmd_vel
+round trip than this on the 2-core build machine: docs/ros.md). The VLM runs on the
 advisor's worker thread, never in a callback.
 
 On SIGINT or SIGTERM the node publishes one zero command and waits (at most
@@ -64,7 +67,6 @@ def make_node_class() -> type:
     from geometry_msgs.msg import Point, PoseStamped, Twist
     from nav_msgs.msg import Odometry
     from rcl_interfaces.msg import ParameterDescriptor
-    from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
     from rclpy.node import Node
     from rclpy.qos import qos_profile_sensor_data
     from sensor_msgs.msg import Image, LaserScan, PointCloud2
@@ -82,33 +84,33 @@ def make_node_class() -> type:
             self.policy = policy or make_policy(config.policy, **config.policy_options())
             self.adapter = PolicyAdapter(self.policy, config)
             topics = config.topics
-            sensors = MutuallyExclusiveCallbackGroup()
-            control = MutuallyExclusiveCallbackGroup()
 
             self.cmd_pub = self.create_publisher(Twist, ros2_topic(topics.cmd_vel), 1)
             self.advice_pub = self.create_publisher(String, ros2_topic(topics.advice), 1)
             self.marker_pub = self.create_publisher(MarkerArray, ros2_topic(topics.markers), 1)
             sub = self.create_subscription
-            sub(Odometry, ros2_topic(topics.odom), self._on_odom, 1, callback_group=sensors)
-            sub(PoseStamped, ros2_topic(topics.goal), self._on_goal, 1, callback_group=sensors)
-            sub(Image, ros2_topic(topics.image), self._on_image, qos_profile_sensor_data,
-                callback_group=sensors)  # fmt: skip
+            sub(Odometry, ros2_topic(topics.odom), self._on_odom, 1)
+            sub(PoseStamped, ros2_topic(topics.goal), self._on_goal, 1)
+            sub(Image, ros2_topic(topics.image), self._on_image, qos_profile_sensor_data)
             if topics.cloud:
                 sub(PointCloud2, ros2_topic(topics.cloud), self._on_cloud,
-                    qos_profile_sensor_data, callback_group=sensors)  # fmt: skip
+                    qos_profile_sensor_data)  # fmt: skip
             else:
-                sub(LaserScan, ros2_topic(topics.scan), self._on_scan, qos_profile_sensor_data,
-                    callback_group=sensors)  # fmt: skip
+                sub(LaserScan, ros2_topic(topics.scan), self._on_scan, qos_profile_sensor_data)
             if topics.truth:
-                sub(String, ros2_topic(topics.truth), self._on_truth, 1, callback_group=sensors)
+                sub(String, ros2_topic(topics.truth), self._on_truth, 1)
             self._Twist, self._String = Twist, String
             self._Marker, self._MarkerArray, self._Point = Marker, MarkerArray, Point
-            self.timer = self.create_timer(
-                1.0 / config.rate_hz, self._on_timer, callback_group=control
-            )
-            # a tick in flight on the executor's pool must not publish after the final zero
+            # a tick in flight on the control thread must not publish after the final zero
             self._publish_lock = threading.Lock()
             self._closed = False
+            self._tick_due = threading.Event()  # set by the timer, cleared by the control thread
+            self.failure: BaseException | None = None  # what ended the control thread, if any
+            self._control = threading.Thread(
+                target=self._control_loop, name="vsn-control", daemon=True
+            )
+            self._control.start()
+            self.timer = self.create_timer(1.0 / config.rate_hz, self._on_timer)
 
         def _load_config(self) -> RosNodeConfig:
             # dynamic typing: `rate_hz: 10` (an integer) is as good as 10.0; pydantic validates
@@ -133,10 +135,33 @@ def make_node_class() -> type:
                 self.get_logger().warning(text, throttle_duration_sec=throttle_s)
 
         def _on_timer(self) -> None:
-            if self._closed:
-                return
+            """The timer's callback (executor thread): wake the control thread. A tick still
+            running when the timer fires is followed by one more at once, as a timer in a
+            busy callback group would be."""
+            self._tick_due.set()
+
+        def _control_loop(self) -> None:
+            """The control thread: one tick per timer wake-up until shutdown. An exception
+            is kept in `failure` for the main loop to raise (as an executor raises a
+            callback's), after which the node stops the robot."""
+            try:
+                while True:
+                    self._tick_due.wait()
+                    self._tick_due.clear()
+                    if self._closed:
+                        return
+                    self._tick()
+            except BaseException as exc:  # re-raised by raise_failure
+                self.failure = exc
+
+        def _tick(self) -> None:
             now = self._now()
             self.publish(self.adapter.tick(now), now)
+
+        def raise_failure(self) -> None:
+            """Raise what ended the control thread, if anything did."""
+            if self.failure is not None:
+                raise self.failure
 
         def publish(self, result: TickResult, now: float) -> None:
             with self._publish_lock:
@@ -164,6 +189,8 @@ def make_node_class() -> type:
                     return
                 self._closed = True
             self.timer.cancel()
+            self._tick_due.set()  # the control thread sees _closed and ends
+            self._control.join(timeout=FINAL_STOP_ACK_S)
             try:
                 self.cmd_pub.publish(messages.fill_twist(self._Twist(), STOP))
                 from rclpy.duration import Duration
@@ -207,7 +234,7 @@ def run_node(args: list[str]) -> int:
     args = take_debug(args)
     choose_backend()  # before mujoco is imported
     rclpy = import_rclpy()
-    from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
+    from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
     from rclpy.signals import SignalHandlerOptions
 
     stop = threading.Event()
@@ -218,7 +245,7 @@ def run_node(args: list[str]) -> int:
     except BaseException:  # bad parameters, a missing file or key: reported by run_main
         rclpy.try_shutdown()
         raise
-    executor = MultiThreadedExecutor(num_threads=2)
+    executor = SingleThreadedExecutor()
     executor.add_node(node)
     node.get_logger().info(
         f"policy {node.config.policy}, vlm {node.config.vlm}, detector {node.config.detector}, "
@@ -227,6 +254,7 @@ def run_node(args: list[str]) -> int:
     try:
         while not stop.is_set() and rclpy.ok():
             executor.spin_once(timeout_sec=SPIN_PERIOD_S)
+            node.raise_failure()
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
