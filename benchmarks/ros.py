@@ -11,10 +11,11 @@ DDS, localhost discovery; run with the ROS 2 virtualenv's python, $VSN_ROS2_PYTH
 .venv-ros2/bin/python, in subprocesses) beside ROS 1 (rospy, a roscore started here on
 127.0.0.1). benchmarks/ros_tick.py says exactly what is timed: a robot process publishes
 odometry, a 360-beam scan and a 320x240 rgb8 frame and times until the cmd_vel arrives; the
-controller process converts them with the nodes' conversions, ticks the PolicyAdapter with
-the vlm_social_nav policy (oracle VLM, ground_truth detector with no truth relayed: no
-detections, no VLM query) and publishes cmd_vel and the advice. A middleware that is not
-installed is reported as skipped.
+controller process (ROS 2: the node itself; ROS 1: the node's conversions and PolicyAdapter
+rebuilt) ticks the vlm_social_nav policy (oracle VLM, ground_truth detector with no truth
+relayed: no detections, no VLM query) and publishes cmd_vel and the advice. `*_echo`: the
+same robot against a controller that answers at once, converting nothing (the middleware's
+floor). A middleware that is not installed is reported as skipped.
 
 Prints one JSON object (median and p90 in milliseconds, and the machine).
 
@@ -107,8 +108,9 @@ def _start_roscore(tmp: Path) -> tuple[subprocess.Popen, dict[str, str]]:
     return core, env
 
 
-def control_tick(middleware: str, ticks: int) -> dict[str, object]:
-    """Robot and controller processes of benchmarks/ros_tick.py over `middleware`."""
+def control_tick(middleware: str, ticks: int, role: str = "controller") -> dict[str, object]:
+    """Robot and controller (`role` "controller", or "echo": the middleware's floor)
+    processes of benchmarks/ros_tick.py over `middleware`."""
     python = Path(sys.executable) if middleware == "ros1" else ros2_python()
     if python is None:
         return {"skipped": "no ROS 2 python: set $VSN_ROS2_PYTHON or run `make test`"}
@@ -126,7 +128,7 @@ def control_tick(middleware: str, ticks: int) -> dict[str, object]:
                        ROS_DOMAIN_ID=str(100 + os.getpid() % 100))  # fmt: skip
         script = [str(python), str(HERE / "ros_tick.py")]
         try:
-            ctl = subprocess.Popen([*script, "controller", middleware, "--ticks", str(ticks)],
+            ctl = subprocess.Popen([*script, role, middleware, "--ticks", str(ticks)],
                                    env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
                                    text=True)  # fmt: skip
             robot = subprocess.run([*script, "robot", middleware, "--ticks", str(ticks)],
@@ -198,7 +200,11 @@ def main() -> None:
         "adapter_tick_vlm_social_nav": timed(tick, args.repeat),
     }
     policy.close()
-    results["control_tick"] = {m: control_tick(m, args.ticks) for m in ("ros2", "ros1")}
+    results["control_tick"] = {
+        f"{m}{suffix}": control_tick(m, args.ticks, role)
+        for m in ("ros2", "ros1")
+        for suffix, role in (("", "controller"), ("_echo", "echo"))
+    }
     print(
         json.dumps(
             {

@@ -234,7 +234,6 @@ def run_node(args: list[str]) -> int:
     args = take_debug(args)
     choose_backend()  # before mujoco is imported
     rclpy = import_rclpy()
-    from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
     from rclpy.signals import SignalHandlerOptions
 
     stop = threading.Event()
@@ -245,12 +244,23 @@ def run_node(args: list[str]) -> int:
     except BaseException:  # bad parameters, a missing file or key: reported by run_main
         rclpy.try_shutdown()
         raise
-    executor = SingleThreadedExecutor()
-    executor.add_node(node)
     node.get_logger().info(
         f"policy {node.config.policy}, vlm {node.config.vlm}, detector {node.config.detector}, "
         f"{node.config.rate_hz} Hz, cmd_vel on {node.cmd_pub.topic_name}"
     )
+    spin(node, stop)
+    return 0
+
+
+def spin(node: Any, stop: threading.Event) -> None:
+    """Run `node` (a `make_node_class()` node of an initialised rclpy) on a single-threaded
+    executor until `stop` is set, rclpy shuts down or its control thread fails; then stop the
+    robot and shut rclpy down. `run_node`'s loop, shared with benchmarks/ros_tick.py."""
+    rclpy = import_rclpy()
+    from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+
+    executor = SingleThreadedExecutor()
+    executor.add_node(node)
     try:
         while not stop.is_set() and rclpy.ok():
             executor.spin_once(timeout_sec=SPIN_PERIOD_S)
@@ -262,7 +272,6 @@ def run_node(args: list[str]) -> int:
         executor.shutdown()
         node.destroy_node()
         rclpy.try_shutdown()
-    return 0
 
 
 if __name__ == "__main__":
