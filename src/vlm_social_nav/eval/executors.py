@@ -35,10 +35,18 @@ R = TypeVar("R")
 CONNECT_TIMEOUT_S = 3.0  # [s] how long the Ray address gets to accept a TCP connection
 RAY_MISSING = "the ray executor needs Ray: pip install -e '.[ray]'"
 # Set before Ray is imported: no usage statistics sent; for a local head, every server on
-# 127.0.0.1 only (Ray's single-node mode; otherwise it binds every interface) and token
-# authentication, Ray's default for a new cluster, named so that Ray does not warn about it.
+# 127.0.0.1 only (Ray's single-node mode; otherwise it binds every interface), token
+# authentication, Ray's default for a new cluster, named so that Ray does not warn about it,
+# and the workers at the driver's own priority: Ray's raylet renices its workers by +15 by
+# default (`worker_niceness`), which on a machine shared with other jobs left the episodes
+# about 40 % slower than the local executor's processes (docs/eval.md).
 RAY_ENV = {"RAY_USAGE_STATS_ENABLED": "0"}
-RAY_LOCAL_ENV = {**RAY_ENV, "RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER": "0", "RAY_AUTH_MODE": "token"}
+RAY_LOCAL_ENV = {
+    **RAY_ENV,
+    "RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER": "0",
+    "RAY_AUTH_MODE": "token",
+    "RAY_worker_niceness": "0",
+}
 
 
 # (index into tasks, result) as each task finishes; a generator, so that the caller can close
