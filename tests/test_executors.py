@@ -145,3 +145,19 @@ def test_ray_local_head_listens_on_loopback_and_shuts_down():
     if os.environ.get("RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER", "0") == "0":
         assert gcs.startswith("127.0.0.1:"), gcs
     assert not ray.is_initialized()
+
+
+def test_ray_local_head_runs_its_workers_at_the_drivers_priority():
+    """A local head's workers run at this process's niceness, as the local executor's spawned
+    processes do: Ray's default (`worker_niceness` 15) would renice them by +15 (capped at
+    19), which on a shared machine slowed every episode against the local executor's."""
+    if importlib.util.find_spec("ray") is None:
+        pytest.skip("the ray extra is not installed")
+    ray = executors.import_ray(local_head=True)
+    if ray.is_initialized():
+        pytest.skip("a Ray session is already open in this process")
+    driver = os.nice(0)  # os.nice(0) changes nothing and returns the niceness
+    if driver >= 19:
+        pytest.skip("this process already runs at the lowest priority: nothing to tell apart")
+    workers = dict(executors.RayExecutor(jobs=1).run(os.nice, [0, 0]))
+    assert workers == {0: driver, 1: driver}
