@@ -1,0 +1,204 @@
+"""The student's inputs, with numpy only: the camera frame and the prompt as arrays.
+
+- `image_input`: the HxWx3 uint8 RGB frame, shrunk by exact area means to the net's input
+  size (`StudentInputConfig.image_width` x `image_height`), as a (3, h, w) float32 array in
+  [0, 1]. A 320x240 frame -> 80x60 is the mean of each 4x4 block; a size that does not divide
+  the frame averages the pixels of each (unequal) block between floor(i * H / h) and
+  floor((i + 1) * H / h), so any frame at least as large as the input works.
+- `prompt_input`: what the prompt says that one frame cannot show (`social.prompt`): the ego
+  speed ("- linear velocity: 0.28"), the heading word, and the "People around you" lines
+  (`social.prompt.describe_people`): the count, and for each of the nearest
+  `StudentInputConfig.people` people the distance, the bearing sector (one-hot) and the motion
+  word (one-hot). A prompt without the section (the paper's prompt, `vsn ask`) gives zeros
+  there and a 0 in the "section present" slot; a line that does not parse is skipped.
+
+The layout of the prompt vector (`prompt_feature_names` names each slot):
+
+    [0]      ego speed v [m/s] (clipped to [0, speed_max])
+    [1..S]   speed thermometer: 1 where v >= k * speed_step, k = 1..S
+    3 slots  heading word one-hot (DIRECTIONS order: left, straight, right)
+    1 slot   people section present (0/1)
+    1 slot   people count / max_count (clipped to 1)
+    per person (nearest first, `people` of them): present (0/1), distance / people_range,
+             x / people_range, y / people_range (the sector's middle bearing),
+             sector one-hot (len(SECTORS)), motion one-hot (len(MOTIONS))
+"""
+
+from __future__ import annotations
+
+import math
+import re
+
+import numpy as np
+from pydantic import ConfigDict, Field
+
+from vlm_social_nav.finite import FiniteModel
+from vlm_social_nav.types import DIRECTIONS, SPEEDS
+
+__all__ = [
+    "DIRECTIONS",
+    "MOTIONS",
+    "SECTORS",
+    "SPEEDS",
+    "StudentInputConfig",
+    "image_input",
+    "prompt_feature_names",
+    "prompt_input",
+    "prompt_size",
+]
+
+# social.prompt.bearing_words' sectors and the middle of each [deg, + left of the heading].
+SECTORS: tuple[tuple[str, float], ...] = (
+    ("ahead", 0.0),
+    ("ahead, slightly left", 37.5),
+    ("ahead, slightly right", -37.5),
+    ("to your left", 90.0),
+    ("to your right", -90.0),
+    ("behind you, on the left", 142.5),
+    ("behind you, on the right", -142.5),
+    ("behind you", 180.0),
+)
+# social.prompt.motion_words' words.
+MOTIONS: tuple[str, ...] = (
+    "standing",
+    "walking toward you",
+    "walking away from you",
+    "crossing from your right to your left",
+    "crossing from your left to your right",
+)
+PEOPLE_SECTION = "People around you:"
+
+_SPEED = re.compile(r"^- linear velocity:\s*([-+]?\d+(?:\.\d*)?)\s*$", re.MULTILINE)
+_HEADING = re.compile(r"^- heading direction:\s*(\w+)\s*$", re.MULTILINE)
+_COUNT = re.compile(r"^- (\d+) (?:person|people)$")
+_PERSON = re.compile(r"^- (\d+(?:\.\d*)?) m (.+?), ([a-z ]+)$")
+
+
+class StudentInputConfig(FiniteModel):
+    """The sizes and scales of the student's inputs (see the module docstring)."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    image_width: int = Field(
+        80, ge=8, le=640, description="width of the net's input image [px] (default 80)"
+    )
+    image_height: int = Field(
+        60, ge=8, le=480, description="height of the net's input image [px] (default 60)"
+    )
+    people: int = Field(
+        3, ge=0, le=10, description="people lines encoded, nearest first [-] (default 3)"
+    )
+    people_range: float = Field(
+        8.0, gt=0, description="distance scale of the people slots [m] (default 8.0)"
+    )
+    max_count: int = Field(
+        6, ge=1, description="people count scale: count / max_count, clipped to 1 [-] (default 6)"
+    )
+    speed_max: float = Field(
+        1.5, gt=0, description="the ego speed is clipped to [0, speed_max] [m/s] (default 1.5)"
+    )
+    speed_step: float = Field(
+        0.05, gt=0, description="step of the speed thermometer slots [m/s] (default 0.05)"
+    )
+    speed_slots: int = Field(
+        16, ge=0, le=100, description="number of speed thermometer slots [-] (default 16)"
+    )
+
+
+def prompt_size(config: StudentInputConfig) -> int:
+    """Length of `prompt_input`'s vector."""
+    per_person = 4 + len(SECTORS) + len(MOTIONS)
+    return 1 + config.speed_slots + len(DIRECTIONS) + 2 + config.people * per_person
+
+
+def prompt_feature_names(config: StudentInputConfig) -> list[str]:
+    """A name per slot of `prompt_input`'s vector, in order."""
+    names = ["v"] + [f"v>={(k + 1) * config.speed_step:g}" for k in range(config.speed_slots)]
+    names += [f"heading={d}" for d in DIRECTIONS] + ["people_section", "people_count"]
+    for i in range(config.people):
+        names += [f"p{i}.present", f"p{i}.distance", f"p{i}.x", f"p{i}.y"]
+        names += [f"p{i}.sector={s}" for s, _ in SECTORS]
+        names += [f"p{i}.motion={m}" for m in MOTIONS]
+    return names
+
+
+def image_input(image: np.ndarray, config: StudentInputConfig) -> np.ndarray:
+    """The (3, image_height, image_width) float32 input in [0, 1]: block means of the frame.
+
+    ValueError for anything but an HxWx3 uint8 array at least as large as the input.
+    """
+    image = np.asarray(image)
+    h, w = config.image_height, config.image_width
+    if image.ndim != 3 or image.shape[2] != 3 or image.dtype != np.uint8:
+        raise ValueError(
+            f"student image: expected an HxWx3 uint8 RGB array, got {image.shape} {image.dtype}"
+        )
+    H, W = image.shape[:2]
+    if H < h or W < w:
+        raise ValueError(f"student image: {W}x{H} is smaller than the net's input {w}x{h}")
+    rows = (np.arange(h + 1) * H) // h  # block edges: floor(i * H / h)
+    cols = (np.arange(w + 1) * W) // w
+    sums = np.add.reduceat(image.astype(np.float64), rows[:-1], axis=0)
+    sums = np.add.reduceat(sums, cols[:-1], axis=1)
+    counts = np.diff(rows)[:, None] * np.diff(cols)[None, :]
+    means = sums / (255.0 * counts[:, :, None])
+    return np.ascontiguousarray(means.transpose(2, 0, 1), dtype=np.float32)
+
+
+def _people_lines(prompt: str) -> list[str] | None:
+    """The lines of the "People around you" section, or None when there is none."""
+    lines = prompt.splitlines()
+    try:
+        start = lines.index(PEOPLE_SECTION) + 1
+    except ValueError:
+        return None
+    section = []
+    for line in lines[start:]:
+        if not line.startswith("- "):
+            break
+        section.append(line.strip())
+    return section
+
+
+def prompt_input(prompt: str, config: StudentInputConfig) -> np.ndarray:
+    """The (prompt_size(config),) float32 vector of the prompt (see the module docstring)."""
+    out = np.zeros(prompt_size(config), dtype=np.float32)
+    match = _SPEED.search(prompt)
+    v = min(max(float(match.group(1)), 0.0), config.speed_max) if match else 0.0
+    out[0] = v
+    for k in range(config.speed_slots):
+        # thermometer: slot k is 1 from v = (k + 1) * step on (a tiny margin for rounding:
+        # the prompt prints v with 2 decimals, 0.15 must reach the 0.15 slot)
+        out[1 + k] = float(v >= (k + 1) * config.speed_step - 1e-6)
+    i = 1 + config.speed_slots
+    heading = _HEADING.search(prompt)
+    if heading and heading.group(1) in DIRECTIONS:
+        out[i + DIRECTIONS.index(heading.group(1))] = 1.0  # type: ignore[arg-type]
+    i += len(DIRECTIONS)
+    lines = _people_lines(prompt)
+    if lines is None:
+        return out
+    out[i] = 1.0
+    count = 0
+    people: list[tuple[float, str, str]] = []
+    for line in lines:
+        if m := _COUNT.match(line):
+            count = int(m.group(1))
+        elif m := _PERSON.match(line):
+            people.append((float(m.group(1)), m.group(2), m.group(3)))
+    out[i + 1] = min(count / config.max_count, 1.0)
+    i += 2
+    sectors = [s for s, _ in SECTORS]
+    per_person = 4 + len(SECTORS) + len(MOTIONS)
+    for k, (distance, where, how) in enumerate(people[: config.people]):
+        j = i + k * per_person
+        out[j] = 1.0
+        out[j + 1] = distance / config.people_range
+        if where in sectors:
+            bearing = math.radians(SECTORS[sectors.index(where)][1])
+            out[j + 2] = distance * math.cos(bearing) / config.people_range
+            out[j + 3] = distance * math.sin(bearing) / config.people_range
+            out[j + 4 + sectors.index(where)] = 1.0
+        if how in MOTIONS:
+            out[j + 4 + len(SECTORS) + MOTIONS.index(how)] = 1.0
+    return out
