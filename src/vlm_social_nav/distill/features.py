@@ -133,11 +133,13 @@ def image_input(image: np.ndarray, config: StudentInputConfig) -> np.ndarray:
         raise ValueError(
             f"student image: expected an HxWx3 uint8 RGB array, got {image.shape} {image.dtype}"
         )
-    H, W = image.shape[:2]
-    if H < h or W < w:
-        raise ValueError(f"student image: {W}x{H} is smaller than the net's input {w}x{h}")
-    rows = (np.arange(h + 1) * H) // h  # block edges: floor(i * H / h)
-    cols = (np.arange(w + 1) * W) // w
+    rows_in, cols_in = image.shape[:2]
+    if rows_in < h or cols_in < w:
+        raise ValueError(
+            f"student image: {cols_in}x{rows_in} is smaller than the net's input {w}x{h}"
+        )
+    rows = (np.arange(h + 1) * rows_in) // h  # block edges: floor(i * H / h)
+    cols = (np.arange(w + 1) * cols_in) // w
     sums = np.add.reduceat(image.astype(np.float64), rows[:-1], axis=0)
     sums = np.add.reduceat(sums, cols[:-1], axis=1)
     counts = np.diff(rows)[:, None] * np.diff(cols)[None, :]

@@ -21,7 +21,6 @@ scenarios, the held-out seeds, and per validation scenario.
 from __future__ import annotations
 
 import time
-from collections import Counter
 from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
