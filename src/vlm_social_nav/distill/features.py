@@ -80,10 +80,10 @@ class StudentInputConfig(FiniteModel):
     model_config = ConfigDict(extra="forbid", frozen=True)
 
     image_width: int = Field(
-        80, ge=8, le=640, description="width of the net's input image [px] (default 80)"
+        80, ge=1, le=640, description="width of the net's input image [px] (default 80)"
     )
     image_height: int = Field(
-        60, ge=8, le=480, description="height of the net's input image [px] (default 60)"
+        60, ge=1, le=480, description="height of the net's input image [px] (default 60)"
     )
     people: int = Field(
         3, ge=0, le=10, description="people lines encoded, nearest first [-] (default 3)"

@@ -1,0 +1,207 @@
+"""distill.features: the student's image and prompt inputs, checked against vectors by hand."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from vlm_social_nav.distill.features import (
+    MOTIONS,
+    SECTORS,
+    StudentInputConfig,
+    image_input,
+    prompt_feature_names,
+    prompt_input,
+    prompt_size,
+)
+from vlm_social_nav.social.prompt import build_prompt
+
+# A small config, so that the expected vectors can be written slot by slot.
+SMALL = StudentInputConfig(people=2, speed_slots=4, speed_step=0.1, people_range=8.0, max_count=6)
+
+
+def slot(name: str, config: StudentInputConfig = SMALL) -> int:
+    return prompt_feature_names(config).index(name)
+
+
+def test_image_input_is_exact_block_means_in_chw_order():
+    """A 4x4 frame -> a 2x2 input: each value is the mean of its 2x2 block / 255, channels first."""
+    image = np.zeros((4, 4, 3), np.uint8)
+    image[:2, :2, 0] = 255  # red: top-left block full -> 1.0
+    image[0, 2, 1] = 255  # green: one pixel of the top-right block -> 255 / (4 * 255) = 0.25
+    image[2:, :, 2] = [[10, 20, 30, 40], [50, 60, 70, 80]]  # blue, bottom blocks
+    got = image_input(image, StudentInputConfig(image_width=2, image_height=2))
+    # bottom-left blue: (10 + 20 + 50 + 60) / 4 = 35; bottom-right: (30 + 40 + 70 + 80) / 4 = 55
+    want = np.zeros((3, 2, 2), np.float32)
+    want[0, 0, 0] = 1.0
+    want[1, 0, 1] = 0.25
+    want[2, 1] = [35 / 255, 55 / 255]
+    assert got.dtype == np.float32 and got.shape == (3, 2, 2)
+    np.testing.assert_allclose(got, want, rtol=0, atol=1e-7)  # float32 rounding of a mean
+
+
+def test_image_input_of_a_size_that_does_not_divide_the_frame():
+    """20 rows -> 8: the block edges are floor(i * 20 / 8) = 0, 2, 5, 7, 10, ... so blocks of 2
+    and 3 rows alternate; the 8 columns -> 8 are the columns themselves."""
+    image = np.zeros((20, 8, 3), np.uint8)
+    image[:, :, 0] = (10 * np.arange(20))[:, None]  # red = 10 * row
+    got = image_input(image, StudentInputConfig(image_width=8, image_height=8))
+    # rows 0-1: (0 + 10) / 2 = 5; rows 2-4: (20 + 30 + 40) / 3 = 30; rows 5-6: 55;
+    # rows 7-9: (70 + 80 + 90) / 3 = 80
+    np.testing.assert_allclose(got[0, :4, 3], np.array([5, 30, 55, 80]) / 255, atol=1e-7)
+    assert not got[1:].any()
+
+
+def test_image_input_of_the_camera_frame_to_the_default_size():
+    """320x240 -> 80x60 (the default): the mean of each 4x4 block."""
+    rng = np.random.default_rng(0)
+    image = rng.integers(0, 256, (240, 320, 3), dtype=np.uint8)
+    got = image_input(image, StudentInputConfig())
+    assert got.shape == (3, 60, 80)
+    # brute force: the block at row 7, column 11 by a plain sum
+    block = image[28:32, 44:48, :].astype(np.float64)
+    np.testing.assert_allclose(got[:, 7, 11], block.sum(axis=(0, 1)) / 16 / 255, atol=1e-7)
+
+
+@pytest.mark.parametrize(
+    "image",
+    [
+        np.zeros((60, 80), np.uint8),  # grey
+        np.zeros((60, 80, 4), np.uint8),  # RGBA
+        np.zeros((60, 80, 3), np.float32),  # not uint8
+        np.zeros((59, 80, 3), np.uint8),  # smaller than the input
+    ],
+)
+def test_image_input_rejects_what_is_not_a_large_enough_rgb_frame(image):
+    """One-line ValueErrors, no silent resampling of something else."""
+    with pytest.raises(ValueError, match="student image") as info:
+        image_input(image, StudentInputConfig())
+    assert "\n" not in str(info.value)
+
+
+def test_prompt_size_matches_the_names():
+    """Every slot is named; the layout of the module docstring: 1 + S + 3 + 2 + people * 17."""
+    assert prompt_size(SMALL) == len(prompt_feature_names(SMALL))
+    per_person = 4 + len(SECTORS) + len(MOTIONS)  # 4 + 8 + 5 = 17
+    assert prompt_size(SMALL) == 1 + 4 + 3 + 2 + 2 * per_person == 44
+
+
+def test_prompt_input_of_a_prompt_with_people_by_hand():
+    """The whole vector of a prompt with a people section, slot by slot."""
+    prompt = build_prompt(
+        0.28,
+        0.3,  # > heading_threshold 0.05: "left"
+        people=[
+            "- 3 people",
+            "- 1.8 m ahead, slightly left, walking toward you",
+            "- 4.0 m to your right, standing",
+            "- 6.5 m behind you, crossing from your left to your right",
+        ],
+    )
+    want = np.zeros(prompt_size(SMALL), np.float32)
+    want[slot("v")] = 0.28
+    want[slot("v>=0.1")] = want[slot("v>=0.2")] = 1.0  # 0.28 >= 0.1, 0.2; < 0.3, 0.4
+    want[slot("heading=left")] = 1.0
+    want[slot("people_section")] = 1.0
+    want[slot("people_count")] = 3 / 6
+    # nearest: 1.8 m at the sector's middle bearing +37.5 deg
+    want[slot("p0.present")] = 1.0
+    want[slot("p0.distance")] = 1.8 / 8
+    want[slot("p0.x")] = 1.8 * math.cos(math.radians(37.5)) / 8
+    want[slot("p0.y")] = 1.8 * math.sin(math.radians(37.5)) / 8
+    want[slot("p0.sector=ahead, slightly left")] = 1.0
+    want[slot("p0.motion=walking toward you")] = 1.0
+    # second: 4.0 m at -90 deg: x = 0, y = -4 / 8
+    want[slot("p1.present")] = 1.0
+    want[slot("p1.distance")] = 4.0 / 8
+    want[slot("p1.x")] = 0.0
+    want[slot("p1.y")] = -0.5
+    want[slot("p1.sector=to your right")] = 1.0
+    want[slot("p1.motion=standing")] = 1.0
+    # the third person is beyond `people` = 2: not encoded
+    got = prompt_input(prompt, SMALL)
+    np.testing.assert_allclose(got, want, rtol=0, atol=1e-7)  # float32 of cos / sin
+
+
+def test_prompt_input_without_a_people_section():
+    """The paper's prompt (`vsn ask`): ego speed and heading only, section flag 0."""
+    prompt = build_prompt(0.0, -0.2)  # people None: no section; heading "right"
+    want = np.zeros(prompt_size(SMALL), np.float32)
+    want[slot("heading=right")] = 1.0
+    np.testing.assert_array_equal(prompt_input(prompt, SMALL), want)
+
+
+def test_prompt_input_with_no_people_tracked():
+    """ "- no people tracked": section flag 1, count 0, no person slots."""
+    prompt = build_prompt(0.45, 0.0, people=["- no people tracked"])
+    want = np.zeros(prompt_size(SMALL), np.float32)
+    want[slot("v")] = 0.45
+    for k in (0.1, 0.2, 0.3, 0.4):  # 0.45 >= each
+        want[slot(f"v>={k:g}")] = 1.0
+    want[slot("heading=straight")] = 1.0
+    want[slot("people_section")] = 1.0
+    np.testing.assert_array_equal(prompt_input(prompt, SMALL), want)
+
+
+def test_prompt_speed_thermometer_reaches_a_slot_at_its_exact_value():
+    """0.20 (as the prompt prints it) reaches the 0.2 slot although 2 * 0.1 is 0.2000000004."""
+    got = prompt_input(build_prompt(0.2, 0.0), SMALL)
+    assert got[slot("v>=0.2")] == 1.0 and got[slot("v>=0.3")] == 0.0
+
+
+def test_prompt_input_clips_the_speed_and_counts():
+    """v above speed_max is speed_max; a count above max_count is 1."""
+    people = ["- 9 people"] + ["- 2.0 m ahead, standing"] * 9
+    got = prompt_input(build_prompt(3.0, 0.0, people=people), SMALL)
+    assert got[slot("v")] == pytest.approx(1.5)  # speed_max default 1.5 m/s
+    assert got[slot("people_count")] == 1.0
+
+
+def test_prompt_input_skips_lines_it_cannot_read():
+    """A garbled person line is skipped; the next readable one takes the first slot; a free
+    text without any section gives zeros there, not an error."""
+    prompt = "\n".join(
+        [
+            "Ego state:",
+            "- heading direction: sideways",  # not a heading word: no heading slot
+            "- linear velocity: fast",  # not a number: v = 0
+            "",
+            "People around you:",
+            "- 2 people",
+            "- somebody somewhere",
+            "- 3.0 m ahead, walking away from you",
+            "",
+            "- 1.0 m ahead, standing",  # after the section: not read
+        ]
+    )
+    got = prompt_input(prompt, SMALL)
+    want = np.zeros(prompt_size(SMALL), np.float32)
+    want[slot("people_section")] = 1.0
+    want[slot("people_count")] = 2 / 6
+    want[slot("p0.present")] = 1.0
+    want[slot("p0.distance")] = want[slot("p0.x")] = 3.0 / 8
+    want[slot("p0.sector=ahead")] = 1.0
+    want[slot("p0.motion=walking away from you")] = 1.0
+    np.testing.assert_allclose(got, want, rtol=0, atol=1e-7)
+    assert not prompt_input("hello", SMALL).any()
+
+
+def test_prompt_words_are_the_ones_social_prompt_writes():
+    """Every sector and motion word of social.prompt lands in its one-hot slot."""
+    from vlm_social_nav.social.prompt import bearing_words, motion_words
+
+    for bearing in range(-179, 181, 7):
+        x, y = math.cos(math.radians(bearing)), math.sin(math.radians(bearing))
+        where = bearing_words(x, y)
+        got = prompt_input(
+            build_prompt(0.3, 0, people=["- 1 person", f"- 2.0 m {where}, standing"]), SMALL
+        )
+        assert got[slot(f"p0.sector={where}")] == 1.0, where
+    for vx, vy in [(0, 0), (-1, 0), (1, 0), (0, 1), (0, -1)]:
+        how = motion_words(2.0, 0.0, vx, vy, 0.2)
+        got = prompt_input(
+            build_prompt(0.3, 0, people=["- 1 person", f"- 2.0 m ahead, {how}"]), SMALL
+        )
+        assert got[slot(f"p0.motion={how}")] == 1.0, how
