@@ -69,15 +69,15 @@ from vlm_social_nav.distill.train import (  # noqa: E402
 
 
 def naive_conv(x: np.ndarray, w: np.ndarray, b: np.ndarray, stride: int) -> np.ndarray:
-    """Brute-force 2-D convolution (cross-correlation, zero padding k // 2), one output at a time."""
+    """Brute-force 2-D convolution (cross-correlation, zero padding k // 2), output by output."""
     C, H, W = x.shape
-    O, _, k, _ = w.shape
+    n_out, _, k, _ = w.shape
     p = k // 2
     xp = np.zeros((C, H + 2 * p, W + 2 * p))
     xp[:, p : p + H, p : p + W] = x
     Ho, Wo = (H + 2 * p - k) // stride + 1, (W + 2 * p - k) // stride + 1
-    out = np.zeros((O, Ho, Wo))
-    for o in range(O):
+    out = np.zeros((n_out, Ho, Wo))
+    for o in range(n_out):
         for i in range(Ho):
             for j in range(Wo):
                 patch = xp[:, i * stride : i * stride + k, j * stride : j * stride + k]
