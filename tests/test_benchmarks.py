@@ -20,6 +20,7 @@ BENCHMARKS = Path(__file__).resolve().parent.parent / "benchmarks"
         ("planner.py", ["--runs", "1", "--states", "1", "--repeats", "1"], "default_360_points"),
         ("ros.py", ["--repeat", "2", "--ticks", "2"], "results"),
         ("sim.py", ["--steps", "10", "--frames", "2"], "world_step_ms_p50"),
+        ("student.py", ["--queries", "5"], "median_ms"),
     ],
 )
 def test_benchmark_prints_one_json_object(script: str, args: list[str], key: str) -> None:
