@@ -54,6 +54,13 @@ def test_image_input_of_a_size_that_does_not_divide_the_frame():
     assert not got[1:].any()
 
 
+def test_image_input_of_a_frame_of_the_input_size_is_the_frame_itself():
+    """No shrinking: each value is its own pixel / 255 (a frame exactly as large is fine)."""
+    image = np.random.default_rng(2).integers(0, 256, (60, 80, 3), dtype=np.uint8)
+    got = image_input(image, StudentInputConfig())
+    np.testing.assert_allclose(got, image.transpose(2, 0, 1) / 255, rtol=0, atol=1e-7)
+
+
 def test_image_input_of_the_camera_frame_to_the_default_size():
     """320x240 -> 80x60 (the default): the mean of each 4x4 block."""
     rng = np.random.default_rng(0)
@@ -149,6 +156,10 @@ def test_prompt_speed_thermometer_reaches_a_slot_at_its_exact_value():
     """0.20 (as the prompt prints it) reaches the 0.2 slot although 2 * 0.1 is 0.2000000004."""
     got = prompt_input(build_prompt(0.2, 0.0), SMALL)
     assert got[slot("v>=0.2")] == 1.0 and got[slot("v>=0.3")] == 0.0
+    # the margin is 1e-6 and inclusive: 0.099999 (6 decimals) still reaches the 0.1 slot
+    got = prompt_input("- linear velocity: 0.099999", SMALL)
+    assert got[slot("v>=0.1")] == 1.0
+    assert not prompt_input("- linear velocity: 0.099998", SMALL)[slot("v>=0.1")]
 
 
 def test_prompt_input_clips_the_speed_and_counts():
