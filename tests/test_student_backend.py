@@ -65,17 +65,41 @@ def test_latency_fixed_on_simulated_time_measured_otherwise(tmp_path):
     """simulated: StudentConfig.latency_s exactly (episodes stay deterministic); real clock:
     the measured compute time, positive and well under a second."""
     path = hand_weights(tmp_path / "s.npz", [1, 0, 0], [0, 1, 0, 0])
-    backend = make_backend(f"student:{path}", latency_s=0.037)
+    backend = make_backend(f"student:{path}", latency_s=3.0)
     request = VLMRequest(prompt=build_prompt(0.3, 0.0), image=FRAME, simulated=True)
-    assert backend.query(request).latency_s == 0.037
+    assert backend.query(request).latency_s == 3.0
     real = backend.query(VLMRequest(prompt=build_prompt(0.3, 0.0), image=FRAME)).latency_s
-    assert 0 < real < 1.0
+    assert 0 < real < 1.0  # a tiny net: milliseconds, not the simulated 3 s
     assert is_deterministic(f"student:{path}") and is_deterministic("student")
+
+
+def test_a_rewritten_file_is_read_again(tmp_path):
+    """The loaded weights are cached per file version: a new file at the same path (same size,
+    other mtime; or other size, same mtime) is read again, an unchanged one is not."""
+    import os
+
+    path = hand_weights(tmp_path / "s.npz", [1, 0, 0], [1, 0, 0, 0])
+    request = VLMRequest(prompt="", image=FRAME)
+    first = make_backend(f"student:{path}")
+    assert make_backend(f"student:{path}").model is first.model  # unchanged: cached
+    assert first.query(request).text == "Move left with slow down"
+    mtime = path.stat().st_mtime_ns
+    size = path.stat().st_size
+    hand_weights(path, [0, 0, 1], [1, 0, 0, 0])  # same arrays' shapes: same size
+    assert path.stat().st_size == size
+    os.utime(path, ns=(mtime + 10**9, mtime + 10**9))
+    assert make_backend(f"student:{path}").query(request).text == "Move right with slow down"
+    arrays = {k: np.zeros(s, np.float32) for k, s in CONFIG.weight_shapes().items()}
+    arrays["speed.bias"][3] = 1.0  # -> "Move left with stop" (argmax of zeros: left)
+    save_student(path, CONFIG, arrays, {"a longer meta": "changes the size"})
+    assert path.stat().st_size != size
+    os.utime(path, ns=(mtime + 10**9, mtime + 10**9))  # the mtime of the last version
+    assert make_backend(f"student:{path}").query(request).text == "Move left with stop"
 
 
 def test_no_image_is_a_vlm_error(tmp_path):
     backend = make_backend(f"student:{hand_weights(tmp_path / 's.npz', [1, 0, 0], [1, 0, 0, 0])}")
-    with pytest.raises(VLMError, match="student needs a camera frame"):
+    with pytest.raises(VLMError, match=r"^student needs a camera frame$"):
         backend.query(VLMRequest(prompt="x"))
 
 
