@@ -89,10 +89,13 @@ def test_image_input_rejects_what_is_not_a_large_enough_rgb_frame(image):
 
 
 def test_prompt_size_matches_the_names():
-    """Every slot is named; the layout of the module docstring: 1 + S + 3 + 2 + people * 17."""
+    """Every slot is named; the layout of the module docstring: 1 + S + 3 + 2 + people * 17
+    + the 5 x 8 motion grid."""
     assert prompt_size(SMALL) == len(prompt_feature_names(SMALL))
     per_person = 4 + len(SECTORS) + len(MOTIONS)  # 4 + 8 + 5 = 17
-    assert prompt_size(SMALL) == 1 + 4 + 3 + 2 + 2 * per_person == 44
+    assert prompt_size(SMALL) == 1 + 4 + 3 + 2 + 2 * per_person + 5 * 8 == 84
+    no_grid = SMALL.model_copy(update={"motion_grid": False})
+    assert prompt_size(no_grid) == len(prompt_feature_names(no_grid)) == 44
 
 
 def test_prompt_input_of_a_prompt_with_people_by_hand():
@@ -127,7 +130,10 @@ def test_prompt_input_of_a_prompt_with_people_by_hand():
     want[slot("p1.y")] = -0.5
     want[slot("p1.sector=to your right")] = 1.0
     want[slot("p1.motion=standing")] = 1.0
-    # the third person is beyond `people` = 2: not encoded
+    # the third person is beyond `people` = 2: not in a person slot, but in the grid
+    want[slot("grid.walking toward you.ahead, slightly left")] = 1 - 1.8 / 8  # 0.775
+    want[slot("grid.standing.to your right")] = 1 - 4.0 / 8
+    want[slot("grid.crossing from your left to your right.behind you")] = 1 - 6.5 / 8
     got = prompt_input(prompt, SMALL)
     np.testing.assert_allclose(got, want, rtol=0, atol=1e-7)  # float32 of cos / sin
 
@@ -170,6 +176,18 @@ def test_prompt_input_clips_the_speed_and_counts():
     assert got[slot("people_count")] == 1.0
 
 
+def test_motion_grid_keeps_the_nearest_and_clips_far_people():
+    """Two standing people ahead (5.0 m, then 2.0 m: not sorted): the nearer's closeness
+    1 - 2 / 8 = 0.75; a person beyond people_range (9.6 m) gives 0, not a negative value."""
+    people = ["- 3 people", "- 5.0 m ahead, standing", "- 2.0 m ahead, standing"]
+    people.append("- 9.6 m to your left, walking toward you")
+    got = prompt_input(build_prompt(0.3, 0.0, people=people), SMALL)
+    assert got[slot("grid.standing.ahead")] == 0.75
+    assert got[slot("grid.walking toward you.to your left")] == 0.0
+    grid = [i for i, n in enumerate(prompt_feature_names(SMALL)) if n.startswith("grid.")]
+    assert np.count_nonzero(got[grid]) == 1
+
+
 def test_prompt_input_skips_lines_it_cannot_read():
     """A garbled person line is skipped; the next readable one takes the first slot; a free
     text without any section gives zeros there, not an error."""
@@ -195,6 +213,7 @@ def test_prompt_input_skips_lines_it_cannot_read():
     want[slot("p0.distance")] = want[slot("p0.x")] = 3.0 / 8
     want[slot("p0.sector=ahead")] = 1.0
     want[slot("p0.motion=walking away from you")] = 1.0
+    want[slot("grid.walking away from you.ahead")] = 1 - 3.0 / 8
     np.testing.assert_allclose(got, want, rtol=0, atol=1e-7)
     assert not prompt_input("hello", SMALL).any()
 

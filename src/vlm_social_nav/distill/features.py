@@ -22,6 +22,10 @@ The layout of the prompt vector (`prompt_feature_names` names each slot):
     per person (nearest first, `people` of them): present (0/1), distance / people_range,
              x / people_range, y / people_range (the sector's middle bearing),
              sector one-hot (len(SECTORS)), motion one-hot (len(MOTIONS))
+    motion grid (`motion_grid`, len(MOTIONS) x len(SECTORS), motion-major): for each motion
+             word and sector, the nearest listed person's closeness 1 - distance /
+             people_range (0 beyond people_range), 0 when nobody is there: every listed person,
+             whatever their rank (the order-free summary the few person slots cannot give)
 """
 
 from __future__ import annotations
@@ -103,12 +107,16 @@ class StudentInputConfig(FiniteModel):
     speed_slots: int = Field(
         16, ge=0, le=100, description="number of speed thermometer slots [-] (default 16)"
     )
+    motion_grid: bool = Field(
+        True, description="append the motion x sector closeness grid (default True)"
+    )
 
 
 def prompt_size(config: StudentInputConfig) -> int:
     """Length of `prompt_input`'s vector."""
     per_person = 4 + len(SECTORS) + len(MOTIONS)
-    return 1 + config.speed_slots + len(DIRECTIONS) + 2 + config.people * per_person
+    grid = len(MOTIONS) * len(SECTORS) if config.motion_grid else 0
+    return 1 + config.speed_slots + len(DIRECTIONS) + 2 + config.people * per_person + grid
 
 
 def prompt_feature_names(config: StudentInputConfig) -> list[str]:
@@ -119,6 +127,8 @@ def prompt_feature_names(config: StudentInputConfig) -> list[str]:
         names += [f"p{i}.present", f"p{i}.distance", f"p{i}.x", f"p{i}.y"]
         names += [f"p{i}.sector={s}" for s, _ in SECTORS]
         names += [f"p{i}.motion={m}" for m in MOTIONS]
+    if config.motion_grid:
+        names += [f"grid.{m}.{s}" for m in MOTIONS for s, _ in SECTORS]
     return names
 
 
@@ -203,4 +213,10 @@ def prompt_input(prompt: str, config: StudentInputConfig) -> np.ndarray:
             out[j + 4 + sectors.index(where)] = 1.0
         if how in MOTIONS:
             out[j + 4 + len(SECTORS) + MOTIONS.index(how)] = 1.0
+    if config.motion_grid:
+        grid = i + config.people * per_person
+        for distance, where, how in people:
+            if where in sectors and how in MOTIONS:
+                k = grid + MOTIONS.index(how) * len(SECTORS) + sectors.index(where)
+                out[k] = max(out[k], 1.0 - distance / config.people_range)  # >= 0: out starts at 0
     return out
