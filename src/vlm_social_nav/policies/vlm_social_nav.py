@@ -21,6 +21,7 @@ mode "thread" (the query runs on a worker thread and the control tick never wait
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import Any, Literal, get_args
 
 from pydantic import ConfigDict, Field, field_validator
@@ -33,15 +34,11 @@ from vlm_social_nav.policies.base import checked_observation, register_policy
 from vlm_social_nav.social.advisor import AdvisorConfig, SocialAdvisor
 from vlm_social_nav.social.prompt import PromptConfig
 from vlm_social_nav.types import Command, Observation, StepInfo
-from vlm_social_nav.vlm.base import backend_options_model, make_backend
+from vlm_social_nav.vlm.base import VLMBackend, backend_options_model, make_backend
 
 
-class VLMSocialNavOptions(FiniteModel):
-    """Options of the `vlm_social_nav` policy (`make_policy("vlm_social_nav", vlm=..., ...)`).
-
-    Names and configs; the physical settings, each with its unit, are the fields of
-    AdvisorConfig (docs/social.md) and DWAConfig (docs/planner.md).
-    """
+class VLMFields(FiniteModel):
+    """The VLM of the `vlm_social_nav` policy: a backend spec and its options."""
 
     model_config = ConfigDict(extra="forbid")
 
@@ -49,13 +46,24 @@ class VLMSocialNavOptions(FiniteModel):
         "oracle",
         description="VLM backend spec SCHEME[:ARG] (make_backend): default 'oracle' (the "
         "simulator's ground truth written as an answer), or openai:MODEL, hf:PATH, "
-        "replay:FILE.jsonl, faulty:SPEC?...",
+        "replay:FILE.jsonl, student[:PATH], faulty:SPEC?...",
     )
     vlm_options: dict[str, Any] = Field(
         default_factory=dict,
         description="keyword options of the backend (e.g. OracleConfig or OpenAIConfig "
         "fields); default {}",
     )
+
+
+class SocialNavFields(FiniteModel):
+    """Everything of the policy but its VLM: perception, tracking, advisor, planner, mode.
+
+    Shared by `vlm_social_nav` (VLMSocialNavOptions) and `vlm_social_nav_student`
+    (policies/vlm_social_nav_student.py), which differ only in who answers.
+    """
+
+    model_config = ConfigDict(extra="forbid")
+
     detector: str = Field(
         "ground_truth",
         description="detector name (make_detector): default 'ground_truth' (simulation), or "
@@ -114,13 +122,33 @@ class VLMSocialNavOptions(FiniteModel):
         return value
 
 
+class VLMSocialNavOptions(SocialNavFields, VLMFields):
+    """Options of the `vlm_social_nav` policy (`make_policy("vlm_social_nav", vlm=..., ...)`).
+
+    Names and configs; the physical settings, each with its unit, are the fields of
+    AdvisorConfig (docs/social.md) and DWAConfig (docs/planner.md). Field order: the VLM's
+    first (pydantic takes the bases' fields last base first).
+    """
+
+    model_config = ConfigDict(extra="forbid")
+
+
 @register_policy("vlm_social_nav", options=VLMSocialNavOptions)
 class VLMSocialNavPolicy:
-    """Detector -> SocialAdvisor -> DWAPlanner(advice); see the module docstring."""
+    """Detector -> SocialAdvisor -> DWAPlanner(advice); see the module docstring.
+
+    `wrap_backend` (not an option: code only): called with the backend built from
+    `options.vlm`, returns the backend the advisor asks instead, e.g. a recorder of every
+    question and answer (`vlm_social_nav.distill.collect`); None: the backend itself.
+    """
 
     name = "vlm_social_nav"
 
-    def __init__(self, options: VLMSocialNavOptions | None = None) -> None:
+    def __init__(
+        self,
+        options: VLMSocialNavOptions | None = None,
+        wrap_backend: Callable[[VLMBackend], VLMBackend] | None = None,
+    ) -> None:
         options = options if options is not None else VLMSocialNavOptions()
         self.vlm_spec = options.vlm
         self.mode = options.mode
@@ -142,6 +170,8 @@ class VLMSocialNavPolicy:
         self.backend = make_backend(
             options.vlm, **self._backend_options(options.vlm, options.vlm_options)
         )
+        if wrap_backend is not None:
+            self.backend = wrap_backend(self.backend)
         self.advisor = SocialAdvisor(
             self.backend, self.advisor_config, limits=self.planner_config.limits, mode=self.mode
         )
