@@ -42,9 +42,9 @@ class TrainConfig(FiniteModel):
 
     epochs: int = Field(40, ge=1, le=10_000, description="passes over the training set [-] (40)")
     seed: int = Field(0, description="seeds the split, the initial weights, the batches (0)")
-    batch_size: int = Field(64, ge=1, description="samples per step [-] (64)")
+    batch_size: int = Field(32, ge=1, description="samples per step [-] (32)")
     lr: float = Field(3e-3, gt=0, description="peak Adam learning rate, cosine decay (3e-3)")
-    weight_decay: float = Field(1e-4, ge=0, description="AdamW weight decay [-] (1e-4)")
+    weight_decay: float = Field(1e-3, ge=0, description="AdamW weight decay [-] (1e-3)")
     dropout: float = Field(
         0.1, ge=0, lt=1, description="dropout before and after the joint layer [-] (0.1)"
     )
@@ -59,10 +59,11 @@ class TrainConfig(FiniteModel):
         description="share of the other episodes held out (unseen seeds), a seeded draw [-] (0.15)",
     )
     class_weight_power: float = Field(
-        1.0,
+        0.5,
         ge=0,
         le=2,
-        description="class weight (N / (K * n_class)) ** power: 1 class-balanced, 0 none [-] (1)",
+        description="class weight (N / (K * n_class)) ** power: 1 fully class-balanced, 0 "
+        "none [-] (0.5: half-way, rare classes count more without swamping the common ones)",
     )
     shift_px: int = Field(
         2,

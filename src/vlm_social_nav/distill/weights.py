@@ -51,10 +51,9 @@ class ConvLayer(FiniteModel):
 
 def _default_convs() -> list[ConvLayer]:
     return [
-        ConvLayer(channels=12, kernel=5, stride=2),
-        ConvLayer(channels=16, kernel=3, stride=2),
-        ConvLayer(channels=16, kernel=3, stride=2),
-        ConvLayer(channels=16, kernel=3, stride=2),
+        ConvLayer(channels=8, kernel=5, stride=4),
+        ConvLayer(channels=8, kernel=3, stride=2),
+        ConvLayer(channels=8, kernel=3, stride=2),
     ]
 
 
@@ -71,7 +70,8 @@ class StudentNetConfig(FiniteModel):
     convs: list[ConvLayer] = Field(
         default_factory=_default_convs,
         min_length=1,
-        description="the image convolutions, in order (default 12x5/2, 16x3/2, 16x3/2, 16x3/2)",
+        description="the image convolutions, in order (default 8x5/4, 8x3/2, 8x3/2: an 80x60 "
+        "input -> 8x4x5)",
     )
     hidden: int = Field(64, ge=1, le=1024, description="units of the joint layer [-] (default 64)")
 
