@@ -19,7 +19,7 @@ export HF_HUB_OFFLINE := 1
 export TRANSFORMERS_OFFLINE := 1
 RUN_OUT ?= out/bench
 
-.PHONY: run test lint bench clean system-deps docs-check mutants
+.PHONY: run test lint bench clean system-deps docs-check mutants student
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -83,6 +83,23 @@ bench: $(VENV)/.core
 	$(BIN)/python benchmarks/advisor.py
 	$(BIN)/python benchmarks/sim.py
 	$(BIN)/python benchmarks/eval_bench.py
+
+# The packaged student advisor (issue 12, docs/distill.md): the oracle's answers at every
+# query moment of every packaged scenario, seeds 100..111 (never the bench's 0..20), collected
+# as two datasets in parallel (one per core), then the student trained on both, five scenarios
+# held out whole for validation. Deterministic for the seeds; about 25 min on 2 cores.
+STUDENT_DATA ?= out/student
+STUDENT_VAL := exiting_room,group_walking_three,perpendicular_traffic,intersection_wait_gesture,robot_overtaking
+student: $(VENV)/.all
+	@mkdir -p $(MESA_SHADER_CACHE_DIR)
+	rm -rf $(STUDENT_DATA)
+	$(BIN)/vsn distill collect --out $(STUDENT_DATA)/a --teacher oracle --seeds 100..105 & a=$$!; \
+	  $(BIN)/vsn distill collect --out $(STUDENT_DATA)/b --teacher oracle --seeds 106..111 & b=$$!; \
+	  wait $$a && wait $$b
+	$(BIN)/vsn distill train $(STUDENT_DATA)/a $(STUDENT_DATA)/b --seed 0 --force \
+	  --val-scenarios $(STUDENT_VAL) --out src/vlm_social_nav/distill/default_student.npz \
+	  > $(STUDENT_DATA)/train.log
+	tail -n 3 $(STUDENT_DATA)/train.log
 
 clean:
 	rm -rf $(VENV) $(VENV_ROS2) out .cache .pytest_cache

@@ -389,6 +389,19 @@ def test_training_refuses_to_overwrite_unless_asked(toy, tmp_path):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["student.pt"]  # no temp file left
 
 
+def test_training_on_two_folders_counts_their_episodes_apart(toy, tmp_path):
+    """Two datasets train as one, an episode named by its folder too: two copies of the toy
+    folder (the same episode names) hold 2 x 8 episodes of a and b, round(0.25 * 16) = 4 of
+    them val, and 2 x 4 episodes of c, all val; samples 2 x 144."""
+    folder = toy[0]
+    report = train(
+        [folder, folder], tmp_path / "two.npz", TOY_TRAIN.model_copy(update={"epochs": 1})
+    )
+    assert report["samples"] == {"labelled": 288, "train": 144, "val": 144}
+    assert report["episodes"] == {"train": 12, "val": 12}
+    assert report["dataset"] == f"{folder}, {folder}"
+
+
 def test_training_names_an_unknown_val_scenario(toy, tmp_path):
     """A held-out scenario the dataset lacks is an error, not an empty validation set."""
     with pytest.raises(ValueError, match=r"val_scenarios \['zzz'\]"):

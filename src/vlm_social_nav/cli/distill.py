@@ -271,7 +271,9 @@ def _collect_bags(
 
 @distill_app.command("train")
 def train_command(
-    dataset: Annotated[Path, typer.Argument(help="dataset folder (vsn distill collect)")],
+    datasets: Annotated[
+        list[Path], typer.Argument(help="dataset folder(s) (vsn distill collect), one or more")
+    ],
     out: Annotated[Path, typer.Option("--out", help="student weights file to write")],
     epochs: Annotated[int | None, typer.Option("--epochs", min=1, help="training epochs")] = None,
     seed: Annotated[int | None, typer.Option("--seed", help="seed of the split and init")] = None,
@@ -285,9 +287,11 @@ def train_command(
     ] = None,
     force: Annotated[bool, typer.Option("--force", help="overwrite an existing --out")] = False,
 ) -> None:
-    """Train the student CNN on a dataset's labelled samples; prints the validation report."""
-    if not dataset.is_dir():
-        fail(f"dataset {dataset} is not a folder")
+    """Train the student CNN on the labelled samples of one or more datasets; prints the
+    validation report."""
+    for dataset in datasets:
+        if not dataset.is_dir():
+            fail(f"dataset {dataset} is not a folder")
     check_out_file(out)
     from vlm_social_nav.distill.train import TrainConfig, train
 
@@ -300,7 +304,7 @@ def train_command(
         if val_scenarios is not None:
             fields["val_scenarios"] = parse_names(val_scenarios, "--val-scenarios")
         config = TrainConfig(**fields)
-        report = train(dataset, out, config, overwrite=force, progress=typer.echo)
+        report = train(datasets, out, config, overwrite=force, progress=typer.echo)
     except ValueError as exc:
         fail(exc)
     typer.echo(json.dumps(report, default=str))

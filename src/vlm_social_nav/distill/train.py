@@ -1,7 +1,9 @@
-"""Train the student on a distillation dataset (`vsn distill train DIR --out FILE`).
+"""Train the student on a distillation dataset (`vsn distill train DIR [DIR...] --out FILE`).
 
-The dataset (`distill.dataset`: DIR/manifest.jsonl + the frames) is split by episode group,
-never frames of one episode on both sides: the episodes of `TrainConfig.val_scenarios` are
+Several dataset folders train as one (`make student` collects two in parallel); an episode is
+named by its folder too, so two folders never share one. The dataset (`distill.dataset`:
+DIR/manifest.jsonl + the frames) is split by episode group, never frames of one episode on
+both sides: the episodes of `TrainConfig.val_scenarios` are
 held out whole (unseen scenarios), and `val_fraction` of the other episodes (a seeded draw:
 unseen seeds of the training scenarios). The net (`distill.model.StudentNet`) is fitted with
 Adam on the sum of two cross-entropies (direction, speed), each class weighted by
@@ -172,15 +174,15 @@ def _shifted(images: torch.Tensor, rng: np.random.Generator, shift: int) -> torc
 
 
 def train(
-    dataset_dir: str | Path,
+    dataset_dir: str | Path | Sequence[str | Path],
     out_path: str | Path,
     config: TrainConfig | None = None,
     overwrite: bool = False,
     progress: Callable[[str], None] | None = None,
 ) -> dict[str, Any]:
-    """Fit the student on DIR's labelled samples and write `out_path`; the report (see the
-    module docstring). ValueError (one line naming out_path) when it exists and not
-    `overwrite`; the dataset's InputErrors pass through."""
+    """Fit the student on the labelled samples of one dataset folder or several and write
+    `out_path`; the report (see the module docstring). ValueError (one line naming out_path)
+    when it exists and not `overwrite`; the dataset's InputErrors pass through."""
     from vlm_social_nav.distill.dataset import load_image, read_manifest
 
     config = config or TrainConfig()
@@ -189,18 +191,22 @@ def train(
         raise ValueError(f"{out_path} exists: not overwritten (pass overwrite / --force)")
     say = progress or (lambda line: None)
     started = time.perf_counter()
-    samples = [s for s in read_manifest(dataset_dir) if s.labelled]
+    dirs = [dataset_dir] if isinstance(dataset_dir, str | Path) else list(dataset_dir)
+    named = ", ".join(str(d) for d in dirs)
+    folders = [(i, d, s) for i, d in enumerate(dirs) for s in read_manifest(d) if s.labelled]
+    samples = [s for _, _, s in folders]
     if not samples:
-        raise ValueError(f"dataset {dataset_dir}: no labelled samples to train on")
+        raise ValueError(f"dataset {named}: no labelled samples to train on")
     inputs = config.net.inputs
-    images = np.stack([image_input(load_image(dataset_dir, s), inputs) for s in samples])
+    images = np.stack([image_input(load_image(d, s), inputs) for _, d, s in folders])
     prompts = np.stack([prompt_input(s.prompt, inputs) for s in samples])
     y_dir = np.array([DIRECTIONS.index(s.direction) for s in samples])  # type: ignore[arg-type]
     y_speed = np.array([SPEEDS.index(s.speed) for s in samples])  # type: ignore[arg-type]
     scenarios = [s.scenario for s in samples]
-    fit, val = split_episodes(scenarios, [s.episode for s in samples], config)
+    episodes = [f"{i}/{s.episode}" for i, _, s in folders]  # one episode, one folder
+    fit, val = split_episodes(scenarios, episodes, config)
     if len(fit) == 0:
-        raise ValueError(f"dataset {dataset_dir}: no training samples left after the split")
+        raise ValueError(f"dataset {named}: no training samples left after the split")
     say(f"{len(samples)} labelled samples: {len(fit)} train, {len(val)} val")
 
     old_threads, old_deterministic = (
@@ -224,11 +230,11 @@ def train(
     val_scen = np.array([i for i in val if scenarios[i] in held], dtype=int)
     val_seeds = np.array([i for i in val if scenarios[i] not in held], dtype=int)
     report: dict[str, Any] = {
-        "dataset": str(dataset_dir),
+        "dataset": named,
         "samples": {"labelled": len(samples), "train": len(fit), "val": len(val)},
         "episodes": {
-            "train": len({samples[i].episode for i in fit}),
-            "val": len({samples[i].episode for i in val}),
+            "train": len({episodes[i] for i in fit}),
+            "val": len({episodes[i] for i in val}),
         },
         "val_scenarios": sorted(held),
         "train": report_of(fit),
