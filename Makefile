@@ -99,7 +99,7 @@ student: $(VENV)/.all
 	$(BIN)/vsn distill train $(STUDENT_DATA)/a $(STUDENT_DATA)/b --seed 0 --force \
 	  --val-scenarios $(STUDENT_VAL) --out src/vlm_social_nav/distill/default_student.npz \
 	  > $(STUDENT_DATA)/train.log
-	tail -n 3 $(STUDENT_DATA)/train.log
+	@grep -v -e '^{' -e '^epoch' $(STUDENT_DATA)/train.log | head -n 5
 
 clean:
 	rm -rf $(VENV) $(VENV_ROS2) out .cache .pytest_cache

@@ -263,7 +263,7 @@ def bench_command(
     ] = None,
     policies: Annotated[
         str, typer.Option("--policies", help="comma-separated policies")
-    ] = "dwa,bc,vlm_social_nav",
+    ] = "dwa,bc,vlm_social_nav,vlm_social_nav_student",
     runs: Annotated[int, typer.Option("--runs", min=1, help="seeds 0..runs-1 per cell")] = 21,
     vlm: Annotated[str, typer.Option("--vlm", help="VLM spec for vlm_social_nav")] = "oracle",
     bc_weights: Annotated[

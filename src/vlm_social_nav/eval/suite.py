@@ -41,7 +41,8 @@ from vlm_social_nav.finite import FiniteModel
 from vlm_social_nav.io import write_json_atomic, write_text_atomic
 
 SCENARIOS = ("frontal_approach", "frontal_gesture", "intersection", "narrow_doorway")
-POLICIES = ("dwa", "bc", "vlm_social_nav")
+# the student (issue 12) reads the camera at query moments: the one column that looks at pixels
+POLICIES = ("dwa", "bc", "vlm_social_nav", "vlm_social_nav_student")
 RENDER_ENV = {  # offscreen rendering, no hubs: set in every worker before mujoco is imported
     "MUJOCO_GL": "egl",
     "PYOPENGL_PLATFORM": "egl",

@@ -1,0 +1,88 @@
+"""The packaged student (`make student`, issue 12): the file, how it was trained, and its
+column in the default bench, the camera rendered only at the advisor's query moments."""
+
+from __future__ import annotations
+
+import inspect
+import re
+from pathlib import Path
+
+import numpy as np
+
+from vlm_social_nav.distill.weights import read_student
+from vlm_social_nav.eval.runner import run_episode
+from vlm_social_nav.eval.suite import POLICIES, BenchConfig
+from vlm_social_nav.sim.world import World
+from vlm_social_nav.social.answer import parse_answer
+from vlm_social_nav.social.prompt import build_prompt
+from vlm_social_nav.vlm import student as student_module
+from vlm_social_nav.vlm.base import VLMRequest, make_backend
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def makefile_variable(name: str) -> str:
+    text = (ROOT / "Makefile").read_text()
+    match = re.search(rf"^{name} :?= (.+)$", text, re.MULTILINE)
+    assert match, f"{name} not in the Makefile"
+    return match.group(1).strip()
+
+
+def test_the_packaged_student_is_small_and_was_trained_as_make_student_says():
+    """Under 512 kB; trained with seed 0 on two datasets, the Makefile's five scenarios held
+    out whole (so the report in the file is on scenarios and seeds it never saw)."""
+    path = student_module.DEFAULT_WEIGHTS
+    assert path.is_file(), "run `make student`"
+    assert path.stat().st_size < 512 * 1024
+    _, _, meta = read_student(path)
+    held = makefile_variable("STUDENT_VAL").split(",")
+    assert meta["val_scenarios"] == sorted(held) and len(held) == 5
+    assert meta["config"]["seed"] == 0
+    assert meta["dataset"].count(",") == 1  # the two collects, a and b
+    assert meta["val_held_out_scenarios"]["n"] > 0 and meta["val_held_out_seeds"]["n"] > 0
+    # the counts add up: every held-out sample is in val, train and val are apart
+    assert (
+        meta["val_held_out_scenarios"]["n"] + meta["val_held_out_seeds"]["n"]
+        == meta["samples"]["val"]
+    )
+    assert meta["samples"]["train"] + meta["samples"]["val"] == meta["samples"]["labelled"]
+
+
+def test_plain_student_answers_in_the_papers_grammar_from_the_packaged_file():
+    backend = make_backend("student")
+    assert backend.name == "student"
+    frame = np.random.default_rng(0).integers(0, 256, (240, 320, 3), dtype=np.uint8)
+    reply = backend.query(VLMRequest(prompt=build_prompt(0.4, 0.0), image=frame, simulated=True))
+    assert re.fullmatch(
+        r"Move (left|straight|right) with (slow down|speed up|constant|stop)", reply.text
+    )
+    assert parse_answer(reply.text) is not None
+    assert reply.latency_s == student_module.StudentConfig().latency_s
+
+
+def test_the_default_bench_has_the_student_column_and_the_cli_the_same_default():
+    from vlm_social_nav.cli.eval import bench_command
+
+    assert BenchConfig().policies == POLICIES
+    assert POLICIES == ("dwa", "bc", "vlm_social_nav", "vlm_social_nav_student")
+    default = inspect.signature(bench_command).parameters["policies"].default
+    assert default == ",".join(POLICIES)
+
+
+def test_the_student_renders_the_camera_only_when_the_advisor_asks(monkeypatch):
+    """One frontal-approach episode: a frame per tick that started a query, none otherwise
+    (the ground-truth detector needs no frame), and at least one query."""
+    renders: list[int] = []
+    original = World._render_at  # what Observation.image() calls
+
+    def counted(self, tick):
+        renders.append(tick)
+        return original(self, tick)
+
+    monkeypatch.setattr(World, "_render_at", counted)
+    record = run_episode("frontal_approach", "vlm_social_nav_student", seed=0)
+    asked = sum(1 for step in record.steps if any(q.event == "query_started" for q in step.queries))
+    assert asked >= 1
+    assert len(renders) == asked
+    assert renders == sorted(set(renders))  # one frame per query tick, never twice
+    assert asked < len(record.steps) / 5
