@@ -221,14 +221,19 @@ def test_world_and_planner_periods_must_agree(tmp_path):
 
 
 @pytest.mark.parametrize(
-    ("policy", "flag", "value"), [("dwa", "--vlm", "oracle"), ("bc", "--rules", "left-hand")]
+    ("policy", "flag", "value", "owners"),
+    [
+        ("dwa", "--vlm", "oracle", "vlm_social_nav"),
+        ("bc", "--rules", "left-hand", "vlm_social_nav or vlm_social_nav_student"),
+    ],
 )
-def test_a_flag_the_policy_has_no_option_for_is_refused(tmp_path, policy, flag, value):
-    """--vlm sets the `vlm` option, --rules the `prompt`: only vlm_social_nav has them."""
+def test_a_flag_the_policy_has_no_option_for_is_refused(tmp_path, policy, flag, value, owners):
+    """--vlm sets the `vlm` option (vlm_social_nav's; the student policy has `student`
+    instead), --rules the `prompt` (both VLM-Social-Nav policies have it)."""
     args = ["run", "--scenario", "frontal_approach", "--policy", policy, flag, value]
     result = runner.invoke(app, [*args, "--out", str(tmp_path / "x")])
     assert result.exit_code == 2
-    expected = f"error: {flag} applies to --policy vlm_social_nav only, not {policy!r}"
+    expected = f"error: {flag} applies to --policy {owners} only, not {policy!r}"
     assert result.output.strip().splitlines() == [expected]  # one line, no traceback
     assert not (tmp_path / "x").exists()
 

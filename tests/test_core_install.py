@@ -39,5 +39,6 @@ def test_bench_runs_without_torch_transformers_or_ultralytics(tmp_path: Path) ->
     assert done.returncode == 0, done.stderr[-3000:]
     results = json.loads((out / "results.json").read_text())
     cell = results["scenarios"]["frontal_gesture"]
-    assert set(cell) == {"dwa", "bc", "vlm_social_nav"}
+    # the default bench's four, the student's numpy inference included
+    assert set(cell) == {"dwa", "bc", "vlm_social_nav", "vlm_social_nav_student"}
     assert all(cell[p]["n"] == 1 for p in cell)
