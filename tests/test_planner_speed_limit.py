@@ -65,6 +65,37 @@ def test_clearance_is_surface_to_surface() -> None:
     assert nearest_person_clearance(state, diagonal, 0.2) == pytest.approx(4.5)
 
 
+def test_people_behind_count_only_when_asked() -> None:
+    """Behind = centre behind the robot's centre along its heading. A robot at (1, 1) facing +y:
+    a person at (1, 0) is behind (dx cos + dy sin = -1), one at (0, 1) abreast (0: counts),
+    one at (1, 3) ahead."""
+    state = RobotState(x=1.0, y=1.0, theta=math.pi / 2, v=0.0, w=0.0)
+    behind = TrackedPerson(id=1, x=1.0, y=0.0, vx=0, vy=1.3, radius=0.3)  # 1 m back
+    abreast = TrackedPerson(id=2, x=0.0, y=1.0, vx=0, vy=0, radius=0.3)  # 1 m to the left
+    ahead = TrackedPerson(id=3, x=1.0, y=3.0, vx=0, vy=0, radius=0.3)  # 2 m ahead
+    assert nearest_person_clearance(state, [behind], 0.2, behind=False) == math.inf
+    assert nearest_person_clearance(state, [behind], 0.2) == pytest.approx(0.5)  # 1 - 0.2 - 0.3
+    assert nearest_person_clearance(state, [behind, abreast], 0.2, behind=False) == pytest.approx(
+        0.5
+    )
+    assert nearest_person_clearance(state, [behind, ahead], 0.2, behind=False) == pytest.approx(1.5)
+    # just behind by 1 mm: left out; facing -x instead, the same person is ahead
+    grazing = TrackedPerson(id=4, x=1.5, y=0.999, vx=0, vy=0, radius=0.3)
+    assert nearest_person_clearance(state, [grazing], 0.2, behind=False) == math.inf
+    facing_x = RobotState(x=1.0, y=1.0, theta=math.pi, v=0.0, w=0.0)
+    assert nearest_person_clearance(facing_x, [behind], 0.2, behind=False) == pytest.approx(0.5)
+    assert SocialSpeedLimitConfig().behind is False
+
+
+def test_a_person_coming_up_from_behind_does_not_slow_the_plan() -> None:
+    """0.8 m straight behind a robot at 0.3 m/s: no cap by default (the window's 0.33 m/s);
+    with `behind` the cap of 0.8 - 0.177 - 0.25 = 0.373 m of clearance, 0.3 + 0.4 * 0 = 0.3."""
+    person = [TrackedPerson(id=1, x=-0.8, y=0.0, vx=1.3, vy=0.0, radius=0.25)]
+    assert _plan_v(DWAConfig(social_speed_limit=LIMIT), 0.3, person) == pytest.approx(0.33)
+    counted = LIMIT.model_copy(update={"behind": True})
+    assert _plan_v(DWAConfig(social_speed_limit=counted), 0.3, person) <= 0.3 + 1e-9
+
+
 def test_the_cap_never_demands_more_braking_than_the_window_has() -> None:
     window = DynamicWindow(v_min=0.67, v_max=0.7, w_min=-0.35, w_max=0.35)
     capped = cap_window(window, 0.3)  # the cap is below what one period can brake to

@@ -26,7 +26,7 @@ candidate's pose at step k with each person's centre predicted at step k
 what it was.
 
 Social speed limit (`DWAConfig.social_speed_limit`, off by default): near tracked people the
-window's top linear speed is capped by the clearance to the nearest person
+window's top linear speed is capped by the clearance to the nearest person abreast or ahead
 (planner.speed_limit), never below the window's lowest speed (no braking beyond max_accel).
 
 Big clouds: a cloud of many points is first cut to the square around the robot that the plan's
@@ -144,8 +144,9 @@ class DWAPlanner:
 
         window = dynamic_window(state, cfg.limits, cfg.dt)
         if cfg.social_speed_limit is not None and tracked:
-            clearance = nearest_person_clearance(state, tracked, cfg.limits.radius)
-            cap = social_speed_cap(clearance, cfg.limits.max_speed, cfg.social_speed_limit)
+            limit = cfg.social_speed_limit
+            clearance = nearest_person_clearance(state, tracked, cfg.limits.radius, limit.behind)
+            cap = social_speed_cap(clearance, cfg.limits.max_speed, limit)
             window = cap_window(window, cap)
         v_values, w_values = window_samples(window, cfg.v_samples, cfg.w_samples)
         trajectories = rollout_grid(state, v_values, w_values, cfg.dt, cfg.steps)
