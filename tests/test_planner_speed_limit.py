@@ -85,6 +85,13 @@ def test_people_behind_count_only_when_asked() -> None:
     facing_x = RobotState(x=1.0, y=1.0, theta=math.pi, v=0.0, w=0.0)
     assert nearest_person_clearance(facing_x, [behind], 0.2, behind=False) == pytest.approx(0.5)
     assert SocialSpeedLimitConfig().behind is False
+    # the tolerance itself: at exactly 1e-9 m behind along the heading (theta 0, cos 1, sin 0)
+    # a person still counts as abreast; twice as far back, not
+    origin = RobotState(x=0.0, y=0.0, theta=0.0, v=0.0, w=0.0)
+    edge = TrackedPerson(id=5, x=-1e-9, y=1.0, vx=0, vy=0, radius=0.3)
+    assert nearest_person_clearance(origin, [edge], 0.2, behind=False) == pytest.approx(0.5)
+    past = TrackedPerson(id=6, x=-2e-9, y=1.0, vx=0, vy=0, radius=0.3)
+    assert nearest_person_clearance(origin, [past], 0.2, behind=False) == math.inf
 
 
 def test_a_person_coming_up_from_behind_does_not_slow_the_plan() -> None:
