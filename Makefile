@@ -87,7 +87,7 @@ bench: $(VENV)/.core
 # The packaged student advisor (issue 12, docs/distill.md): the oracle's answers at every
 # query moment of every packaged scenario, seeds 100..111 (never the bench's 0..20), collected
 # as two datasets in parallel (one per core), then the student trained on both, five scenarios
-# held out whole for validation. Deterministic for the seeds; about 25 min on 2 cores.
+# held out whole for validation. Deterministic for the seeds; about 7 min on 2 cores.
 STUDENT_DATA ?= out/student
 STUDENT_VAL := exiting_room,group_walking_three,perpendicular_traffic,intersection_wait_gesture,robot_overtaking
 student: $(VENV)/.all
