@@ -28,7 +28,6 @@ The dataset folder is written whole or not at all (`dataset.DatasetWriter`).
 
 from __future__ import annotations
 
-import json
 import math
 import time
 from collections.abc import Callable
@@ -43,6 +42,7 @@ from vlm_social_nav.distill.dataset import (
     IMAGES,
     DatasetWriter,
     DistillSample,
+    json_objects,
     scene_to_json,
 )
 from vlm_social_nav.finite import FiniteModel
@@ -462,15 +462,7 @@ def collect_query_log(
     if not log.is_file():
         raise InputError(f"query log {log} does not exist")
     records: list[tuple[float, int, dict[str, Any]]] = []
-    for number, line in enumerate(log.read_text(encoding="utf-8").splitlines(), start=1):
-        if not line.strip():
-            continue
-        try:
-            record = json.loads(line)
-        except json.JSONDecodeError as exc:
-            raise InputError(f"{log}:{number}: not JSON ({exc.msg})") from None
-        if not isinstance(record, dict):
-            raise InputError(f"{log}:{number}: expected a JSON object")
+    for number, record in json_objects(log):
         for key in ("t", "prompt"):
             if key not in record:
                 raise InputError(f"{log}:{number}: field {key!r} is missing")

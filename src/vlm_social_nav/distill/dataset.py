@@ -21,7 +21,7 @@ import os
 import shutil
 import tempfile
 from collections import Counter
-from collections.abc import Iterable
+from collections.abc import Iterable, Iterator
 from pathlib import Path
 from typing import Any
 
@@ -80,20 +80,10 @@ def manifest_path(dir: str | Path) -> Path:
     return Path(dir) / MANIFEST
 
 
-def read_manifest(dir: str | Path) -> list[DistillSample]:
-    """The samples of DIR/manifest.jsonl, in file order.
-
-    InputError (one line naming the manifest, the line number and the field) for a missing
-    folder or manifest, a line that is not a JSON object, a field DistillSample rejects, a
-    duplicate id or an image path outside DIR. Blank lines are skipped.
-    """
-    path = manifest_path(dir)
-    if not Path(dir).is_dir():
-        raise InputError(f"dataset {str(dir)!r} is not a folder")
-    if not path.is_file():
-        raise InputError(f"{path}: no manifest in dataset folder {str(dir)!r}")
-    samples: list[DistillSample] = []
-    seen: dict[str, int] = {}
+def json_objects(path: Path) -> Iterator[tuple[int, dict[str, Any]]]:
+    """(line number, object) for each non-blank line of the JSONL file `path` (read as bytes,
+    decoded UTF-8); InputError naming "PATH:LINE" for a line that is not JSON or not an
+    object, naming PATH for a file that cannot be read."""
     try:
         text = path.read_bytes().decode("utf-8")
     except (OSError, UnicodeDecodeError) as exc:
@@ -108,6 +98,25 @@ def read_manifest(dir: str | Path) -> list[DistillSample]:
             raise InputError(f"{where}: not JSON ({exc.msg} at column {exc.colno})") from None
         if not isinstance(data, dict):
             raise InputError(f"{where}: expected a JSON object, got {type(data).__name__}")
+        yield number, data
+
+
+def read_manifest(dir: str | Path) -> list[DistillSample]:
+    """The samples of DIR/manifest.jsonl, in file order.
+
+    InputError (one line naming the manifest, the line number and the field) for a missing
+    folder or manifest, a line that is not a JSON object, a field DistillSample rejects, a
+    duplicate id or an image path outside DIR. Blank lines are skipped.
+    """
+    path = manifest_path(dir)
+    if not Path(dir).is_dir():
+        raise InputError(f"dataset {str(dir)!r} is not a folder")
+    if not path.is_file():
+        raise InputError(f"{path}: no manifest in dataset folder {str(dir)!r}")
+    samples: list[DistillSample] = []
+    seen: dict[str, int] = {}
+    for number, data in json_objects(path):
+        where = f"{path}:{number}"
         try:
             sample = DistillSample.model_validate(data)
         except ValidationError as exc:
