@@ -300,3 +300,19 @@ def test_the_default_bench_suite_is_the_papers_four():
     from vlm_social_nav.sim.scenario import suite_scenarios
 
     assert tuple(suite_scenarios("paper")) == suite.SCENARIOS == BenchConfig().scenarios
+
+
+def test_set_render_env_fills_only_what_the_user_left_unset(monkeypatch):
+    """Offscreen rendering and no hubs by default; a value the user set (MUJOCO_GL=osmesa
+    here) is kept."""
+    import os
+
+    from vlm_social_nav.eval.suite import set_render_env
+
+    monkeypatch.setenv("MUJOCO_GL", "osmesa")
+    for key in ("PYOPENGL_PLATFORM", "HF_HUB_OFFLINE", "YOLO_OFFLINE"):
+        monkeypatch.delenv(key, raising=False)
+    set_render_env()
+    assert os.environ["MUJOCO_GL"] == "osmesa"
+    assert os.environ["PYOPENGL_PLATFORM"] == "egl"
+    assert os.environ["HF_HUB_OFFLINE"] == "1" and os.environ["YOLO_OFFLINE"] == "1"

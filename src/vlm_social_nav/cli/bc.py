@@ -30,15 +30,12 @@ def collect_command(
 ) -> None:
     """Drive the human-like expert through randomised open crowd scenes and record one rosbag2
     bag per episode (/scan, /odom, /cmd_vel, /goal)."""
-    import os
-
     from rich.progress import Progress
 
     from vlm_social_nav.bc.collect import CollectConfig, collect
-    from vlm_social_nav.eval.suite import RENDER_ENV
+    from vlm_social_nav.eval.suite import set_render_env
 
-    for key, value in RENDER_ENV.items():
-        os.environ.setdefault(key, value)
+    set_render_env()
     check_out_dir(out)
     config = CollectConfig(
         scenario=scenario, episodes=episodes, seed=seed, keep_collisions=keep_collisions

@@ -47,15 +47,6 @@ def parse_names(text: str, option: str) -> list[str]:
     return names
 
 
-def _render_env() -> None:
-    import os
-
-    from vlm_social_nav.eval.suite import RENDER_ENV
-
-    for key, value in RENDER_ENV.items():
-        os.environ.setdefault(key, value)
-
-
 @distill_app.command("collect")
 def collect_command(
     out: Annotated[Path, typer.Option("--out", help="dataset folder to write (must be new)")],
@@ -145,8 +136,11 @@ def collect_command(
             fail(exc)
         typer.echo(json.dumps({"out": str(out), **data["counts"]}))
         return
-    _render_env()
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn
+
+    from vlm_social_nav.eval.suite import set_render_env
+
+    set_render_env()
 
     from vlm_social_nav.distill.collect import CollectConfig, collect
     from vlm_social_nav.sim.scenario import load_scenario

@@ -178,13 +178,19 @@ def task_options(config: BenchConfig, policy: str, bc_weights: str | None) -> di
 # -- the worker side --------------------------------------------------------------------------
 
 
+def set_render_env() -> None:
+    """RENDER_ENV into os.environ, each key only where the user has not set it (before mujoco
+    is imported: the CLI commands that render, and every bench worker)."""
+    for key, value in RENDER_ENV.items():
+        os.environ.setdefault(key, value)
+
+
 def _init_worker() -> None:
     """A worker's environment, before mujoco is imported: offscreen rendering, no hubs, one
     BLAS thread (the workers are the parallelism). Run once per local worker process and at the
     start of every Ray task (idempotent: setdefault keeps what the user set)."""
     ep.install_worker_signals()
-    for key, value in RENDER_ENV.items():
-        os.environ.setdefault(key, value)
+    set_render_env()
     os.environ.setdefault("OMP_NUM_THREADS", "1")
     os.environ.setdefault("MESA_SHADER_CACHE_DIR", str(Path.home() / ".cache" / "vsn-mesa"))
 
