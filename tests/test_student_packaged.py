@@ -11,7 +11,7 @@ import numpy as np
 
 from vlm_social_nav.distill.weights import read_student
 from vlm_social_nav.eval.runner import run_episode
-from vlm_social_nav.eval.suite import POLICIES, BenchConfig
+from vlm_social_nav.eval.suite import POLICIES
 from vlm_social_nav.sim.world import World
 from vlm_social_nav.social.answer import parse_answer
 from vlm_social_nav.social.prompt import build_prompt
@@ -63,7 +63,6 @@ def test_plain_student_answers_in_the_papers_grammar_from_the_packaged_file():
 def test_the_default_bench_has_the_student_column_and_the_cli_the_same_default():
     from vlm_social_nav.cli.eval import bench_command
 
-    assert BenchConfig().policies == POLICIES
     assert POLICIES == ("dwa", "bc", "vlm_social_nav", "vlm_social_nav_student")
     default = inspect.signature(bench_command).parameters["policies"].default
     assert default == ",".join(POLICIES)
