@@ -91,6 +91,37 @@ def test_no_cue_no_query_and_no_rendering():
     assert advisor.stats()["queries"] == 0
 
 
+class SceneOnlyVLM(ScriptedVLM):
+    """A backend that declares it never looks at the frame (like the oracle)."""
+
+    reads_image = False
+
+
+@pytest.mark.parametrize(
+    ("backend", "log", "rendered"),
+    [
+        (ScriptedVLM(), False, True),  # no declaration: it reads the frame
+        (SceneOnlyVLM(), False, False),
+        (SceneOnlyVLM(), True, True),  # the query log keeps the frame's hash
+        (FaultyVLM(SceneOnlyVLM()), False, False),  # a wrapper reads what it wraps
+        (FaultyVLM(ScriptedVLM()), False, True),
+    ],
+)
+def test_the_frame_is_rendered_only_for_a_backend_that_reads_it(tmp_path, backend, log, rendered):
+    config = AdvisorConfig(log_path=str(tmp_path / "q.jsonl") if log else None)
+    advisor = SocialAdvisor(backend, config, mode="simulated")
+    renders: list[float] = []
+    advisor.observe(obs_at(0.0, renders=renders), [TALL_PERSON])
+    advisor.close()
+    inner = backend.inner if isinstance(backend, FaultyVLM) else backend
+    assert len(inner.requests) == 1
+    assert renders == ([0.0] if rendered else [])
+    image = inner.requests[0].image
+    assert (image is not None) == rendered
+    if rendered:
+        assert np.array_equal(image, frame(0.0))
+
+
 def test_simulated_release_after_latency_with_query_time_velocity():
     backend = ScriptedVLM(["Move right with slow down"], latency_s=2.0)
     # the paper's advisor (reflexes off): eq. 3 from the velocity when asked

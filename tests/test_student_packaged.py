@@ -68,20 +68,38 @@ def test_the_default_bench_has_the_student_column_and_the_cli_the_same_default()
     assert default == ",".join(POLICIES)
 
 
-def test_the_student_renders_the_camera_only_when_the_advisor_asks(monkeypatch):
-    """One frontal-approach episode: a frame per tick that started a query, none otherwise
-    (the ground-truth detector needs no frame), and at least one query."""
+def counted_renders(monkeypatch) -> list[int]:
+    """The ticks at which World renders the camera (what Observation.image() calls)."""
     renders: list[int] = []
-    original = World._render_at  # what Observation.image() calls
+    original = World._render_at
 
     def counted(self, tick):
         renders.append(tick)
         return original(self, tick)
 
     monkeypatch.setattr(World, "_render_at", counted)
+    return renders
+
+
+def queries_started(record) -> int:
+    return sum(1 for step in record.steps if any(q.event == "query_started" for q in step.queries))
+
+
+def test_the_student_renders_the_camera_only_when_the_advisor_asks(monkeypatch):
+    """One frontal-approach episode: a frame per tick that started a query, none otherwise
+    (the ground-truth detector needs no frame), and at least one query."""
+    renders = counted_renders(monkeypatch)
     record = run_episode("frontal_approach", "vlm_social_nav_student", seed=0)
-    asked = sum(1 for step in record.steps if any(q.event == "query_started" for q in step.queries))
+    asked = queries_started(record)
     assert asked >= 1
     assert len(renders) == asked
     assert renders == sorted(set(renders))  # one frame per query tick, never twice
     assert asked < len(record.steps) / 5
+
+
+def test_the_oracle_asks_without_a_frame(monkeypatch):
+    """The oracle reads the scene only (reads_image = False): its episode renders nothing."""
+    renders = counted_renders(monkeypatch)
+    record = run_episode("frontal_approach", "vlm_social_nav", seed=0)
+    assert queries_started(record) >= 1
+    assert renders == []

@@ -109,8 +109,11 @@ class RecordedQuery:
 class RecordingBackend:
     """Asks `inner` and keeps every request with its reply (or error), in call order.
 
-    Everything else (attributes such as the oracle's `last_rule`) is `inner`'s.
+    Everything else (attributes such as the oracle's `last_rule`) is `inner`'s, except
+    `reads_image`: a dataset needs the frame of every question, whatever the teacher reads.
     """
+
+    reads_image = True
 
     def __init__(self, inner: VLMBackend) -> None:
         self.inner = inner

@@ -17,7 +17,9 @@ order:
    `cue_lost_s` (the person is gone: no social cost).
 4. Ask a new question when there are cues, none is in flight, `min_interval_s` has passed since
    the last one (`failure_backoff_s` since the last failure), and there is no advice, or it is
-   older than `refresh_after_s`, or the cues changed kind since it was asked.
+   older than `refresh_after_s`, or the cues changed kind since it was asked. The camera
+   frame goes with the question only when the backend reads it (`vlm.base.reads_image`: the
+   oracle does not) or the query log keeps it; otherwise the simulator renders nothing.
 5. Return the advice with weight 0.5 ** (age / half_life_s).
 
 The fast layer (beyond the paper; `reflexes`, on by default; `reflexes=False` runs exactly the
@@ -92,7 +94,13 @@ from vlm_social_nav.types import (
     RobotState,
     TrackedPerson,
 )
-from vlm_social_nav.vlm.base import DEFAULT_MAX_ANSWER_CHARS, VLMBackend, VLMError, VLMRequest
+from vlm_social_nav.vlm.base import (
+    DEFAULT_MAX_ANSWER_CHARS,
+    VLMBackend,
+    VLMError,
+    VLMRequest,
+    reads_image,
+)
 
 AdvisorMode = Literal["thread", "simulated"]
 FAILURE_KINDS = ("timeout", "http_error", "connection_error", "unparseable", "error")
@@ -283,6 +291,9 @@ class SocialAdvisor:
         if self.config.log_path:
             backend_name = getattr(backend, "name", type(backend).__name__)
             self._log = AdvisorQueryLog(self.config.log_path, self.config.log_images, backend_name)
+        # the camera frame goes with a question when the backend reads it or the query log
+        # keeps it (hash, image file); otherwise none is rendered (the oracle)
+        self._send_image = reads_image(backend) or self._log is not None
         run = partial(
             run_query,
             backend=backend,
@@ -475,7 +486,7 @@ class SocialAdvisor:
         self.last_prompt = prompt
         request = VLMRequest(
             prompt=prompt,
-            image=obs.image(),
+            image=obs.image() if self._send_image else None,
             scene=obs.scene,
             simulated=self._execution.simulated,
             timeout_s=self.config.query_timeout_s,  # a backend need not wait longer

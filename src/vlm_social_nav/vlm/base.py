@@ -100,6 +100,13 @@ class VLMBackend(Protocol):
     def query(self, request: VLMRequest) -> VLMReply: ...
 
 
+def reads_image(backend: VLMBackend) -> bool:
+    """Does `backend` look at `VLMRequest.image`? True unless it declares `reads_image =
+    False` (the oracle reads only the simulator's scene): the advisor then sends no frame,
+    so the simulator renders none for it."""
+    return bool(getattr(backend, "reads_image", True))
+
+
 BackendFactory = Callable[..., VLMBackend]
 BACKENDS: Registry[BackendFactory] = Registry("VLM backend scheme", package="vlm_social_nav.vlm")
 BACKEND_OPTIONS: Registry[type[BaseModel]] = Registry("VLM backend options model")

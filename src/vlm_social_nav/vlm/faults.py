@@ -47,6 +47,7 @@ from vlm_social_nav.vlm.base import (
     VLMTimeout,
     is_deterministic,
     make_backend,
+    reads_image,
     register_backend,
 )
 
@@ -190,6 +191,7 @@ class FaultyVLM:
         self.inner = inner
         self.config = FaultConfig(**faults)
         self.name = f"faulty:{inner.name}"
+        self.reads_image = reads_image(inner)
         self._rng = np.random.default_rng(self.config.seed)
         self._lock = threading.Lock()
 

@@ -429,6 +429,7 @@ class OracleBackend:
     """Answers from the simulator's ground truth (`request.scene`); see the module docstring."""
 
     name = "oracle"
+    reads_image = False  # the scene's ground truth only: the advisor renders no frame for it
 
     def __init__(self, config: OracleConfig | None = None) -> None:
         self.config = config or OracleConfig()
