@@ -4,11 +4,18 @@ from __future__ import annotations
 
 import subprocess
 import sys
+import threading
 
+import mujoco
 import numpy as np
 import pytest
 
-from vlm_social_nav.sim.camera import CameraConfig, project_points, segmentation_box
+from vlm_social_nav.sim.camera import (
+    CameraConfig,
+    preload_triton,
+    project_points,
+    segmentation_box,
+)
 from vlm_social_nav.sim.scenario import parse_scenario
 from vlm_social_nav.sim.world import World, WorldConfig
 from vlm_social_nav.types import Command
@@ -24,6 +31,48 @@ def room(pedestrians=(), start=(0.0, 0.0, 0.0)):
 
 
 STANDING = {"start": [3.0, 0.3], "waypoints": [[-3.0, 0.3]], "start_delay": 100.0}
+
+
+def stock_frame(world: World) -> tuple[np.ndarray, np.ndarray]:
+    """The RGB frame and segmentation ids of a mujoco.Renderer with its own GL context."""
+    cam = world.config.camera
+    preload_triton()  # as every camera does before its first frame (else triton segfaults)
+    renderer = mujoco.Renderer(world.model, height=cam.height, width=cam.width)
+    try:
+        renderer.update_scene(world.data, camera=world.camera.camera_id)
+        rgb = renderer.render().copy()
+        renderer.enable_segmentation_rendering()
+        renderer.update_scene(world.data, camera=world.camera.camera_id)
+        seg = renderer.render()[:, :, 0].copy()
+    finally:
+        renderer.close()
+    return rgb, seg
+
+
+def test_cameras_sharing_the_gl_context_render_what_their_own_renderer_would():
+    """Two worlds of other geometry alive at once, rendered in turn, one closed, and a camera
+    in another thread: every frame equals a stock mujoco.Renderer's of that world."""
+    first = World(room([STANDING]))
+    second = World(room([], start=(1.0, 1.0, 0.5)), WorldConfig(camera=CameraConfig(fovy=60.0)))
+    first.reset(0)
+    second.reset(0)
+    for world in (first, second, first, second):
+        rgb, seg = stock_frame(world)
+        assert np.array_equal(world.camera.render(world.data), rgb)
+        ids = world.camera.render_segmentation(world.data)
+        assert np.array_equal(ids >= 0, seg >= 0)  # the same pixels show a geom
+    assert not np.array_equal(first.camera.render(first.data), second.camera.render(second.data))
+    first.close()
+    rgb, _ = stock_frame(second)
+    assert np.array_equal(second.camera.render(second.data), rgb)
+    out: list[np.ndarray] = []
+    third = World(room([STANDING]))
+    third.reset(0)
+    worker = threading.Thread(target=lambda: out.append(third.camera.render(third.data)))
+    worker.start()
+    worker.join(timeout=60)
+    assert len(out) == 1 and np.array_equal(out[0], stock_frame(third)[0])
+    second.close()
 
 
 def test_projection_of_points_in_front_of_the_camera():

@@ -107,10 +107,14 @@ def test_the_map_is_static_and_a_failed_run_leaves_no_file(tmp_path):
 
 def test_an_episode_recording_has_every_tick(tmp_path):
     scenario = load_scenario("frontal_gesture").model_copy(update={"timeout": 2.0})
-    # every visible person is a cue: the oracle is asked at t = 0 and then every 1 s
-    # the simulator's tracks: the scan tracker sees the person only from 10 m
+    # every visible person is a cue: the student (which reads the frame, so one is rendered
+    # per question; the oracle gets none) is asked at t = 0 and then every 1 s; the
+    # simulator's tracks: the scan tracker sees the person only from 10 m
     policy = make_policy(
-        "vlm_social_nav", advisor={"min_person_height_px": 0.0}, tracker="ground_truth"
+        "vlm_social_nav",
+        vlm="student",
+        advisor={"min_person_height_px": 0.0},
+        tracker="ground_truth",
     )
     path = tmp_path / "episode.rrd"
     with RerunLog(path) as log:

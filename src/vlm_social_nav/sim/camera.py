@@ -2,6 +2,11 @@
 
 Rendering goes through `mujoco.Renderer` (EGL or OSMesa, chosen by MUJOCO_GL before mujoco
 is imported), created on the first frame, so an episode that never looks costs nothing.
+Every camera renders in one OpenGL context of the process (`SharedContextRenderer`, any
+thread, one at a time): the first render context made in a fresh GL context costs about 0.2 s
+here (llvmpipe's start-up), each later one about 0.02 s, so episode after episode in one worker
+pays the start-up once. Each camera still has its own MuJoCo render context (its model's
+textures and buffers); the pixels are the same as from a `mujoco.Renderer` of its own (tested).
 The same pinhole model (square pixels, vertical field of view `fovy`) projects world points
 into the image, which is how ground-truth boxes are made without rendering.
 
@@ -11,13 +16,19 @@ Pixel coordinates: x to the right, y down, (0, 0) the top-left corner of the ima
 
 from __future__ import annotations
 
+import atexit
 import contextlib
 import math
 import os
+import threading
 import warnings
+import weakref
+from collections.abc import Iterator
+from typing import Any
 
 import mujoco
 import numpy as np
+from mujoco.rendering.classic import gl_context
 from pydantic import ConfigDict, Field
 
 from vlm_social_nav import gl
@@ -178,6 +189,84 @@ def geom_sample_points(
     return np.concatenate(points, axis=0) if points else np.zeros((0, 3))
 
 
+_GL_LOCK = threading.RLock()  # one thread at a time in a shared GL context
+_CONTEXTS: dict[tuple[int, int], Any] = {}  # (width, height) -> GLContext, for the process
+_RENDERERS: weakref.WeakSet[SharedContextRenderer] = weakref.WeakSet()  # the open ones
+
+
+@contextlib.contextmanager
+def shared_gl_context(width: int, height: int) -> Iterator[Any]:
+    """The process's OpenGL context for frames of at most width x height px, current in this
+    thread (and locked) inside the block; made on first use, freed at exit. A GL context is
+    current in one thread at a time: each use makes it current and gives it back after, so
+    any thread can render (the simulator's, a test's, a ROS callback's)."""
+    with _GL_LOCK:
+        context = _CONTEXTS.get((width, height))
+        if context is None:
+            preload_triton()
+            if not _CONTEXTS:
+                atexit.register(_free_shared_contexts)
+            context = _CONTEXTS[(width, height)] = gl_context.GLContext(width, height)
+        with context.as_current():
+            yield context
+
+
+def _free_shared_contexts() -> None:
+    """At exit, while the interpreter still runs: the open renderers, then the contexts."""
+    with _GL_LOCK:
+        for renderer in list(_RENDERERS):
+            renderer.close()
+        for context in _CONTEXTS.values():
+            context.free()
+        _CONTEXTS.clear()
+
+
+class SharedContextRenderer(mujoco.Renderer):
+    """`mujoco.Renderer` in the process's shared GL context (`shared_gl_context`) instead of
+    a GL context of its own: the same scene, render and segmentation code (mujoco's), with
+    the set-up of mujoco.Renderer.__init__ (mujoco is pinned in pyproject.toml) and a
+    `close` that frees only the render context."""
+
+    def __init__(self, model: mujoco.MjModel, height: int, width: int) -> None:
+        self._gl_context = None
+        self._mjr_context = None
+        offscreen = model.vis.global_
+        if width > offscreen.offwidth or height > offscreen.offheight:
+            raise ValueError(
+                f"image {width}x{height} px is larger than the model's offscreen buffer "
+                f"{offscreen.offwidth}x{offscreen.offheight} px (<visual><global offwidth "
+                "offheight/>)"
+            )
+        self._width, self._height, self._model = width, height, model
+        self._scene = mujoco.MjvScene(model=model, maxgeom=10000)
+        self._scene_option = mujoco.MjvOption()
+        self._rect = mujoco.MjrRect(0, 0, width, height)
+        self._depth_rendering = False
+        self._segmentation_rendering = False
+        with shared_gl_context(width, height) as context:
+            self._mjr_context = mujoco.MjrContext(model, mujoco.mjtFontScale.mjFONTSCALE_150.value)
+            self._mjr_context.readDepthMap = mujoco.mjtDepthMap.mjDEPTH_ZEROFAR
+            self._gl_context = context
+        _RENDERERS.add(self)
+
+    def render(self, *, out: np.ndarray | None = None) -> np.ndarray:
+        if self._mjr_context is None:
+            raise RuntimeError("render cannot be called after close.")
+        with shared_gl_context(self._width, self._height):
+            # into this renderer's buffer (another renderer may have bound its own since)
+            mujoco.mjr_setBuffer(mujoco.mjtFramebuffer.mjFB_OFFSCREEN.value, self._mjr_context)
+            return super().render(out=out)
+
+    def close(self) -> None:
+        """Free the render context; the shared GL context stays for the next camera."""
+        if self._mjr_context is not None:
+            with shared_gl_context(self._width, self._height):
+                self._mjr_context.free()
+        self._mjr_context = None
+        self._gl_context = None
+        _RENDERERS.discard(self)
+
+
 class Camera:
     """The offscreen renderer of the robot's camera named `camera_name` in the model."""
 
@@ -192,11 +281,10 @@ class Camera:
 
     def _get_renderer(self) -> mujoco.Renderer:
         if self._renderer is None:
-            preload_triton()
             with warnings.catch_warnings(record=True) as caught:  # GLFW warns, then fails
                 warnings.simplefilter("always")
                 try:
-                    self._renderer = mujoco.Renderer(
+                    self._renderer = SharedContextRenderer(
                         self.model, height=self.config.height, width=self.config.width
                     )
                 except ValueError:  # a size the model's offscreen buffer cannot hold
