@@ -20,6 +20,7 @@ from vlm_social_nav.planner import (
 )
 from vlm_social_nav.planner.critics.heading import HeadingConfig, HeadingCritic
 from vlm_social_nav.planner.distance import (
+    LOCAL_TREE_POINTS,
     ObstacleField,
     nearest_distance_brute,
     nearest_distance_kdtree,
@@ -95,6 +96,34 @@ def test_distance_methods_agree() -> None:
     np.testing.assert_allclose(
         field.distance(far), np.minimum(nearest_distance_brute(points, far), cap)
     )
+
+
+def test_one_exact_point_is_the_trees_answer_bit_for_bit() -> None:
+    """exact_point searches a small cloud by brute force: the same float as the tree's
+    (and the cap, and no points), for clouds of any scale; a big cloud goes to exact_xy."""
+    rng = np.random.default_rng(11)
+    for scale in (0.01, 1.0, 300.0):
+        points = rng.uniform(-3, 3, size=(360, 2)) * scale
+        field = ObstacleField(points, (-1, -1), (1, 1), 0.8 * scale, 0.05 * scale)
+        for x, y in rng.uniform(-4, 4, size=(200, 2)) * scale:
+            assert field.exact_point(x, y) == float(field.exact_xy(np.array([x]), np.array([y]))[0])
+    big = rng.uniform(-3, 3, size=(LOCAL_TREE_POINTS + 1, 2))
+    field = ObstacleField(big, (-1, -1), (1, 1), 0.8, 0.05)
+    truth = min(float(nearest_distance_brute(big, np.array([[0.2, 0.3]]))[0]), 0.8)
+    assert field.exact_point(0.2, 0.3) == pytest.approx(truth, abs=1e-12)
+    assert ObstacleField(np.zeros((0, 2)), (0, 0), (1, 1), 0.7, 0.05).exact_point(0, 0) == 0.7
+
+
+def test_grid_covers_exactly_the_box_the_grid_answers() -> None:
+    """grid_covers is True where distance_xy reads the grid, False where it asks the tree:
+    points on and just beyond the box's edges (lo (0, 0), hi (1, 2))."""
+    points = np.array([[0.5, 0.5], [3.0, 3.0]])
+    field = ObstacleField(points, (0.0, 0.0), (1.0, 2.0), 0.5, 0.05)
+    e = 1e-6
+    inside = [(e, e), (1.0 - e, 2.0 - e), (0.5, 1.0), (1.0 - e, e), (e, 2.0 - e)]
+    outside = [(-e, 0.5), (1.0 + e, 0.5), (0.5, -e), (0.5, 2.0 + e), (9.0, 9.0)]
+    assert all(field.grid_covers(x, y) for x, y in inside)
+    assert not any(field.grid_covers(x, y) for x, y in outside)
 
 
 def test_distance_field_without_points_returns_the_cap() -> None:

@@ -111,6 +111,27 @@ class ObstacleField:
         """Exact distance [m], capped at cap, for 1-D coordinate arrays."""
         return self.exact_batch(x, y)(np.arange(len(x)))
 
+    def exact_point(self, x: float, y: float) -> float:
+        """`exact_xy` of one point. A cloud of at most `LOCAL_TREE_POINTS` points without a
+        tree yet is searched by brute force (about 10 us for 360 points, where building the
+        tree costs about 0.2 ms); the distances are the tree's, bit for bit (tested)."""
+        if len(self.points) == 0:
+            return self.cap
+        if self._tree is None and len(self.points) <= LOCAL_TREE_POINTS:
+            self.exact_queries += 1
+            nearest = nearest_distance_brute(self.points, np.array([[x, y]]))[0]
+            return float(min(nearest, self.cap))
+        return float(self.exact_xy(np.array([x]), np.array([y]))[0])
+
+    def grid_covers(self, x: float, y: float) -> bool:
+        """True when `distance_xy` answers (x, y) from the grid (it lies in the box)."""
+        inv = 1.0 / self.resolution
+        u = (x - self.origin[0]) * inv
+        w = (y - self.origin[1]) * inv
+        return bool(
+            self.inner_lo <= u <= self.inner_hi[0] and self.inner_lo <= w <= self.inner_hi[1]
+        )
+
     def exact_batch(self, x: np.ndarray, y: np.ndarray) -> Callable[[np.ndarray], np.ndarray]:
         """For the queries (x, y), 1-D: a function of an index array that returns
         `exact_xy(x[index], y[index])`, with one tree for the whole batch however often it is

@@ -211,13 +211,14 @@ def people_in_reach(ctx: PlanContext) -> np.ndarray:
 
 def _distance_here(ctx: PlanContext, field: ObstacleField, outside: float) -> float:
     """Distance [m] from the robot's position to the nearest point: the grid's answer where it
-    is surely beyond `outside` (then only "outside the margin" matters), else the exact one,
-    so the tree is built only for a robot near its margin."""
-    x, y = np.array([ctx.state.x]), np.array([ctx.state.y])
-    grid = float(field.distance_xy(x, y)[0])
-    if grid >= outside + field.error:
-        return grid
-    return float(field.exact_xy(x, y)[0])
+    is surely beyond `outside` (then only "outside the margin" matters), else the exact one
+    (also where the grid's box, the rollout's, leaves the robot's position out)."""
+    x, y = ctx.state.x, ctx.state.y
+    if field.grid_covers(x, y):
+        grid = float(field.distance_xy(np.array([x]), np.array([y]))[0])
+        if grid >= outside + field.error:
+            return grid
+    return field.exact_point(x, y)
 
 
 def _hardest_straight_braking(trajectories: Trajectories) -> int:
