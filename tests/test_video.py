@@ -8,11 +8,14 @@ import pytest
 
 from vlm_social_nav.eval.record import EpisodeRecord, PedestrianStep, StepRecord
 from vlm_social_nav.eval.video import (
+    TITLE_SIZE_PX,
     EpisodeVideo,
     VideoConfig,
     door_rectangle,
+    draw_title,
     latest_answer,
     map_extent,
+    title_font,
     write_video,
 )
 from vlm_social_nav.types import Advice, DoorZone, QueryEvent
@@ -105,3 +108,15 @@ def test_geometry_helpers_and_config():
     assert (xs[0], ys[0]) == (xs[-1], ys[-1])  # closed
     with pytest.raises(ValueError, match="multiple of 16"):
         VideoConfig(width=1000)
+
+
+def test_the_title_line_is_written_into_the_top_band_only():
+    frame = np.full((96, 320, 3), 255, np.uint8)
+    out = draw_title(frame, "frontal_approach   t =   1.0 s", title_font(TITLE_SIZE_PX))
+    ink = np.any(out < 128, axis=2)
+    rows, cols = np.nonzero(ink)
+    assert len(rows) > 50  # letters, in black
+    assert rows.max() <= TITLE_SIZE_PX + 4 and cols.min() >= 4  # in the top-left band
+    assert np.all(out[TITLE_SIZE_PX + 6 :] == 255)  # below it, the frame is untouched
+    longer = draw_title(frame, "frontal_approach   t =  12.0 s", title_font(TITLE_SIZE_PX))
+    assert not np.array_equal(longer, out)  # the text, not a fixed stamp

@@ -121,7 +121,7 @@ class EpisodeVideo:
         self.figure = Figure(figsize=(c.width / 100, c.height / 100), dpi=100)
         self.map_ax = self.figure.add_axes((0.01, 0.02, 0.47, 0.90))
         self.title = title
-        self.title_text = self.figure.text(0.01, 0.95, title, fontsize=10, family="monospace")
+        self._title_font = title_font(TITLE_SIZE_PX)
         # The camera frame is pasted into the pixels (matplotlib's imshow costs ~50 ms a frame):
         # the right half below the title line.
         self.ego_region = (c.width // 2 + 10, 30, c.width - c.width // 2 - 20, c.height - 40)
@@ -182,7 +182,6 @@ class EpisodeVideo:
             if pid not in seen:
                 disc.set_visible(False)
 
-        self.title_text.set_text(f"{self.title}   t = {step.t:5.1f} s   v = {step.v:.2f} m/s")
         canvas = self.figure.canvas
         if not hasattr(canvas, "buffer_rgba"):
             from matplotlib.backends.backend_agg import FigureCanvasAgg
@@ -191,6 +190,8 @@ class EpisodeVideo:
         canvas.draw()
         frame = np.array(np.asarray(canvas.buffer_rgba())[:, :, :3])
         paste_camera(frame, ego, self.ego_region, self._caption(caption_text(self.answer)))
+        title = f"{self.title}   t = {step.t:5.1f} s   v = {step.v:.2f} m/s"
+        frame = draw_title(frame, title, self._title_font)
         self.writer.append_data(frame)
         self.frames += 1
 
@@ -231,6 +232,29 @@ class EpisodeVideo:
 
     def __exit__(self, exc_type: object, exc: object, tb: object) -> None:
         self.close(keep=exc_type is None)
+
+
+TITLE_SIZE_PX = 13  # the title line's font size [px]
+TITLE_BASELINE_PX = (6, 14)  # where the title's baseline starts, from the top left [px]
+
+
+def title_font(size_px: int) -> Any:
+    """Matplotlib's bundled monospace font (DejaVu Sans Mono) at `size_px`, for Pillow."""
+    from matplotlib import font_manager
+    from PIL import ImageFont
+
+    path = font_manager.findfont(font_manager.FontProperties(family="monospace"))
+    return ImageFont.truetype(path, size_px)
+
+
+def draw_title(frame: np.ndarray, text: str, font: Any) -> np.ndarray:
+    """`frame` with `text` written in black along the top (Pillow: under 1 ms, where
+    matplotlib's text drawing takes about 11 ms a frame here, as much as all the rest)."""
+    from PIL import Image, ImageDraw
+
+    image = Image.fromarray(frame)
+    ImageDraw.Draw(image).text(TITLE_BASELINE_PX, text, fill=(0, 0, 0), font=font, anchor="ls")
+    return np.asarray(image)
 
 
 def paste_camera(
