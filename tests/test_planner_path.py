@@ -106,6 +106,29 @@ def test_navigation_function_goes_through_the_door() -> None:
     assert bearing[1] < np.arctan2(goal[1] - y[1], goal[0] - x[1]) - 0.05
 
 
+def test_structure_clearance_is_the_distance_to_the_nearest_kept_cell() -> None:
+    """Against a brute-force reference: each point's cell, the distance from its centre to the
+    nearest marked cell's centre; inf outside the box. Points all inside (the fast path) and
+    mixed with points outside give the same values where they are inside."""
+    goal = np.array([6.0, 1.5])
+    nav = NavigationFunction(doorway_points(), goal, np.array([3.6, -1.6]), 0.1, 0.18, 3.0, 40000)
+    nx, ny = nav.shape
+    marked = np.argwhere(nav.clearance == 0.0)  # the kept obstacle cells
+    rng = np.random.default_rng(5)
+    inside = rng.uniform(nav.lo + 1e-6, nav.hi - 1e-6, size=(200, 2))
+    cells = np.floor((inside - nav.lo) / nav.cell).astype(int)
+    brute = np.array([np.sqrt(((marked - c) ** 2).sum(axis=1)).min() * nav.cell for c in cells])
+    got = nav.structure_clearance(inside[:, 0].reshape(20, 10), inside[:, 1].reshape(20, 10))
+    np.testing.assert_allclose(got.ravel(), brute, atol=1e-12)
+    outside = np.array([nav.lo - 0.05, nav.hi + 0.05, [nav.lo[0] - 1.0, 0.0], [0.0, nav.hi[1]]])
+    x = np.r_[inside[:, 0], outside[:, 0]]
+    y = np.r_[inside[:, 1], outside[:, 1]]
+    mixed = nav.structure_clearance(x, y)
+    np.testing.assert_allclose(mixed[:200], brute, atol=1e-12)
+    assert np.all(np.isinf(mixed[200:]))
+    assert (nx, ny) == nav.clearance.shape
+
+
 def test_a_closed_door_falls_back_to_the_straight_line() -> None:
     points = doorway_points(gap=0.2)  # narrower than the robot: no path
     state = RobotState(x=3.0, y=0.0, theta=0.0, v=0.3)

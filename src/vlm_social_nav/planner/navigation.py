@@ -161,15 +161,20 @@ class NavigationFunction:
         """Distance [m] from (x, y) to the nearest obstacle the grid kept (walls, not people),
         a cell coarse (the cell's value); inf outside the box."""
         nx, ny = self.shape
-        fx = (x - self.lo[0]) / self.cell
-        fy = (y - self.lo[1]) / self.cell
+        fx = x - self.lo[0]
+        fx /= self.cell
+        fy = y - self.lo[1]
+        fy /= self.cell
+        if fx.min() >= 0 and fy.min() >= 0 and fx.max() < nx and fy.max() < ny:
+            # every point in the box (the usual case): the cells as they are, no clipping
+            flat = fx.astype(np.intp)
+            flat *= ny
+            flat += fy.astype(np.intp)
+            return self.clearance.ravel()[flat]
         i = np.clip(fx, 0, nx - 1).astype(np.intp)
         j = np.clip(fy, 0, ny - 1).astype(np.intp)
-        out = self.clearance.ravel()[i * ny + j]
-        if fx.min() < 0 or fy.min() < 0 or fx.max() >= nx or fy.max() >= ny:
-            outside = (fx < 0) | (fy < 0) | (fx >= nx) | (fy >= ny)
-            out = np.where(outside, np.inf, out)
-        return out
+        outside = (fx < 0) | (fy < 0) | (fx >= nx) | (fy >= ny)
+        return np.where(outside, np.inf, self.clearance.ravel()[i * ny + j])
 
     def contains(self, xy: np.ndarray) -> bool:
         """True when the point lies inside the grid's box."""
