@@ -15,7 +15,7 @@ import pytest
 
 from planner_loop import simulate
 from vlm_social_nav.planner import DWAConfig, DWAPlanner
-from vlm_social_nav.planner.navigation import NavigationFunction
+from vlm_social_nav.planner.navigation import NavigationFunction, free_cell_graph
 from vlm_social_nav.types import RobotState
 
 SPACING = 0.05
@@ -127,6 +127,30 @@ def test_structure_clearance_is_the_distance_to_the_nearest_kept_cell() -> None:
     np.testing.assert_allclose(mixed[:200], brute, atol=1e-12)
     assert np.all(np.isinf(mixed[200:]))
     assert (nx, ny) == nav.clearance.shape
+
+
+@pytest.mark.parametrize("shape", [(7, 9), (2, 2), (2, 5), (6, 2), (1, 4)])
+def test_free_cell_graph_has_every_8_neighbour_edge_between_free_cells_once(shape) -> None:
+    """Against loops over every cell and its 8 neighbours: an edge where both are free, of
+    length h (sides) or h * sqrt(2) (diagonals), each once (upper triangle), none else."""
+    free = np.random.default_rng(sum(shape)).random(shape) < 0.7
+    nx, ny = shape
+    h = 0.25
+    expected = np.zeros((nx * ny, nx * ny))
+    for i in range(nx):
+        for j in range(ny):
+            for di in (-1, 0, 1):
+                for dj in (-1, 0, 1):
+                    a, b = (i, j), (i + di, j + dj)
+                    if (di, dj) == (0, 0) or not (0 <= b[0] < nx and 0 <= b[1] < ny):
+                        continue
+                    if free[a] and free[b]:
+                        expected[i * ny + j, b[0] * ny + b[1]] = h * np.hypot(di, dj)
+    graph = free_cell_graph(free, h)
+    dense = graph.toarray()
+    assert np.all(np.tril(dense) == 0)  # each edge once
+    np.testing.assert_array_equal(dense + dense.T, expected)
+    assert graph.has_sorted_indices and graph.nnz == np.count_nonzero(expected) // 2
 
 
 def test_a_closed_door_falls_back_to_the_straight_line() -> None:

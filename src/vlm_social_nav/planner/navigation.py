@@ -44,7 +44,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 from scipy import ndimage
-from scipy.sparse import coo_matrix
+from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import dijkstra
 
 from vlm_social_nav.planner.clouds import grid_cells
@@ -53,8 +53,10 @@ from vlm_social_nav.types import RobotState
 if TYPE_CHECKING:
     from vlm_social_nav.planner.config import DWAConfig
 
-# 8-connected (di, dj): grid paths are at most about 8% longer than straight ones
-_NEIGHBOURS = ((0, 1), (1, 0), (1, 1), (1, -1))
+# 8-connected, each edge once: from cell (i, j) to (i + di, j + dj) for these (di, dj), in the
+# order of the neighbour's flat index i * ny + j; grid paths are at most about 8% longer than
+# straight ones
+_NEIGHBOURS = ((0, 1), (1, -1), (1, 0), (1, 1))
 
 
 class NavigationFunction:
@@ -127,23 +129,8 @@ class NavigationFunction:
         blocked[goal_ij[0], goal_ij[1]] = False  # the goal itself is always a target
 
         # Dijkstra over the free cells, from the goal
-        index = np.arange(nx * ny).reshape(self.shape)
-        free = ~blocked
-        rows, cols, lengths = [], [], []
-        free_flat = free.ravel()
-        for di, dj in _NEIGHBOURS:
-            length = math.hypot(di, dj)
-            # cell a = (i, j) and its neighbour b = (i + di, j + dj), both inside the grid
-            i_a, j_a = slice(0, nx - di), slice(max(0, -dj), ny - max(0, dj))
-            i_b, j_b = slice(di, nx), slice(max(0, dj), ny - max(0, -dj))
-            a, b = index[i_a, j_a], index[i_b, j_b]
-            both = free_flat[a] & free_flat[b]
-            rows.append(a[both])
-            cols.append(b[both])
-            lengths.append(np.full(int(both.sum()), length * self.cell))
-        r, c, w = np.concatenate(rows), np.concatenate(cols), np.concatenate(lengths)
-        graph = coo_matrix((w, (r, c)), shape=(nx * ny, nx * ny)).tocsr()
-        dist = dijkstra(graph, directed=False, indices=int(index[goal_ij[0], goal_ij[1]]))
+        graph = free_cell_graph(~blocked, self.cell)
+        dist = dijkstra(graph, directed=False, indices=int(goal_ij[0] * ny + goal_ij[1]))
         dist = dist.reshape(self.shape)
 
         reachable = np.isfinite(dist)
@@ -217,6 +204,29 @@ class NavigationFunction:
         gx = ex / d + self.detour_gx[i, j]
         gy = ey / d + self.detour_gy[i, j]
         return np.arctan2(-gy, -gx)
+
+
+def free_cell_graph(free: np.ndarray, cell: float) -> csr_matrix:
+    """The 8-connected graph of the `free` cells (nx, ny) as an upper-triangular CSR matrix
+    (each edge once, `dijkstra(directed=False)` reads both ways), edge length cell or
+    cell * sqrt(2), built row by row in CSR order (what coo_matrix(...).tocsr() gives, without
+    its sort, which cost about as much as Dijkstra itself)."""
+    nx, ny = free.shape
+    ok = np.zeros((nx, ny, len(_NEIGHBOURS)), dtype=bool)  # edge (i, j) -> neighbour k exists
+    offsets, lengths = [], []
+    for k, (di, dj) in enumerate(_NEIGHBOURS):
+        # cell a = (i, j) and its neighbour b = (i + di, j + dj), both inside the grid
+        i_a, j_a = slice(0, nx - di), slice(max(0, -dj), ny - max(0, dj))
+        i_b, j_b = slice(di, nx), slice(max(0, dj), ny - max(0, -dj))
+        ok[i_a, j_a, k] = free[i_a, j_a] & free[i_b, j_b]
+        offsets.append(di * ny + dj)
+        lengths.append(math.hypot(di, dj) * cell)
+    edges = ok.reshape(nx * ny, len(_NEIGHBOURS))
+    indices = (np.arange(nx * ny)[:, None] + np.array(offsets))[edges]
+    data = np.broadcast_to(np.array(lengths), edges.shape)[edges]
+    indptr = np.zeros(nx * ny + 1, dtype=np.intp)
+    np.cumsum(edges.sum(axis=1), out=indptr[1:])
+    return csr_matrix((data, indices, indptr), shape=(nx * ny, nx * ny))
 
 
 def _large_structures(marked: np.ndarray, min_extent: float, cell: float) -> np.ndarray:
