@@ -113,7 +113,7 @@ class NavigationFunction:
     def _build(
         self, points: np.ndarray, inflation: float, robot: np.ndarray, min_extent: float
     ) -> np.ndarray:
-        nx, ny = self.shape
+        ny = self.shape[1]
         marked = np.zeros(self.shape, dtype=bool)
         if len(points):
             _, cells = grid_cells(points, self.lo, self.cell, self.shape)
