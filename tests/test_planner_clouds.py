@@ -197,18 +197,21 @@ def test_crop_square_matches_a_numpy_mask() -> None:
     np.testing.assert_array_equal(crop_square(points[::2], centre, half), points[::2][mask[::2]])
 
 
-def test_grid_cells_match_floor_including_cell_boundaries() -> None:
+@pytest.mark.parametrize("count", [40_000, 3_000])  # the chunked form, the small-cloud form
+def test_grid_cells_match_floor_including_cell_boundaries(count: int) -> None:
     rng = np.random.default_rng(1)
     origin, cell, shape = np.array([-1.0, 0.5]), 0.25, (12, 9)
-    random = rng.uniform(-2, 4, (40_000, 2))
+    random = rng.uniform(-2, 4, (count, 2))
     # on cell boundaries and on the grid's first and last edges
     lattice = origin + cell * rng.integers(-1, 14, (500, 2))
-    points = np.concatenate([random, lattice])
-    ij = np.floor((points - origin) / cell).astype(int)
-    inside = (ij[:, 0] >= 0) & (ij[:, 0] < 12) & (ij[:, 1] >= 0) & (ij[:, 1] < 9)
+    points = np.concatenate([random, lattice, [[np.nan, 1.0], [0.0, np.inf]]])
+    with np.errstate(invalid="ignore"):
+        ij = np.floor((points - origin) / cell)
+        inside = (ij[:, 0] >= 0) & (ij[:, 0] < 12) & (ij[:, 1] >= 0) & (ij[:, 1] < 9)
+    ij = ij[inside].astype(int)
     index, flat = grid_cells(points, origin, cell, shape)
     np.testing.assert_array_equal(index, np.flatnonzero(inside))
-    np.testing.assert_array_equal(flat, ij[inside, 0] * 9 + ij[inside, 1])
+    np.testing.assert_array_equal(flat, ij[:, 0] * 9 + ij[:, 1])
     assert np.any(lattice[:, 0] == origin[0] + 12 * cell)  # the far edge, outside
     empty_index, empty_flat = grid_cells(np.zeros((0, 2)), origin, cell, shape)
     assert len(empty_index) == 0 and len(empty_flat) == 0

@@ -117,7 +117,23 @@ def grid_cells(
     their cells: (their row indices (M,), their flat cells i * shape[1] + j (M,)), with
     i = floor((x - origin_x) / cell) and j likewise: the arithmetic of
     np.floor((points - origin) / cell), chunked like `crop_square` (the (N, 2) form takes
-    about 50 ms for 10^6 points here, this about 5)."""
+    about 50 ms for 10^6 points here, this about 5); up to `CROP_MIN_POINTS` points in that
+    (N, 2) form, whose few numpy calls cost less there (a scan: 20 us instead of 60)."""
+    if len(points) <= CROP_MIN_POINTS:
+        u = np.asarray(points, dtype=float) - np.asarray(origin, dtype=float)
+        u /= cell
+        np.floor(u, out=u)
+        inside = (u[:, 0] >= 0.0) & (u[:, 0] < shape[0]) & (u[:, 1] >= 0.0) & (u[:, 1] < shape[1])
+        index = np.flatnonzero(inside)
+        ij = u[index].astype(np.intp)
+        return index, ij[:, 0] * shape[1] + ij[:, 1]
+    return _grid_cells_chunked(points, origin, cell, shape)
+
+
+def _grid_cells_chunked(
+    points: np.ndarray, origin: np.ndarray, cell: float, shape: tuple[int, int]
+) -> tuple[np.ndarray, np.ndarray]:
+    """`grid_cells` of a big cloud, in chunks of `CROP_CHUNK` rows (see there)."""
     points = np.ascontiguousarray(points, dtype=float)
     rows = points.view(np.complex128).reshape(-1)
     shift = complex(float(origin[0]), float(origin[1]))

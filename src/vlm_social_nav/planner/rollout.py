@@ -93,8 +93,9 @@ def rollout_grid(
     x = x.reshape(steps, n_v * n_w).T
     y = y.reshape(steps, n_v * n_w).T
     theta = np.broadcast_to(theta_w.T[:, None, :], (steps, n_v, n_w)).reshape(steps, -1).T
-    vv, ww = np.meshgrid(v_values, w_values, indexing="ij")
-    candidates = np.stack([vv.ravel(), ww.ravel()], axis=1)
+    candidates = np.empty((n_v * n_w, 2))  # v-major: every w at the first v, then the next
+    candidates[:, 0] = np.repeat(v_values, n_w)
+    candidates[:, 1] = np.tile(w_values, n_v)
     return Trajectories(candidates=candidates, x=x, y=y, theta=theta, dt=dt)
 
 
