@@ -189,3 +189,13 @@ def test_torchvision_after_a_rendered_frame_does_not_crash_the_process():
     )
     assert done.returncode == 0, (done.returncode, done.stderr[-2000:])
     assert "(240, 320, 3)" in done.stdout
+
+
+def test_row_cross_product_is_numpys():
+    from vlm_social_nav.sim.camera import _cross
+
+    rng = np.random.default_rng(4)
+    for rows in (1, 7, 300):
+        a, b = rng.normal(size=(rows, 3)), rng.normal(size=(rows, 3))
+        np.testing.assert_array_equal(_cross(a, b), np.cross(a, b))
+    assert np.array_equal(_cross(np.array([[1.0, 0, 0]]), np.array([[0, 1.0, 0]])), [[0, 0, 1.0]])

@@ -146,14 +146,24 @@ def sphere_silhouettes(
     dist = np.maximum(np.linalg.norm(to_center, axis=1), radii * 1.0001)
     d = to_center / dist[:, None]
     helper = np.where(np.abs(d[:, 2:3]) < 0.9, [[0.0, 0.0, 1.0]], [[1.0, 0.0, 0.0]])
-    e1 = np.cross(d, helper)
+    e1 = _cross(d, helper)
     e1 /= np.linalg.norm(e1, axis=1, keepdims=True)
-    e2 = np.cross(d, e1)
+    e2 = _cross(d, e1)
     ring_center = centers - (radii**2 / dist)[:, None] * d
     ring_radius = radii * np.sqrt(1.0 - (radii / dist) ** 2) / math.cos(math.pi / samples)
     a = np.linspace(0.0, 2 * math.pi, samples, endpoint=False)
     ring = np.cos(a)[None, :, None] * e1[:, None, :] + np.sin(a)[None, :, None] * e2[:, None, :]
     return (ring_center[:, None, :] + ring_radius[:, None, None] * ring).reshape(-1, 3)
+
+
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Row-wise a x b of (N, 3) arrays: np.cross's arithmetic (a1 b2 - a2 b1, ...), without
+    its set-up, which costs more than the products for the few rows of a person's body."""
+    out = np.empty_like(a)
+    out[:, 0] = a[:, 1] * b[:, 2] - a[:, 2] * b[:, 1]
+    out[:, 1] = a[:, 2] * b[:, 0] - a[:, 0] * b[:, 2]
+    out[:, 2] = a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]
+    return out
 
 
 _SPHERE, _CAPSULE = int(mujoco.mjtGeom.mjGEOM_SPHERE), int(mujoco.mjtGeom.mjGEOM_CAPSULE)
