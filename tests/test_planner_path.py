@@ -129,6 +129,131 @@ def test_structure_clearance_is_the_distance_to_the_nearest_kept_cell() -> None:
     assert (nx, ny) == nav.clearance.shape
 
 
+def bare_grid(nx: int = 4, ny: int = 3) -> NavigationFunction:
+    """A NavigationFunction with only its box and a per-cell clearance (cell (i, j) holds
+    i + 0.1 j), for lookups checked by hand: lo (1, -2), cells of 0.5 m."""
+    nav = object.__new__(NavigationFunction)
+    nav.lo, nav.cell, nav.shape = np.array([1.0, -2.0]), 0.5, (nx, ny)
+    nav.clearance = np.arange(nx)[:, None] + 0.1 * np.arange(ny)[None, :]
+    return nav
+
+
+def test_structure_clearance_reads_each_cell_and_inf_outside_by_hand() -> None:
+    """Cell (i, j) covers [1 + 0.5 i, 1 + 0.5 (i + 1)) x [-2 + 0.5 j, ...): its lower edges
+    belong to it, the box's upper edges (x = 3, y = -0.5) are outside. With every point inside
+    (the fast path) and with one outside among them (the clipped path) alike."""
+    nav = bare_grid()
+    x = np.array([1.0, 1.2, 1.5, 2.99, 2.5, 1.0, 2.74])
+    y = np.array([-2.0, -1.6, -1.5, -0.51, -2.0, -0.5 - 1e-9, -1.0])
+    expected = np.array([0.0, 0.0, 1.1, 3.2, 3.0, 0.2, 3.2])
+    np.testing.assert_allclose(nav.structure_clearance(x, y), expected, atol=1e-12)
+    far_x = np.array([3.0, 2.0, 1.0 - 1e-9, 2.0, 3.5])  # the upper x edge, inside y; ...
+    far_y = np.array([-1.0, -0.5, -1.0, -2.0 - 1e-9, -3.0])  # the upper y edge, ...
+    mixed = nav.structure_clearance(np.r_[x, far_x], np.r_[y, far_y])
+    np.testing.assert_allclose(mixed[: len(x)], expected, atol=1e-12)
+    assert np.all(np.isinf(mixed[len(x) :]))
+    # a single point on the upper edge among inside points, each edge on its own
+    for fx, fy in ((3.0, -1.0), (2.0, -0.5)):
+        out = nav.structure_clearance(np.array([1.2, fx]), np.array([-1.6, fy]))
+        assert out[0] == 0.0 and np.isinf(out[1])
+
+
+def bilinear_detour(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """A detour bilinear in the cell-centre coordinates (a, b), asymmetric in both."""
+    return 1.0 + 0.3 * a + 0.2 * b + 0.05 * a * b
+
+
+def test_value_is_the_bilinear_detour_plus_the_straight_distance_by_hand() -> None:
+    """The grid holds a bilinear function at its cell centres (1.25 + 0.5 i, -1.75 + 0.5 j):
+    interpolation gives it back exactly between them, clamped to the border centres outside
+    the box; plus the straight distance to the goal. Any equal shapes."""
+    nav = bare_grid()
+    i, j = np.meshgrid(np.arange(4), np.arange(3), indexing="ij")
+    nav.detour = bilinear_detour(i, j)
+    nav.goal = np.array([10.0, 5.0])
+    x = np.array([[1.25, 1.5, 2.6], [2.75, 0.0, 5.0]])
+    y = np.array([[-1.75, -1.5, -1.1], [-0.75, -3.0, 1.0]])
+    a = np.array([[0.0, 0.5, 2.7], [3.0, 0.0, 3.0]])  # by hand, clamped to [0, nx - 1]
+    b = np.array([[0.0, 0.5, 1.3], [2.0, 0.0, 2.0]])
+    expected = bilinear_detour(a, b) + np.hypot(x - 10.0, y - 5.0)
+    np.testing.assert_allclose(nav.value(x, y), expected, atol=1e-5)
+
+
+def test_descent_bearing_bends_the_straight_bearing_by_the_cells_gradient_by_hand() -> None:
+    """bearing = atan2(-(ey / d + gy[i, j]), -(ex / d + gx[i, j])), (ex, ey) = p - goal,
+    d = |p - goal|, (i, j) the point's cell, clipped to the border cells outside the box."""
+    nav = bare_grid()
+    nav.goal = np.array([2.2, -1.3])  # inside the box: points within a metre of it too
+    nav.detour_gx = np.arange(12.0).reshape(4, 3) * 0.1 - 0.4
+    nav.detour_gy = np.arange(12.0)[::-1].reshape(4, 3) * 0.05
+    x = np.array([1.1, 2.9, 0.25, 4.0, 2.4, 1.8])
+    y = np.array([-1.9, -0.6, -1.2, -3.5, -1.2, -0.7])
+    cells = [(0, 0), (3, 2), (0, 1), (3, 0), (2, 1), (1, 2)]  # (0.25, .): fx = -1.5 -> 0
+    for k, (ci, cj) in enumerate(cells):
+        ex, ey = x[k] - 2.2, y[k] + 1.3
+        d = math.hypot(ex, ey)
+        want = math.atan2(-(ey / d + nav.detour_gy[ci, cj]), -(ex / d + nav.detour_gx[ci, cj]))
+        assert nav.descent_bearing(x[k : k + 1], y[k : k + 1])[0] == pytest.approx(want, abs=1e-12)
+
+
+def test_contains_is_the_closed_box() -> None:
+    nav = bare_grid()
+    nav.hi = nav.lo + np.array(nav.shape) * nav.cell  # (3, -0.5)
+    inside = [(1.0, -2.0), (3.0, -0.5), (2.0, -1.0), (1.0, -0.5), (3.0, -2.0)]
+    outside = [(1.0 - 1e-9, -1.0), (3.0 + 1e-9, -1.0), (2.0, -2.0 - 1e-9), (2.0, -0.5 + 1e-9)]
+    assert all(nav.contains(np.array(p)) for p in inside)
+    assert not any(nav.contains(np.array(p)) for p in outside)
+
+
+def test_the_box_is_robot_and_goal_with_margin_cut_to_the_points_by_hand() -> None:
+    """Cells of 0.25 m: the box of robot (0, 0) and goal (6, 1.5) with 3 m margin is cut to
+    the points' extent x 1..4, y -1..2 (widened by robot, goal and two cells)."""
+    points = np.array([[1.0, -1.0], [4.0, 2.0], [2.0, 0.5]])
+    nav = NavigationFunction(points, np.array([6.0, 1.5]), np.zeros(2), 0.25, 0.18, 3.0, 40000)
+    np.testing.assert_allclose(nav.lo, [-0.5, -1.5])
+    assert nav.shape == (28, 16)
+    np.testing.assert_allclose(nav.hi, [6.5, 2.5])
+    np.testing.assert_allclose(nav.target, [6.0, 1.5])
+
+
+@pytest.mark.parametrize(
+    ("goal", "target"), [((20.0, 0.0), (1.25, 0.0)), ((-20.0, 0.3), (-1.25, 0.3))]
+)
+def test_a_box_over_max_cells_is_the_square_around_the_robot_by_hand(goal, target) -> None:
+    """Over 100 cells: robot +- 0.5 * 0.25 * floor(sqrt(100)) = +-1.25 m, 10 x 10 cells, the
+    far goal priced through its nearest box point."""
+    nav = NavigationFunction(np.zeros((0, 2)), np.array(goal), np.zeros(2), 0.25, 0.18, 3.0, 100)
+    np.testing.assert_allclose(nav.lo, [-1.25, -1.25])
+    assert nav.shape == (10, 10)
+    np.testing.assert_allclose(nav.target, target)
+
+
+def test_a_box_of_exactly_max_cells_is_kept_and_a_tiny_one_is_two_cells() -> None:
+    # x and y: -1 .. 1.5, 2.5 m = 10 cells each: 100 cells is not over max_cells = 100
+    nav = NavigationFunction(
+        np.zeros((0, 2)), np.array([0.5, 0.5]), np.zeros(2), 0.25, 0.18, 1.0, 100
+    )
+    np.testing.assert_allclose(nav.lo, [-1.0, -1.0])
+    assert nav.shape == (10, 10)
+    tiny = NavigationFunction(np.zeros((0, 2)), np.zeros(2), np.zeros(2), 0.25, 0.18, 0.1, 100)
+    assert tiny.shape == (2, 2)  # 0.2 m is one cell; at least two each way
+
+
+def test_without_min_extent_a_small_obstacle_counts() -> None:
+    """The default min_extent is 0: a 0.3 m block of points between robot and goal in a
+    3 m wide corridor makes a detour (with min_extent 1 m it is dropped, the walls stay: the
+    straight line)."""
+    block = np.array(
+        [[x, y] for x in np.arange(1.9, 2.21, 0.05) for y in np.arange(-0.15, 0.16, 0.05)]
+    )
+    walls = np.array([[x, side] for x in np.arange(-0.5, 4.51, 0.05) for side in (-1.5, 1.5)])
+    points = np.concatenate([block, walls])
+    args = (points, np.array([4.0, 0.0]), np.zeros(2), 0.1, 0.18, 2.0, 40000)
+    at = (np.array([0.5]), np.array([0.0]))
+    assert NavigationFunction(*args).value(*at)[0] > 3.5 + 0.05
+    assert NavigationFunction(*args, min_extent=1.0).value(*at)[0] == pytest.approx(3.5)
+
+
 @pytest.mark.parametrize("shape", [(7, 9), (2, 2), (2, 5), (6, 2), (1, 4)])
 def test_free_cell_graph_has_every_8_neighbour_edge_between_free_cells_once(shape) -> None:
     """Against loops over every cell and its 8 neighbours: an edge where both are free, of
