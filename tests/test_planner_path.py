@@ -15,7 +15,12 @@ import pytest
 
 from planner_loop import simulate
 from vlm_social_nav.planner import DWAConfig, DWAPlanner
-from vlm_social_nav.planner.navigation import NavigationFunction, free_cell_graph
+from vlm_social_nav.planner.navigation import (
+    NavigationCache,
+    NavigationFunction,
+    _large_structures,
+    free_cell_graph,
+)
 from vlm_social_nav.types import RobotState
 
 SPACING = 0.05
@@ -214,6 +219,11 @@ def test_the_box_is_robot_and_goal_with_margin_cut_to_the_points_by_hand() -> No
     assert nav.shape == (28, 16)
     np.testing.assert_allclose(nav.hi, [6.5, 2.5])
     np.testing.assert_allclose(nav.target, [6.0, 1.5])
+    # a point beyond the goal in x (7.5, inside the margin) widens the box to 8.0
+    wider = np.vstack([points, [7.5, 0.0]])
+    nav = NavigationFunction(wider, np.array([6.0, 1.5]), np.zeros(2), 0.25, 0.18, 3.0, 40000)
+    np.testing.assert_allclose(nav.hi, [8.0, 2.5])
+    assert nav.shape == (34, 16)
 
 
 @pytest.mark.parametrize(
@@ -252,6 +262,120 @@ def test_without_min_extent_a_small_obstacle_counts() -> None:
     at = (np.array([0.5]), np.array([0.0]))
     assert NavigationFunction(*args).value(*at)[0] > 3.5 + 0.05
     assert NavigationFunction(*args, min_extent=1.0).value(*at)[0] == pytest.approx(3.5)
+    # the planner's cache passes DWAConfig.path_min_extent (1 m by default): no detour
+    cache = NavigationCache(DWAConfig())
+    nav = cache.get(RobotState(0.0, 0.0, 0.0), np.array([4.0, 0.0]), lambda: points)
+    assert nav is not None and nav.value(*at)[0] == pytest.approx(3.5)
+    cache = NavigationCache(DWAConfig(path_min_extent=0.0))
+    nav = cache.get(RobotState(0.0, 0.0, 0.0), np.array([4.0, 0.0]), lambda: points)
+    assert nav is not None and nav.value(*at)[0] > 3.5 + 0.05
+
+
+def test_cell_of_floors_into_the_box_and_clips_to_its_border_cells() -> None:
+    nav = bare_grid()  # lo (1, -2), 0.5 m cells, 4 x 3
+    points = np.array([[1.0, -2.0], [1.49, -1.51], [2.6, -0.6], [3.0, -0.5], [9.0, 9.0]])
+    np.testing.assert_array_equal(nav._cell_of(points), [[0, 0], [0, 0], [3, 2], [3, 2], [3, 2]])
+    np.testing.assert_array_equal(nav._cell_of(np.array([1.5, -1.5])), [[1, 1]])
+
+
+def test_the_robot_inside_the_inflation_still_reaches_the_goal_and_is_priced_beyond() -> None:
+    """A wall y = 0.3 (x 0..6) with 0.18 m inflation, 0.1 m cells: a robot 0.1 m from the
+    wall stands in a blocked cell a cell or two from free space, which still counts as
+    reachable (its footprint touches free cells); a blocked cell is priced as its nearest
+    reachable cell plus the way there, so deeper in the inflation costs more, never less."""
+    wall = segment(0.0, 0.3, 6.0, 0.3)
+    far = segment(0.0, -3.0, 6.0, -3.0)  # the box's other side
+    points = np.vstack([wall, far])
+    robot = np.array([2.0, 0.2])
+    nav = NavigationFunction(points, np.array([5.0, -1.0]), robot, 0.1, 0.18, 3.0, 40000)
+    assert nav.reachable
+    x = np.array([2.0, 2.0, 2.0])
+    y = np.array([-0.5, 0.15, 0.25])  # free; in the inflation; deeper in it
+    values = nav.value(x, y)
+    straight = np.hypot(x - 5.0, y + 1.0)
+    assert values[0] == pytest.approx(straight[0], abs=1e-9)  # nothing in the way there
+    assert values[1] > straight[1] and values[2] > values[1]
+
+
+def test_a_blocked_cell_costs_its_nearest_reachable_cell_plus_the_gap_by_hand() -> None:
+    """At cell centres (no interpolation): the cell 0.1 m from the wall y = 0.3 is blocked
+    (clearance 0.1 < 0.18), its nearest reachable cell is the one below it (gap one cell,
+    which the straight octile path reaches), so its detour is octile(below) + 0.1 -
+    octile(itself) = 0.1 - 0.1 (sqrt(2) - 1) here, where the goal is down and to the right."""
+    points = np.vstack([segment(0.0, 0.3, 6.0, 0.3), segment(0.0, -3.0, 6.0, -3.0)])
+    goal = np.array([5.0, -1.0])
+    nav = NavigationFunction(points, goal, np.array([2.0, -0.5]), 0.1, 0.18, 3.0, 40000)
+    h = nav.cell
+    centre = nav.lo + (np.array([22, 34]) + 0.5) * h  # x about 2.05, y about 0.25
+    assert nav.clearance[22, 34] == pytest.approx(0.1) and nav.clearance[22, 33] == pytest.approx(
+        0.2
+    )
+    g = nav._cell_of(goal)[0]
+
+    def octile(i: int, j: int) -> float:
+        dx, dy = abs(i - g[0]), abs(j - g[1])
+        return (max(dx, dy) + (math.sqrt(2.0) - 1.0) * min(dx, dy)) * h
+
+    detour = octile(22, 33) + h - octile(22, 34)
+    assert detour == pytest.approx(0.1 - 0.1 * (math.sqrt(2.0) - 1.0))
+    value = nav.value(centre[:1], centre[1:])[0]
+    assert value == pytest.approx(math.hypot(*(centre - goal)) + detour, abs=1e-9)
+
+
+def test_the_cache_keeps_its_grid_for_a_goal_moved_by_at_most_a_cell() -> None:
+    """Stale when the goal moves by more than path_cell: 0.125 m cells, exact in binary."""
+    cache = NavigationCache(DWAConfig(path_cell=0.125))
+    state, points = RobotState(2.0, 0.0, 0.0), doorway_points()
+    cache.next_plan(True)
+    first = cache.get(state, np.array([8.0, 0.0]), lambda: points)
+    cache.next_plan(True)
+    assert cache.get(state, np.array([8.0, 0.125]), lambda: points) is first  # one cell
+    cache.next_plan(True)
+    assert cache.get(state, np.array([8.0, 0.126]), lambda: points) is not first
+
+
+def test_a_goal_inside_the_inflation_is_still_a_target() -> None:
+    """The goal 0.12 m from the door wall's lower half (x = 5, y -2.5..-0.475), its cell in
+    the blocked inflation (the grid starts at the goal's x - 3 m: the cell [4.88, 4.98)):
+    that cell is unblocked, so the room behind the wall reaches it through the door (a
+    detour), instead of nothing being reachable (the straight line)."""
+    goal = np.array([4.88, -1.5])  # in the first room, by the wall; the robot in the second
+    nav = NavigationFunction(doorway_points(), goal, np.array([7.0, -1.5]), 0.1, 0.18, 3.0, 40000)
+    assert nav.reachable
+    at = (np.array([7.0]), np.array([-1.5]))
+    assert nav.value(*at)[0] > 2.1 + 0.5  # round the wall through the door at y = 0
+
+
+def test_large_structures_against_a_brute_force_clustering() -> None:
+    """Marked cells (away from the border) join when their Chebyshev distance is at most 3
+    (each dilated by one cell, then 8-connected); a cluster stays when the larger side of its
+    cells' box, in cells times the cell size, is at least min_extent."""
+    rng = np.random.default_rng(8)
+    cell = 0.25
+    for trial in range(30):
+        marked = np.zeros((24, 20), dtype=bool)
+        marked[2:-2, 2:-2] = rng.random((20, 16)) < 0.05 + 0.01 * (trial % 5)
+        cells = [tuple(c) for c in np.argwhere(marked)]
+        parent = list(range(len(cells)))
+
+        def root(k: int, parent: list[int] = parent) -> int:
+            while parent[k] != k:
+                k = parent[k]
+            return k
+
+        for a in range(len(cells)):
+            for b in range(a):
+                if max(abs(cells[a][0] - cells[b][0]), abs(cells[a][1] - cells[b][1])) <= 3:
+                    parent[root(a)] = root(b)
+        for min_extent in (0.25, 0.5, 0.75, 1.0):
+            expected = np.zeros_like(marked)
+            for r in {root(k) for k in range(len(cells))}:
+                members = np.array([cells[k] for k in range(len(cells)) if root(k) == r])
+                span = (members.max(axis=0) - members.min(axis=0) + 1).max()
+                if span * cell >= min_extent:
+                    expected[members[:, 0], members[:, 1]] = True
+            np.testing.assert_array_equal(_large_structures(marked, min_extent, cell), expected)
+    assert np.array_equal(_large_structures(marked, 0.0, cell), marked)
 
 
 @pytest.mark.parametrize("shape", [(7, 9), (2, 2), (2, 5), (6, 2), (1, 4)])
@@ -308,6 +432,9 @@ def test_grid_is_rebuilt_every_refresh_period_on_goal_change_and_after_reset() -
     assert grids[3] is not grids[4] and grids[7] is not grids[8]
     planner.plan(state, (8.0, 1.0), points)
     assert planner.navigation.function is not grids[-1]  # a new goal: a new grid at once
+    moved = planner.navigation.function
+    planner.plan(state, (8.0, 1.0 + planner.config.path_cell / 2), points)
+    assert planner.navigation.function is moved  # within a cell: the same grid
     planner.plan(state, (8.0, 1.0), np.zeros((0, 2)))
     assert planner.navigation.function is None  # no obstacle points: nothing to go around
     planner.plan(state, (8.0, 1.0), points)
