@@ -334,6 +334,58 @@ def test_the_cache_keeps_its_grid_for_a_goal_moved_by_at_most_a_cell() -> None:
     assert cache.get(state, np.array([8.0, 0.126]), lambda: points) is not first
 
 
+def closed_room(robot: tuple[float, float]) -> NavigationFunction:
+    """A closed 6 x 1.25 m room on 0.25 m cells with 0.5 m inflation, the goal inside. A
+    lone point at (0, -1) fixes the grid's lower edge at y = -1.5, so the walls y = 0 and
+    y = 1.25 fill rows 6 and 11: rows 8 and 9 are exactly 2 cells (0.5 m, the inflation)
+    from a wall, and free (blocked is clearance < inflation, strictly)."""
+    points = np.vstack(
+        [
+            segment(0.0, 0.0, 6.0, 0.0),
+            segment(0.0, 1.25, 6.0, 1.25),
+            segment(0.0, 0.0, 0.0, 1.25),
+            segment(6.0, 0.0, 6.0, 1.25),
+            [[0.0, -1.0]],
+        ]
+    )
+    return NavigationFunction(
+        points, np.array([5.0, 0.625]), np.array(robot), 0.25, 0.5, 3.0, 40000
+    )
+
+
+def test_cells_exactly_the_inflation_from_a_wall_are_free() -> None:
+    nav = closed_room((2.0, 0.625))  # row 8, inside
+    assert nav.lo[1] == -1.5 and nav.clearance[10, 8] == 0.5 and nav.clearance[10, 9] == 0.5
+    assert nav.reachable
+
+
+def test_the_robot_exactly_inflation_plus_a_cell_from_reachable_space_reaches_it() -> None:
+    """Outside the room, in row 5 (next to the wall row 6): its nearest cell connected to
+    the goal is row 8, 3 cells = 0.75 m = inflation + cell away: reachable (<=), and the
+    footprint test is the robot's own cell (10, 5), not another."""
+    nav = closed_room((2.0, -0.125))
+    assert tuple(nav._cell_of(np.array([2.0, -0.125]))[0]) == (10, 5)
+    assert nav.reachable
+
+
+def test_a_robot_deep_in_an_obstacle_does_not_reach_the_goal() -> None:
+    """The robot's own cell decides: inside a filled 0.9 m block (gap about 0.6 m > 0.28 m)
+    nothing is reachable; just beside the block, in free space, the goal is."""
+    frame = np.vstack(
+        [segment(0.0, 0.0, 6.0, 0.0), segment(0.0, 4.0, 6.0, 4.0), segment(0.0, 0.0, 0.0, 4.0)]
+    )
+    block = np.array(
+        [[x, y] for x in np.arange(1.6, 2.51, 0.05) for y in np.arange(1.6, 2.51, 0.05)]
+    )
+    points = np.vstack([frame, block, segment(6.0, 0.0, 6.0, 4.0)])
+    goal = np.array([5.0, 2.0])
+    inside = NavigationFunction(points, goal, np.array([2.05, 2.05]), 0.1, 0.18, 3.0, 40000)
+    assert not inside.reachable
+    beside = NavigationFunction(points, goal, np.array([1.0, 2.05]), 0.1, 0.18, 3.0, 40000)
+    assert beside.reachable  # its cell (11, 22); the cell (22, 22) is deep in the block
+    assert tuple(beside._cell_of(np.array([1.0, 2.05]))[0]) == (11, 22)
+
+
 def test_a_goal_inside_the_inflation_is_still_a_target() -> None:
     """The goal 0.12 m from the door wall's lower half (x = 5, y -2.5..-0.475), its cell in
     the blocked inflation (the grid starts at the goal's x - 3 m: the cell [4.88, 4.98)):
