@@ -230,3 +230,96 @@ def test_critic_weights_come_from_the_config() -> None:
         "obstacle": 3.0,
         "social": 4.0,
     }
+
+
+def test_nearest_distance_functions_with_no_point_and_with_one_point() -> None:
+    queries = np.array([[0.0, 0.0], [3.0, 4.0], [-1.0, 2.0]])
+    for nearest in (nearest_distance_brute, nearest_distance_kdtree):
+        none = nearest(np.zeros((0, 2)), queries)
+        assert none.shape == (3,) and np.all(np.isinf(none))
+        np.testing.assert_allclose(
+            nearest(np.array([[0.0, 2.0]]), queries), [2.0, 3.6055512754639896, 1.0]
+        )
+
+
+def test_a_field_of_one_point_answers_by_hand() -> None:
+    """One point at (0.3, 0.4), cap 0.8: grid within its error, exact lookups exact, the cap
+    beyond it; the counter counts each exact query once."""
+    field = ObstacleField(np.array([[0.3, 0.4]]), (0.0, 0.0), (1.0, 1.0), 0.8, 0.05)
+    assert field.grid is not None and field.error == 0.05 * math.sqrt(2.0)
+    x, y = np.array([0.0, 0.3, 1.0]), np.array([0.0, 0.9, 1.0])
+    truth = np.minimum(np.hypot(x - 0.3, y - 0.4), 0.8)  # 0.5, 0.5, 0.8 (0.92 capped)
+    assert np.all(np.abs(field.distance_xy(x, y) - truth) <= field.error + 1e-12)
+    assert field.exact_queries == 0
+    np.testing.assert_allclose(field.exact_xy(x, y), truth, atol=1e-12)
+    assert field.exact_queries == 3
+    assert field.exact_point(0.0, 0.0) == pytest.approx(0.5) and field.exact_queries == 4
+    assert field.exact_point(5.0, 5.0) == 0.8 and field.exact_queries == 5
+    field.exact_xy(x[:1], y[:1])  # now with the tree built: exact_point asks it
+    assert field.exact_point(0.3, 0.9) == pytest.approx(0.5) and field.exact_queries == 7
+
+
+def test_distance_xy_mixes_grid_and_exact_answers_in_one_call() -> None:
+    """Queries inside and outside the box in one call: those inside get exactly what an
+    in-box call gives, those outside the exact (capped) distance. A box whose origin differs
+    in x and y (lo (0, 5))."""
+    rng = np.random.default_rng(21)
+    points = rng.uniform([-2.0, 3.0], [3.0, 8.0], size=(300, 2))
+    field = ObstacleField(points, (0.0, 5.0), (1.0, 6.5), 0.6, 0.05)
+    inside = rng.uniform([0.0, 5.0], [1.0, 6.5], size=(50, 2))
+    outside = np.array([[-1.5, 5.5], [2.0, 6.0], [0.5, 3.5], [0.5, 8.0], [9.0, 9.0]])
+    grid = field.distance_xy(inside[:, 0].copy(), inside[:, 1].copy(), in_box=True)
+    mixed = field.distance_xy(
+        np.r_[inside[:, 0], outside[:, 0]], np.r_[inside[:, 1], outside[:, 1]]
+    )
+    np.testing.assert_array_equal(mixed[:50], grid)
+    exact = np.minimum(nearest_distance_brute(points, outside), 0.6)
+    np.testing.assert_allclose(mixed[50:], exact, atol=1e-12)
+    assert np.all(
+        np.abs(grid - np.minimum(nearest_distance_brute(points, inside), 0.6))
+        <= field.error + 1e-12
+    )
+    # every x inside, one y outside (and the other way round): that one still exact
+    for xs, ys in (([0.5, 0.5], [5.5, 3.5]), ([0.5, 2.0], [5.5, 5.5])):
+        got = field.distance_xy(np.array(xs), np.array(ys))
+        want = np.minimum(nearest_distance_brute(points, np.column_stack([xs, ys])), 0.6)
+        assert abs(got[0] - want[0]) <= field.error + 1e-12
+        assert got[1] == pytest.approx(want[1], abs=1e-12)
+    empty = ObstacleField(np.zeros((0, 2)), (0.0, 5.0), (1.0, 6.5), 0.6, 0.05)
+    np.testing.assert_array_equal(empty.exact_xy(np.array([0.5, 9.0]), np.array([5.5, 9.0])), 0.6)
+    assert field.grid_covers(0.5, 5.5) and not field.grid_covers(0.5, 3.5)
+    assert not field.grid_covers(-1.5, 5.5) and not field.grid_covers(0.5, 8.0)
+
+
+def test_the_near_points_of_a_big_cloud_hold_every_point_within_cap_and_little_more() -> None:
+    """_points_near: every point within cap of a query (what the exact answer needs), and
+    none farther than cap + 2 h sqrt(2) from every query (cell centres within cap + h sqrt(2)
+    of a query's cell centre); near the grid's edge, the square around the queries widened
+    by cap instead: nothing beyond it."""
+    rng = np.random.default_rng(22)
+    cap, h = 0.5, 0.05
+    queries = rng.uniform(-0.8, 0.8, size=(20, 2))
+    # and, around each query, a ring of points just inside cap: the hardest to keep
+    angle = np.linspace(0.0, 2.0 * math.pi, 360, endpoint=False)
+    rings = queries[:, None, :] + (cap - 1e-6) * np.stack([np.cos(angle), np.sin(angle)], 1)
+    points = np.concatenate([rng.uniform(-4.0, 4.0, size=(8000, 2)), rings.reshape(-1, 2)])
+    field = ObstacleField(points, (-1.0, -1.0), (1.0, 1.0), cap, h)
+    near = field._points_near(queries[:, 0], queries[:, 1])
+    gap = np.sqrt(((points[:, None, :] - queries[None, :, :]) ** 2).sum(axis=2)).min(axis=1)
+    needed = {tuple(p) for p in points[gap <= cap]}
+    got = {tuple(p) for p in near}
+    assert needed <= got
+    assert np.all(np.sqrt(((near[:, None, :] - queries[None, :, :]) ** 2).sum(axis=2)).min(axis=1)
+                  <= cap + 2 * h * math.sqrt(2.0) + 1e-9)  # fmt: skip
+    edge = np.array([[-1.0 - cap - 0.5 * h, 0.2], [0.3, 0.1]])  # its cap disc leaves the grid
+    near = field._points_near(edge[:, 0], edge[:, 1])
+    centre = (edge.min(axis=0) + edge.max(axis=0)) / 2
+    half = 0.5 * (edge.max(axis=0) - edge.min(axis=0)).max() + cap
+    within = np.all(np.abs(points - centre) <= half, axis=1)
+    assert {tuple(p) for p in near} == {tuple(p) for p in points[within]}
+    tall = np.array([[0.0, -1.0 - cap - 0.5 * h], [0.1, 0.9]])  # spread in y, below the grid
+    near = field._points_near(tall[:, 0], tall[:, 1])
+    centre = (tall.min(axis=0) + tall.max(axis=0)) / 2
+    half = 0.5 * (tall.max(axis=0) - tall.min(axis=0)).max() + cap
+    within = np.all(np.abs(points - centre) <= half, axis=1)
+    assert {tuple(p) for p in near} == {tuple(p) for p in points[within]}
