@@ -251,12 +251,14 @@ def test_a_field_of_one_point_answers_by_hand() -> None:
     truth = np.minimum(np.hypot(x - 0.3, y - 0.4), 0.8)  # 0.5, 0.5, 0.8 (0.92 capped)
     assert np.all(np.abs(field.distance_xy(x, y) - truth) <= field.error + 1e-12)
     assert field.exact_queries == 0
+    # no tree yet: exact_point by brute force, one query each
+    assert field.exact_point(0.0, 0.0) == pytest.approx(0.5) and field.exact_queries == 1
+    assert field.exact_point(5.0, 5.0) == 0.8 and field.exact_queries == 2
+    assert field._tree is None
     np.testing.assert_allclose(field.exact_xy(x, y), truth, atol=1e-12)
-    assert field.exact_queries == 3
-    assert field.exact_point(0.0, 0.0) == pytest.approx(0.5) and field.exact_queries == 4
-    assert field.exact_point(5.0, 5.0) == 0.8 and field.exact_queries == 5
-    field.exact_xy(x[:1], y[:1])  # now with the tree built: exact_point asks it
-    assert field.exact_point(0.3, 0.9) == pytest.approx(0.5) and field.exact_queries == 7
+    assert field.exact_queries == 5 and field._tree is not None
+    # now with the tree built: exact_point asks it
+    assert field.exact_point(0.3, 0.9) == pytest.approx(0.5) and field.exact_queries == 6
 
 
 def test_distance_xy_mixes_grid_and_exact_answers_in_one_call() -> None:
@@ -323,3 +325,35 @@ def test_the_near_points_of_a_big_cloud_hold_every_point_within_cap_and_little_m
     half = 0.5 * (tall.max(axis=0) - tall.min(axis=0)).max() + cap
     within = np.all(np.abs(points - centre) <= half, axis=1)
     assert {tuple(p) for p in near} == {tuple(p) for p in points[within]}
+
+
+def test_the_box_is_closed_on_its_exact_edges() -> None:
+    """Binary-exact numbers (cells of 0.25 m, cap 0.5, the box (1, 1)..(2, 2): cell units
+    u = 3 and 7 on its edges): a query exactly on an edge is the grid's (grid_covers, and
+    distance_xy answers it from the grid in a mixed call); a query exactly cap from the grid's
+    side keeps the near points' cell search (no fallback to the square)."""
+    points = np.array([[0.6, 1.3], [2.45, 1.7], [1.5, 2.35], [1.2, 0.55], [1.9, 1.1]])
+    field = ObstacleField(points, (1.0, 1.0), (2.0, 2.0), 0.5, 0.25)
+    assert (field.inner_lo, *field.inner_hi) == (3.0, 7.0, 7.0)
+    edges = [(1.0, 1.5), (2.0, 1.5), (1.5, 1.0), (1.5, 2.0)]
+    assert all(field.grid_covers(x, y) for x, y in edges)
+    x = np.array([e[0] for e in edges] + [9.0])  # plus one outside: the mixed call
+    y = np.array([e[1] for e in edges] + [9.0])
+    grid = field.distance_xy(x[:4].copy(), y[:4].copy(), in_box=True)
+    exact = np.minimum(nearest_distance_brute(points, np.column_stack([x, y])), 0.5)
+    assert not np.allclose(grid, exact[:4])  # the two answers differ here
+    np.testing.assert_array_equal(field.distance_xy(x, y)[:4], grid)
+    # _points_near in cell units: the cap disc of a query at u = cap / h = 2 stays in the grid
+    big = np.concatenate([points, np.random.default_rng(3).uniform(0.0, 3.0, (200, 2))])
+    field = ObstacleField(big, (1.0, 1.0), (2.0, 2.0), 0.5, 0.25)
+    at = (field.origin[0] + 0.5, 1.5)  # u exactly 2
+    near = field._points_near(np.array([at[0]]), np.array([at[1]]))
+    # the cell search by hand: the points of the grid cells whose centre lies within
+    # cap + h sqrt(2) of the query's cell centre (the square around it would be another set)
+    cell = np.floor((big - field.origin) / 0.25)
+    query = np.floor((np.array(at) - field.origin) / 0.25)
+    in_grid = np.all((cell >= 0) & (cell < np.array(field.shape)), axis=1)
+    reach = np.hypot(*(cell - query).T) * 0.25 <= 0.5 + 0.25 * math.sqrt(2.0) + 1e-9
+    assert {tuple(p) for p in near} == {tuple(p) for p in big[in_grid & reach]}
+    square = np.all(np.abs(big - np.array(at)) <= 0.5 * (1 + 1e-9) + 1e-9, axis=1)
+    assert square.sum() != len(near)
