@@ -357,3 +357,20 @@ def test_the_box_is_closed_on_its_exact_edges() -> None:
     assert {tuple(p) for p in near} == {tuple(p) for p in big[in_grid & reach]}
     square = np.all(np.abs(big - np.array(at)) <= 0.5 * (1 + 1e-9) + 1e-9, axis=1)
     assert square.sum() != len(near)
+    # the same on the lower y edge (w = 2); on the upper edges (u = shape - 2, w likewise) the
+    # cap disc reaches the grid's last cell edge: the square around the query instead
+    nx, ny = field.shape
+    for at, fallback in (
+        ((1.5, field.origin[1] + 0.5), False),
+        ((field.origin[0] + (nx - 2) * 0.25, 1.5), True),
+        ((1.5, field.origin[1] + (ny - 2) * 0.25), True),
+    ):
+        near = field._points_near(np.array([at[0]]), np.array([at[1]]))
+        if fallback:
+            square = np.all(np.abs(big - np.array(at)) <= 0.5 * (1 + 1e-9) + 1e-9, axis=1)
+            expected = big[square]
+        else:
+            query = np.floor((np.array(at) - field.origin) / 0.25)
+            reach = np.hypot(*(cell - query).T) * 0.25 <= 0.5 + 0.25 * math.sqrt(2.0) + 1e-9
+            expected = big[in_grid & reach]
+        assert {tuple(p) for p in near} == {tuple(p) for p in expected}
