@@ -412,7 +412,8 @@ def test_vsn_run_says_every_vlm_query_failed_without_mujoco_gl(
 
 
 def test_no_usable_opengl_is_one_line_naming_what_to_install(tmp_path: Path) -> None:
-    """MUJOCO_GL=glfw without a display: the first camera frame fails, in one line."""
+    """MUJOCO_GL=glfw without a display: the first camera frame fails, in one line. (The
+    student reads the frame; the oracle asks without one, so it would render nothing.)"""
     scenario = tmp_path / "short.yaml"
     scenario.write_text(SHORT_SCENARIO)
     run_env = env(tmp_path, MUJOCO_GL="glfw")
@@ -420,7 +421,7 @@ def test_no_usable_opengl_is_one_line_naming_what_to_install(tmp_path: Path) -> 
         run_env.pop(key, None)
     done = subprocess.run(
         [VSN, "run", "--scenario", str(scenario), "--policy", "vlm_social_nav",
-         "--out", str(tmp_path / "o")],
+         "--vlm", "student", "--out", str(tmp_path / "o")],
         env=run_env, capture_output=True, text=True, timeout=EPISODE_S,
     )  # fmt: skip
     err = lines(done.stderr)
