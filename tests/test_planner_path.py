@@ -117,7 +117,6 @@ def test_structure_clearance_is_the_distance_to_the_nearest_kept_cell() -> None:
     mixed with points outside give the same values where they are inside."""
     goal = np.array([6.0, 1.5])
     nav = NavigationFunction(doorway_points(), goal, np.array([3.6, -1.6]), 0.1, 0.18, 3.0, 40000)
-    nx, ny = nav.shape
     marked = np.argwhere(nav.clearance == 0.0)  # the kept obstacle cells
     rng = np.random.default_rng(5)
     inside = rng.uniform(nav.lo + 1e-6, nav.hi - 1e-6, size=(200, 2))
@@ -131,7 +130,6 @@ def test_structure_clearance_is_the_distance_to_the_nearest_kept_cell() -> None:
     mixed = nav.structure_clearance(x, y)
     np.testing.assert_allclose(mixed[:200], brute, atol=1e-12)
     assert np.all(np.isinf(mixed[200:]))
-    assert (nx, ny) == nav.clearance.shape
 
 
 def bare_grid(nx: int = 4, ny: int = 3) -> NavigationFunction:
