@@ -1,0 +1,133 @@
+"""sim.random_scenes: generated scenes are valid, reproducible and what their situations say."""
+
+from __future__ import annotations
+
+import math
+from collections import Counter
+
+import pytest
+
+from vlm_social_nav.sim import random_scenes
+from vlm_social_nav.sim.random_scenes import SITUATIONS, RandomScenesConfig, random_scenario
+from vlm_social_nav.sim.scenario import StandingGroupSpec, WalkingGroupSpec, parse_scenario
+
+N = 160  # scenes checked (about 0.2 s to generate)
+
+
+@pytest.fixture(scope="module")
+def scenes() -> list:
+    return [random_scenario(i) for i in range(N)]
+
+
+def kinds_of(scene) -> list[str]:
+    return scene.title.split("(", 1)[1].rstrip(")").split(", ")
+
+
+def corridor(scene) -> tuple[float, float]:
+    """(half width, far end x) of the scene's corridor: its first two walls."""
+    top, far = scene.map.walls[0].segment, scene.map.walls[3].segment
+    return top[1], far[0]
+
+
+def test_the_same_index_gives_the_same_scene_and_others_differ(scenes):
+    again = random_scenario(7)
+    assert again == scenes[7]
+    assert random_scenario(7, RandomScenesConfig(seed=1)) != scenes[7]
+    assert len({s.model_dump_json() for s in scenes}) == N
+    assert [s.name for s in scenes[:2]] == ["random_0_0", "random_0_1"]
+
+
+def test_every_scene_validates_again_and_every_situation_occurs(scenes):
+    counts = Counter(kind for s in scenes for kind in kinds_of(s))
+    assert set(counts) == set(SITUATIONS)
+    # door_share 0.2 of 160 scenes: 32 expected; the rest spread over 9 situations
+    assert 15 <= counts["door"] <= 50
+    for scene in scenes:
+        assert parse_scenario(scene.model_dump(), scene.name) == scene
+
+
+def test_robot_people_and_goal_lie_inside_the_corridor(scenes):
+    for scene in scenes:
+        half, end = corridor(scene)
+        assert 1.3 <= half <= 3.0  # width 2.6-6.0 m
+        x, y, theta = scene.robot.start
+        assert x == 0 and abs(y) <= half - 0.45 and abs(theta) <= 0.15
+        gx, gy = scene.robot.goal
+        assert 9.0 <= gx <= 14.0 and end == pytest.approx(gx + 2.5)
+        assert abs(gy) <= half - 0.45
+        for person in scene.pedestrians:
+            px, py = person.start
+            assert -3.0 < px < end and abs(py) < half
+
+
+def test_each_situation_is_what_its_name_says(scenes):
+    """A sample of scenes with one situation: who walks where, at what speed."""
+    seen = Counter()
+    for scene in scenes:
+        kinds = kinds_of(scene)
+        if len(kinds) != 1:
+            continue
+        kind, half = kinds[0], corridor(scene)[0]
+        people, groups = scene.pedestrians, scene.groups
+        seen[kind] += 1
+        if kind in ("oncoming", "gesture", "wave"):
+            (p,) = people
+            assert p.waypoints[-1][0] < 0 < p.start[0]  # walks toward the robot's start
+            actions = [e.action for e in p.events]
+            assert actions == ({"oncoming": [], "gesture": ["gesture"], "wave": ["wave"]}[kind])
+        elif kind == "crossing":
+            (p,) = people
+            assert p.start[1] * p.waypoints[0][1] < 0  # from one wall to the other
+            assert abs(p.start[1]) == pytest.approx(half - 0.35)
+        elif kind == "slow_ahead":
+            (p,) = people
+            assert p.start[0] > 0 and p.waypoints[0][0] > p.start[0]
+            assert p.speed[1] <= 0.5
+        elif kind == "from_behind":
+            (p,) = people
+            assert p.start[0] < 0 and p.waypoints[0][0] > 0 and p.speed[0] >= 1.1
+        elif kind == "standing":
+            (p,) = people
+            assert math.dist(p.start, p.waypoints[0]) < 0.4  # inside the waypoint tolerance
+        elif kind == "standing_group":
+            assert not people and isinstance(groups[0], StandingGroupSpec)
+        elif kind == "walking_group":
+            assert not people and isinstance(groups[0], WalkingGroupSpec)
+            assert groups[0].waypoints[0][0] < 0 < groups[0].start[0]
+        elif kind == "door":
+            (door,) = scene.map.doors
+            above, below = scene.map.walls[4].segment, scene.map.walls[5].segment
+            # the wall across the corridor leaves exactly the door's gap
+            assert above[0] == above[2] == below[0] == below[2] == door.center[0]
+            assert above[3] - below[1] == pytest.approx(door.width)
+            assert above[3] + below[1] == pytest.approx(2 * door.center[1])
+            assert 0 < door.center[0] < scene.robot.goal[0]
+            for p in people:  # the door's person comes through the gap toward the robot
+                assert p.start[0] > door.center[0] > p.waypoints[-1][0]
+    assert set(seen) == set(SITUATIONS)
+
+
+def test_bad_index_or_ranges(monkeypatch):
+    with pytest.raises(ValueError, match="index must be >= 0"):
+        random_scenario(-1)
+    for field, value in (("width", (5.0, 3.0)), ("width", (1.5, 3.0)), ("length", (5.0, 9.0))):
+        with pytest.raises(ValueError, match=f"{field}: expected .* <= low <= high"):
+            RandomScenesConfig(**{field: value})
+    monkeypatch.setattr(random_scenes, "_starts_apart", lambda data: False)
+    with pytest.raises(ValueError, match="random_0_0: no valid scene in 100 draws"):
+        random_scenario(0)
+
+
+def test_a_draw_that_does_not_validate_is_drawn_again(monkeypatch):
+    """The first attempt's people are put on each other: the scene is the second attempt's."""
+    calls = []
+    real = random_scenes._starts_apart
+
+    def first_fails(data):
+        calls.append(data)
+        return len(calls) > 1 and real(data)
+
+    monkeypatch.setattr(random_scenes, "_starts_apart", first_fails)
+    scene = random_scenario(3)
+    assert len(calls) >= 2 and scene.robot.start[1] == calls[-1]["robot"]["start"][1]
+    assert calls[0]["robot"]["start"][1] != calls[-1]["robot"]["start"][1]
