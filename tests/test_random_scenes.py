@@ -24,9 +24,10 @@ def kinds_of(scene) -> list[str]:
 
 
 def corridor(scene) -> tuple[float, float]:
-    """(half width, far end x) of the scene's corridor: its first two walls."""
-    top, far = scene.map.walls[0].segment, scene.map.walls[3].segment
-    return top[1], far[0]
+    """(half width, far end x) of the scene's corridor: its first wall starts at (-3, half)
+    and its end wall is the one at the largest x."""
+    half = scene.map.walls[0].segment[1]
+    return half, max(w.segment[0] for w in scene.map.walls)
 
 
 def test_the_same_index_gives_the_same_scene_and_others_differ(scenes):
@@ -40,8 +41,9 @@ def test_the_same_index_gives_the_same_scene_and_others_differ(scenes):
 def test_every_scene_validates_again_and_every_situation_occurs(scenes):
     counts = Counter(kind for s in scenes for kind in kinds_of(s))
     assert set(counts) == set(SITUATIONS)
-    # door_share 0.2 of 160 scenes: 32 expected; the rest spread over 9 situations
-    assert 15 <= counts["door"] <= 50
+    # layout_share 0.35 of 160 scenes, 4 layouts: 14 each expected; the rest spread over 9
+    for layout in random_scenes.LAYOUTS:
+        assert 5 <= counts[layout] <= 30
     for scene in scenes:
         assert parse_scenario(scene.model_dump(), scene.name) == scene
 
@@ -49,15 +51,22 @@ def test_every_scene_validates_again_and_every_situation_occurs(scenes):
 def test_robot_people_and_goal_lie_inside_the_corridor(scenes):
     for scene in scenes:
         half, end = corridor(scene)
-        assert 1.3 <= half <= 3.0  # width 2.6-6.0 m
+        crowd = kinds_of(scene) == ["crowd"]
+        assert (3.0 <= half <= 5.0) if crowd else (1.3 <= half <= 3.0)  # widths 6-10, 2.6-6 m
         x, y, theta = scene.robot.start
         assert x == 0 and abs(y) <= half - 0.45 and abs(theta) <= 0.15
         gx, gy = scene.robot.goal
-        assert 9.0 <= gx <= 14.0 and end == pytest.approx(gx + 2.5)
-        assert abs(gy) <= half - 0.45
+        if kinds_of(scene) == ["side_door"]:  # the goal is in the room beyond the side wall
+            (door,) = scene.map.doors
+            assert abs(gy) > half and gy * door.center[1] > 0
+        else:
+            assert 9.0 <= gx <= 14.0 and end == pytest.approx(gx + 2.5)
+            assert abs(gy) <= half - 0.45
         for person in scene.pedestrians:
             px, py = person.start
-            assert -3.0 < px < end and abs(py) < half
+            assert -3.0 < px < end
+            if not set(kinds_of(scene)) & {"side_door", "side_corridor"}:
+                assert abs(py) < half  # the others start in the room or the side corridor
 
 
 def test_each_situation_is_what_its_name_says(scenes):
@@ -76,9 +85,10 @@ def test_each_situation_is_what_its_name_says(scenes):
             actions = [e.action for e in p.events]
             assert actions == ({"oncoming": [], "gesture": ["gesture"], "wave": ["wave"]}[kind])
         elif kind == "crossing":
-            (p,) = people
-            assert p.start[1] * p.waypoints[0][1] < 0  # from one wall to the other
-            assert abs(p.start[1]) == pytest.approx(half - 0.35)
+            assert 1 <= len(people) <= 3
+            for p in people:
+                assert p.start[1] * p.waypoints[0][1] < 0  # from one wall to the other
+                assert abs(p.start[1]) == pytest.approx(half - 0.35)
         elif kind == "slow_ahead":
             (p,) = people
             assert p.start[0] > 0 and p.waypoints[0][0] > p.start[0]
@@ -104,6 +114,24 @@ def test_each_situation_is_what_its_name_says(scenes):
             assert 0 < door.center[0] < scene.robot.goal[0]
             for p in people:  # the door's person comes through the gap toward the robot
                 assert p.start[0] > door.center[0] > p.waypoints[-1][0]
+        elif kind == "side_door":
+            (door,) = scene.map.doors
+            x, wall = door.center
+            assert abs(wall) == pytest.approx(half) and door.yaw == 0
+            pieces = [w.segment for w in scene.map.walls if w.segment[1] == w.segment[3] == wall]
+            ends = sorted(v for seg in pieces for v in (seg[0], seg[2]))
+            # the side wall is broken exactly at the door: [-3, x - w/2] and [x + w/2, end]
+            assert ends[1] == pytest.approx(x - door.width / 2)
+            assert ends[2] == pytest.approx(x + door.width / 2)
+            for p in people:  # out of the room (beyond the wall), through the door
+                assert abs(p.start[1]) > half and p.waypoints[0][0] == x
+        elif kind == "side_corridor":
+            assert not scene.map.doors and 1 <= len(people) <= 2
+            for p in people:  # from one side corridor, across, into the other
+                assert abs(p.start[1]) > half and p.start[1] * p.waypoints[0][1] < 0
+        elif kind == "crowd":
+            assert scene.crowd is not None and scene.crowd.count == (4, 8)
+            assert not people and not groups and len(scene.map.boxes) <= 2
     assert set(seen) == set(SITUATIONS)
 
 
