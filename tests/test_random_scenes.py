@@ -159,3 +159,24 @@ def test_a_draw_that_does_not_validate_is_drawn_again(monkeypatch):
     scene = random_scenario(3)
     assert len(calls) >= 2 and scene.robot.start[1] == calls[-1]["robot"]["start"][1]
     assert calls[0]["robot"]["start"][1] != calls[-1]["robot"]["start"][1]
+
+
+def test_starts_apart_by_hand():
+    """Starts need 0.6 m each plus a group's extent (a standing group's radius, half a walking
+    group's spacing per member) between them."""
+
+    def data(people=(), groups=()):
+        return {"robot": {"start": [0.0, 0.0, 0.0]}, "pedestrians": list(people),
+                "groups": list(groups)}  # fmt: skip
+
+    apart = random_scenes._starts_apart
+    assert not apart(data([{"start": [1.19, 0.0]}]))
+    assert apart(data([{"start": [1.21, 0.0]}]))
+    standing = {"kind": "standing", "center": [0.0, 1.89], "radius": 0.7}
+    assert not apart(data(groups=[standing]))  # needs 0.6 + 0.6 + 0.7 = 1.9
+    assert apart(data(groups=[{**standing, "center": [0.0, 1.91]}]))
+    walking = {"kind": "walking", "start": [1.94, 0.0], "spacing": 0.75, "members": 2}
+    assert not apart(data(groups=[walking]))  # needs 0.6 + 0.6 + 0.5 * 0.75 * 2 = 1.95
+    assert apart(data(groups=[{**walking, "start": [1.96, 0.0]}]))
+    two = [{"start": [5.0, 0.0]}, {"start": [5.0, 1.1]}]  # each far from the robot
+    assert not apart(data(two))
