@@ -429,8 +429,12 @@ def test_the_prompt_lists_tracked_people_only_when_a_tracker_gives_them():
     obs = obs_at(0.0)
     advisor.observe(obs, [TALL_PERSON], obs.state)  # no tracker: the paper's prompt
     assert "People around you" not in vlm.requests[-1].prompt
+    assert vlm.requests[-1].people is None and vlm.requests[-1].state == obs.state
     advisor.reset()
-    advisor.observe(obs, [TALL_PERSON], obs.state, [TrackedPerson(4, 2.0, 0.0, -1.0, 0.0)])
+    person = TrackedPerson(4, 2.0, 0.0, -1.0, 0.0)
+    advisor.observe(obs, [TALL_PERSON], obs.state, [person])
     prompt = vlm.requests[-1].prompt
     assert "People around you:\n- 1 person\n- 2.0 m ahead, walking toward you\n" in prompt
     assert advisor.last_prompt == prompt
+    # the same people in numbers, with the state the prompt was made at (the student's)
+    assert vlm.requests[-1].people == (person,) and vlm.requests[-1].state == obs.state

@@ -42,6 +42,8 @@ def test_parse_seeds() -> None:
     for bad in ("5..3", "a..b", "1.5", "", ",", "1..", "x"):
         with pytest.raises(ValueError, match="--seeds"):
             parse_seeds(bad)
+    with pytest.raises(ValueError, match=r"--random-scenes 'x': give A\.\.B"):
+        parse_seeds("x", "--random-scenes")
     assert parse_names(" a, b ,", "--x") == ["a", "b"]
     with pytest.raises(ValueError, match="--x ' , ': no name given"):
         parse_names(" , ", "--x")
@@ -85,6 +87,9 @@ def test_collect_refuses_existing_output_unless_force(collected: Path) -> None:
         (["--bag", ".", "--teacher", "replay:x.jsonl"], ["--weights"]),
         (["--bag", ".", "--pose-weights", "p.pt"], ["--teacher oracle"]),
         (["--bag", ".", "--scenarios", "crowd"], ["--scenarios and --bag: give one source"]),
+        (["--random-scenes", "4..2"], ["--random-scenes '4..2'"]),
+        (["--random-scenes", "-3"], ["--random-scenes '-3': indices must be >= 0"]),
+        (["--random-scenes", ","], ["--random-scenes ',': none given"]),
     ],
 )
 def test_collect_bad_input_one_line(tmp_path: Path, args: list[str], needles: list[str]) -> None:
@@ -252,3 +257,14 @@ def test_collect_bag_command(tmp_path: Path, tiny_yolo_weights: dict[str, str]) 
     )
     one_error_line(missing, "y.pt")
     assert not (tmp_path / "ds2").exists()
+
+
+def test_collect_random_scenes_alone(tmp_path: Path) -> None:
+    """--random-scenes alone plays the generated scenes only (no packaged scenario)."""
+    out = tmp_path / "ds"
+    args = ["--random-scenes", "2", "--seeds", "0", "--timeout", "3"]
+    result = runner.invoke(app, ["distill", "collect", "--out", str(out), *args])
+    assert result.exit_code == 0, result.output
+    summary = json.loads((out / "dataset.json").read_text())
+    assert summary["scenarios"] == ["random_0_2"]
+    assert {s.scenario for s in read_manifest(out)} <= {"random_0_2"}

@@ -298,3 +298,49 @@ def test_failing_teacher(tmp_path: Path) -> None:
     assert [s.id for s in samples] == [f"narrow_doorway-s0000-q{k:03d}" for k in kept]
     assert {s.t for s in samples if not s.labelled} == nonsense
     assert data["counts"]["unlabelled"] == len(nonsense)
+
+
+def test_request_tracks_are_the_requests_people_in_the_robot_frame() -> None:
+    """A robot at (2, 1) facing -x (theta = pi): a person at (0, 1) walking +x is 2 m ahead
+    walking toward it; no people or no state: None (no tracker)."""
+    import math
+
+    from vlm_social_nav.distill.collect import request_tracks
+    from vlm_social_nav.types import RobotState, TrackedPerson
+    from vlm_social_nav.vlm.base import VLMRequest
+
+    person = TrackedPerson(id=3, x=0.0, y=1.0, vx=1.0, vy=0.0, radius=0.3)
+    state = RobotState(2.0, 1.0, math.pi, 0.5, 0.0)
+    got = request_tracks(VLMRequest("p", people=(person,), state=state))
+    np.testing.assert_allclose(got, [(2.0, 0.0, -1.0, 0.0, 0.3)], atol=1e-12)
+    assert request_tracks(VLMRequest("p", people=(person,))) is None
+    assert request_tracks(VLMRequest("p", state=state)) is None
+    assert request_tracks(VLMRequest("p", people=(), state=state)) == []
+
+
+def test_random_scenes_collect_with_the_trackers_people(tmp_path: Path) -> None:
+    """`random_scenes` episodes come after the scenarios, named by the generated scene; each
+    sample keeps the advisor's tracks in the robot frame: every person of the simulator's
+    truth ahead within 5 m has a track within 0.3 m (the scan tracker's error is
+    centimetres; a spurious extra track beside a person passing the robot can occur)."""
+    from vlm_social_nav.sim.random_scenes import random_scenario
+
+    index = next(i for i in range(100) if random_scenario(i).title.endswith("(oncoming)"))
+    config = CollectConfig(scenarios=[], random_scenes=[index], seeds=[0], timeout_s=8.0)
+    data = collect(tmp_path / "ds", config)
+    assert data["scenarios"] == [f"random_0_{index}"]
+    samples = read_manifest(tmp_path / "ds")
+    assert samples and all(s.scenario == f"random_0_{index}" for s in samples)
+    checked = 0
+    for s in samples:
+        tracks = s.track_array()
+        for person in s.scene["people"]:
+            if person["x"] > 0 and np.hypot(person["x"], person["y"]) < 5.0:
+                gaps = np.hypot(tracks[:, 0] - person["x"], tracks[:, 1] - person["y"])
+                assert len(gaps) and gaps.min() < 0.3
+                checked += 1
+    assert checked >= 2
+    with pytest.raises(ValueError, match="no episodes"):
+        CollectConfig(scenarios=[], seeds=[0])
+    with pytest.raises(ValueError, match="indices must be >= 0"):
+        CollectConfig(scenarios=[], random_scenes=[-1], seeds=[0])

@@ -46,6 +46,9 @@ def sample(i: int, direction: str | None = "left", speed: str | None = "stop") -
     )
 
 
+TRACKS = [(2.0, -0.5, -1.0, 0.25, 0.3), (-1.5, 1.0, 0.5, 0.0, 0.25)]  # robot frame
+
+
 def frame(seed: int, shape: tuple[int, int] = (6, 8)) -> np.ndarray:
     return np.random.default_rng(seed).integers(0, 256, (*shape, 3), dtype=np.uint8)
 
@@ -502,7 +505,7 @@ def test_evaluate_requests_backends_and_progress(
     scene = SceneDescription(people=(PersonState(2.0, 0.5, -1.0, 0.0, 0.25),))
     samples = [
         sample(0).model_copy(update={"episode": "a", "scene": scene_to_json(scene)}),
-        sample(1).model_copy(update={"episode": "a"}),
+        sample(1).model_copy(update={"episode": "a", "tracks": TRACKS}),
         sample(2, None, None).model_copy(update={"episode": "a"}),
         sample(3).model_copy(update={"episode": "b"}),
         sample(4).model_copy(update={"episode": "b"}),
@@ -532,6 +535,14 @@ def test_evaluate_requests_backends_and_progress(
     assert builds == [{"rules": "left-hand"}] * (2 if deterministic else 1)
     assert [r.prompt for r in requests] == [samples[i].prompt for i in (0, 1, 3, 4, 5)]
     assert requests[0].scene == scene and requests[1].scene is None
+    # the tracks as people seen from a robot at the origin: the student gets them back exactly
+    from vlm_social_nav.distill.features import robot_frame_tracks
+
+    assert requests[0].people is None
+    np.testing.assert_array_equal(
+        robot_frame_tracks(requests[1].people, requests[1].state), np.array(TRACKS)
+    )
+    assert (requests[1].state.v, requests[1].state.w) == (0.3, -0.1)
     assert all(r.simulated for r in requests)
     for r, i in zip(requests, (0, 1, 3, 4, 5), strict=True):
         np.testing.assert_array_equal(r.image, frame(i))

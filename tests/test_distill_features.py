@@ -15,11 +15,17 @@ from vlm_social_nav.distill.features import (
     prompt_feature_names,
     prompt_input,
     prompt_size,
+    robot_frame_tracks,
 )
 from vlm_social_nav.social.prompt import build_prompt
+from vlm_social_nav.types import RobotState, TrackedPerson
 
 # A small config, so that the expected vectors can be written slot by slot.
-SMALL = StudentInputConfig(people=2, speed_slots=4, speed_step=0.1, people_range=8.0, max_count=6)
+SMALL = StudentInputConfig(
+    people=2, speed_slots=4, speed_step=0.1, people_range=8.0, max_count=6, tracks=0
+)
+# The same with two track slots (the tracks' layout, after the words').
+TRACKED = SMALL.model_copy(update={"tracks": 2, "speed_scale": 1.5, "approach_horizon": 10.0})
 
 
 def slot(name: str, config: StudentInputConfig = SMALL) -> int:
@@ -235,3 +241,76 @@ def test_prompt_words_are_the_ones_social_prompt_writes():
             build_prompt(0.3, 0, people=["- 1 person", f"- 2.0 m ahead, {how}"]), SMALL
         )
         assert got[slot(f"p0.motion={how}")] == 1.0, how
+
+
+def test_track_slots_by_hand():
+    """Two tracks at robot speed 0.5 m/s, the farther listed first (slots go nearest first).
+
+    Near: (2, 0), standing. Relative motion r = (0 - 0.5, 0) = (-0.5, 0): closing at
+    -(2 * -0.5) / 2 = 0.5 m/s (/ 1.5), closest at t = -(2 * -0.5) / 0.25 = 4 s (/ 10), at
+    (2 - 0.5 * 4, 0) = (0, 0): distance 0, y 0.
+    Far: (0, -3) walking 1 m/s to the robot's left (vy = 1): r = (-0.5, 1), |r|^2 = 1.25,
+    p . r = -3: closing 3 / 3 = 1 m/s, t = 3 / 1.25 = 2.4 s, at (-1.2, -0.6): distance
+    sqrt(1.8), y -0.6."""
+    tracks = np.array([[0.0, -3.0, 0.0, 1.0, 0.25], [2.0, 0.0, 0.0, 0.0, 0.3]])
+    prompt = build_prompt(0.5, 0.0)
+    got = prompt_input(prompt, TRACKED, tracks)
+    words = prompt_input(prompt, SMALL)
+    np.testing.assert_array_equal(got[: len(words)], words)  # the words' slots unchanged
+    want = {
+        "t0.present": 1, "t0.x": 2 / 8, "t0.y": 0, "t0.vx": 0, "t0.vy": 0, "t0.distance": 2 / 8,
+        "t0.cos": 1, "t0.sin": 0, "t0.closing": 0.5 / 1.5, "t0.t_closest": 0.4,
+        "t0.closest": 0, "t0.closest_y": 0,
+        "t1.present": 1, "t1.x": 0, "t1.y": -3 / 8, "t1.vx": 0, "t1.vy": 1 / 1.5,
+        "t1.distance": 3 / 8, "t1.cos": 0, "t1.sin": -1, "t1.closing": 1 / 1.5,
+        "t1.t_closest": 0.24, "t1.closest": math.sqrt(1.8) / 8, "t1.closest_y": -0.6 / 8,
+    }  # fmt: skip
+    assert len(got) == prompt_size(TRACKED) == len(words) + 2 * 12
+    for name, value in want.items():
+        assert got[slot(name, TRACKED)] == pytest.approx(value, abs=1e-7), name
+
+
+def test_track_slots_pad_clip_and_keep_the_nearest():
+    """Fewer tracks than slots: zeros after; more: the nearest `tracks` of them. A track moving
+    with the robot (no relative motion) closes at 0, t 0, closest where it is; one far away
+    moving away is clipped to the horizon and to a distance of 1."""
+    prompt = build_prompt(1.0, 0.0)
+    names = prompt_feature_names(TRACKED)
+    one = prompt_input(prompt, TRACKED, np.array([[3.0, 1.0, 1.0, 0.0, 0.25]]))
+    assert one[slot("t0.present", TRACKED)] == 1
+    assert one[slot("t0.closing", TRACKED)] == 0 and one[slot("t0.t_closest", TRACKED)] == 0
+    assert one[slot("t0.closest", TRACKED)] == pytest.approx(math.sqrt(10) / 8)
+    assert one[slot("t0.closest_y", TRACKED)] == pytest.approx(1 / 8)
+    assert not np.any(one[[i for i, n in enumerate(names) if n.startswith("t1.")]])
+    three = np.array([[9.0, 0.0, 0.0, 0.0, 0.25], [-1.0, 0.0, 0.0, 0.0, 0.25],
+                      [0.0, 2.0, 0.0, 0.0, 0.25]])  # fmt: skip
+    got = prompt_input(prompt, TRACKED, three)
+    assert got[slot("t0.x", TRACKED)] == pytest.approx(-1 / 8)  # nearest: 1 m behind
+    assert got[slot("t1.y", TRACKED)] == pytest.approx(2 / 8)  # then 2 m to the left
+    away = prompt_input(build_prompt(0.0, 0.0), TRACKED, np.array([[30.0, 0.0, 2.0, 0.0, 0.2]]))
+    assert away[slot("t0.t_closest", TRACKED)] == 0  # moving away: closest now
+    assert away[slot("t0.closest", TRACKED)] == 1  # 30 / 8 clipped to 1
+    assert away[slot("t0.closing", TRACKED)] == pytest.approx(-2 / 1.5)
+    behind = prompt_input(build_prompt(0.0, 0.0), TRACKED, np.array([[-30.0, 0.0, 0.1, 0.0, 0.2]]))
+    assert behind[slot("t0.t_closest", TRACKED)] == 1  # 300 s, clipped to the 10 s horizon
+    for tracks in (None, np.zeros((0, 5))):
+        np.testing.assert_array_equal(
+            prompt_input(prompt, TRACKED, tracks)[len(prompt_input(prompt, SMALL)) :], 0
+        )
+
+
+def test_robot_frame_tracks_turns_world_tracks_into_the_robot_frame():
+    """A robot at (1, 1) facing +y (theta = pi / 2): a person at (1, 3) walking +y is 2 m
+    ahead walking away (vx = 1); one at (0, 1) walking +x is 1 m to the left, walking to the
+    robot's right (vy = -1)."""
+    state = RobotState(1.0, 1.0, math.pi / 2, 0.4, 0.0)
+    people = (
+        TrackedPerson(id=1, x=1.0, y=3.0, vx=0.0, vy=1.0, radius=0.3),
+        TrackedPerson(id=2, x=0.0, y=1.0, vx=1.0, vy=0.0),
+    )
+    got = robot_frame_tracks(people, state)
+    want = [[2.0, 0.0, 1.0, 0.0, 0.3], [0.0, 1.0, 0.0, -1.0, 0.25]]
+    np.testing.assert_allclose(got, want, atol=1e-12)
+    assert robot_frame_tracks(None, state).shape == (0, 5)
+    assert robot_frame_tracks(people, None).shape == (0, 5)
+    assert robot_frame_tracks((), state).shape == (0, 5)

@@ -151,6 +151,27 @@ def test_weights_file_round_trip_under_any_suffix(tmp_path):
         np.testing.assert_array_equal(got[name], arrays[name])
 
 
+def test_a_file_from_before_the_track_slots_reads_with_them_off(tmp_path):
+    """A config written before `StudentInputConfig.tracks` existed has no such key: it reads
+    as tracks = 0 (its arrays fit that), not as today's default, which would not fit."""
+    old = TINY.model_copy(update={"inputs": TINY.inputs.model_copy(update={"tracks": 0})})
+    arrays = random_arrays(old)
+    path = tmp_path / "old.npz"
+    save_student(path, old, arrays, {})
+    with np.load(path) as data:
+        content = {k: data[k] for k in data.files}
+    config = json.loads(str(content["__config__"]))
+    del config["inputs"]["tracks"]
+    content["__config__"] = np.array(json.dumps(config))
+    np.savez(path, **content)
+    assert StudentInputConfig().tracks > 0  # today's default
+    got, _, _ = read_student(path)
+    assert got == old and got.inputs.tracks == 0
+    not_json = tmp_path / "not_json.npz"
+    np.savez(not_json, **{**content, "__config__": np.array("{oops")})
+    one_line_error(not_json, "its config is not JSON")
+
+
 def one_line_error(path: Path, match: str) -> str:
     with pytest.raises(InputError, match=match) as info:
         load_student(path)
@@ -374,6 +395,29 @@ def test_same_seed_same_weights_other_seed_other_weights(toy, tmp_path):
     assert any(a[k].tobytes() != read_student(other)[1][k].tobytes() for k in a)
 
 
+def test_frame_dropout_blanks_a_seeded_share_of_the_frames(toy, tmp_path, monkeypatch):
+    """frame_dropout 0.5: about half the frames the net sees in training are all zeros (a
+    seeded draw: the same run twice sees the same), none with frame_dropout 0."""
+    import vlm_social_nav.distill.train as train_module
+
+    seen: list[list[bool]] = []
+    real = train_module.StudentNet.forward
+
+    def forward(self, images, prompts):
+        if self.training:
+            seen[-1].extend(bool(x) for x in (images.flatten(1).abs().sum(1) == 0))
+        return real(self, images, prompts)
+
+    monkeypatch.setattr(train_module.StudentNet, "forward", forward)
+    for dropout in (0.5, 0.5, 0.0):
+        seen.append([])
+        quick = TOY_TRAIN.model_copy(update={"epochs": 2, "frame_dropout": dropout})
+        train(toy[0], tmp_path / f"f{len(seen)}.npz", quick)
+    assert len(seen[0]) == 2 * 72 and seen[0] == seen[1]
+    assert 0.35 < np.mean(seen[0]) < 0.65
+    assert not any(seen[2])  # the toy frames are never all black by themselves
+
+
 def test_training_refuses_to_overwrite_unless_asked(toy, tmp_path):
     """An existing output is left as it was (ValueError naming it); overwrite replaces it."""
     folder = toy[0]
@@ -400,6 +444,33 @@ def test_training_on_two_folders_counts_their_episodes_apart(toy, tmp_path):
     assert report["samples"] == {"labelled": 288, "train": 144, "val": 144}
     assert report["episodes"] == {"train": 12, "val": 12}
     assert report["dataset"] == f"{folder}, {folder}"
+
+
+def test_val_dirs_only_validate(toy, tmp_path):
+    """A folder given as `val_dirs` trains nothing: its scenarios are held out whole. The toy
+    folder without c trains (a, b: 8 episodes, 2 of them val), a folder of c alone validates
+    (4 episodes, all val), as if c were a val scenario of one folder."""
+    folder = toy[0]
+    manifest = [json.loads(x) for x in (folder / "manifest.jsonl").read_text().splitlines()]
+    parts = {}
+    for name, keep in (
+        ("ab", lambda s: s["scenario"] != "c"),
+        ("c", lambda s: s["scenario"] == "c"),
+    ):
+        part = tmp_path / name
+        (part / "images").mkdir(parents=True)
+        lines = [json.dumps(s, sort_keys=True) for s in manifest if keep(s)]
+        (part / "manifest.jsonl").write_text("\n".join(lines) + "\n")
+        for s in manifest:
+            if keep(s):
+                (part / s["image"]).write_bytes((folder / s["image"]).read_bytes())
+        parts[name] = part
+    quick = TOY_TRAIN.model_copy(update={"epochs": 1, "val_scenarios": []})
+    report = train(parts["ab"], tmp_path / "v.npz", quick, val_dirs=[parts["c"]])
+    assert report["samples"] == {"labelled": 144, "train": 72, "val": 72}
+    assert report["val_scenarios"] == ["c"] and report["val_held_out_scenarios"]["n"] == 48
+    assert report["val_held_out_seeds"]["n"] == 24
+    assert report["config"]["val_scenarios"] == ["c"]
 
 
 def test_training_names_an_unknown_val_scenario(toy, tmp_path):

@@ -61,6 +61,38 @@ def test_the_prompt_reaches_the_answer(tmp_path):
     assert (fast.text, slow.text) == ("Move straight with stop", "Move straight with slow down")
 
 
+def test_the_requests_tracks_reach_the_answer(tmp_path):
+    """The track slot "t0.closing" -> hidden 0 -> "stop" weighted 10, against a slow-down bias
+    of 1. A robot at (1, 2) facing +y (theta = pi / 2), at rest: a person 2 m ahead of it at
+    (1, 4) walking toward it at 1 m/s closes at 1 / speed_scale 1.5 -> logit 6.7: "stop";
+    the same person walking away closes at -1 / 1.5 (ReLU: 0): "slow down"; no people (or
+    no state) gives zeros: "slow down"."""
+    from vlm_social_nav.types import RobotState, TrackedPerson
+
+    names = prompt_feature_names(CONFIG.inputs)
+    arrays = {k: np.zeros(s, np.float32) for k, s in CONFIG.weight_shapes().items()}
+    arrays["speed.bias"][:] = [1, 0, 0, 0]
+    image_size = CONFIG.joint_size() - len(names)
+    arrays["fc.weight"][0, image_size + names.index("t0.closing")] = 1.0
+    arrays["speed.weight"][3, 0] = 10.0
+    path = tmp_path / "t.npz"
+    save_student(path, CONFIG, arrays, {})
+    backend = make_backend(f"student:{path}")
+    state = RobotState(1.0, 2.0, np.pi / 2, 0.0, 0.0)
+
+    def speed(vy: float, with_state: bool = True) -> str:
+        person = TrackedPerson(id=1, x=1.0, y=4.0, vx=0.0, vy=vy)
+        request = VLMRequest(
+            prompt=build_prompt(0.0, 0.0), image=FRAME, people=(person,),
+            state=state if with_state else None,
+        )  # fmt: skip
+        return parse_answer(backend.query(request).text).speed
+
+    assert speed(-1.0) == "stop"
+    assert speed(1.0) == "slow down"
+    assert speed(-1.0, with_state=False) == "slow down"
+
+
 def test_latency_fixed_on_simulated_time_measured_otherwise(tmp_path):
     """simulated: StudentConfig.latency_s exactly (episodes stay deterministic); real clock:
     the measured compute time, positive and well under a second."""

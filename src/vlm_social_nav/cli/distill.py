@@ -20,8 +20,8 @@ distill_app = typer.Typer(
 app.add_typer(distill_app, name="distill")
 
 
-def parse_seeds(text: str) -> list[int]:
-    """'A..B' (both included), 'A,B,C' or 'A' -> the seeds; ValueError naming --seeds."""
+def parse_seeds(text: str, option: str = "--seeds") -> list[int]:
+    """'A..B' (both included), 'A,B,C' or 'A' -> the seeds; ValueError naming `option`."""
     try:
         if ".." in text:
             first, _, last = text.partition("..")
@@ -32,10 +32,10 @@ def parse_seeds(text: str) -> list[int]:
         seeds = [int(s) for s in text.split(",") if s.strip()]
     except ValueError:
         raise ValueError(
-            f"--seeds {text!r}: give A..B (both included), A,B,C or A, whole numbers"
+            f"{option} {text!r}: give A..B (both included), A,B,C or A, whole numbers"
         ) from None
     if not seeds:
-        raise ValueError(f"--seeds {text!r}: no seed given")
+        raise ValueError(f"{option} {text!r}: none given")
     return seeds
 
 
@@ -60,6 +60,14 @@ def collect_command(
     seeds: Annotated[
         str, typer.Option("--seeds", help="episode seeds: A..B (both included), A,B,C or A")
     ] = "0..5",
+    random_scenes: Annotated[
+        str | None,
+        typer.Option(
+            "--random-scenes",
+            help="generated scenes A..B, A,B,C or A (sim.random_scenes), each at every seed; "
+            "alone, instead of the packaged scenarios",
+        ),
+    ] = None,
     timeout: Annotated[
         float | None,
         typer.Option("--timeout", help="end each episode after SECONDS of simulated time"),
@@ -156,6 +164,11 @@ def collect_command(
         }
         if names is not None:
             fields["scenarios"] = names
+        if random_scenes is not None:
+            fields["random_scenes"] = parse_seeds(random_scenes, "--random-scenes")
+            if min(fields["random_scenes"]) < 0:
+                raise ValueError(f"--random-scenes {random_scenes!r}: indices must be >= 0")
+            fields.setdefault("scenarios", [])
         if timeout is not None:
             if not (math.isfinite(timeout) and timeout > 0):
                 raise ValueError(f"--timeout {timeout}: must be a positive number of seconds")
@@ -166,7 +179,8 @@ def collect_command(
     columns = (TextColumn("collect"), BarColumn(), MofNCompleteColumn())
     try:
         with Progress(*columns, TextColumn("{task.description}")) as bar:
-            task = bar.add_task("", total=len(config.scenarios) * len(config.seeds))
+            scenes = len(config.scenarios) + len(config.random_scenes)
+            task = bar.add_task("", total=scenes * len(config.seeds))
 
             def progress(done: int, total: int, info: dict[str, Any]) -> None:
                 what = f"{info['episode']}: {info['samples']} samples"
@@ -279,11 +293,19 @@ def train_command(
             "fraction of the episodes",
         ),
     ] = None,
+    val_dir: Annotated[
+        list[Path] | None,
+        typer.Option(
+            "--val-dir",
+            help="a dataset folder for validation only (repeat for more): its scenarios are "
+            "held out whole, e.g. the packaged scenarios beside generated training scenes",
+        ),
+    ] = None,
     force: Annotated[bool, typer.Option("--force", help="overwrite an existing --out")] = False,
 ) -> None:
     """Train the student CNN on the labelled samples of one or more datasets; prints the
     validation report."""
-    for dataset in datasets:
+    for dataset in [*datasets, *(val_dir or ())]:
         if not dataset.is_dir():
             fail(f"dataset {dataset} is not a folder")
     check_out_file(out)
@@ -298,7 +320,9 @@ def train_command(
         if val_scenarios is not None:
             fields["val_scenarios"] = parse_names(val_scenarios, "--val-scenarios")
         config = TrainConfig(**fields)
-        report = train(datasets, out, config, overwrite=force, progress=typer.echo)
+        report = train(
+            datasets, out, config, overwrite=force, progress=typer.echo, val_dirs=val_dir or ()
+        )
     except ValueError as exc:
         fail(exc)
     typer.echo(json.dumps(report, default=str))

@@ -36,7 +36,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from pydantic import ConfigDict, Field
+from pydantic import ConfigDict, Field, model_validator
 
 from vlm_social_nav.distill.dataset import (
     IMAGES,
@@ -47,6 +47,7 @@ from vlm_social_nav.distill.dataset import (
 )
 from vlm_social_nav.finite import FiniteModel
 from vlm_social_nav.io import InputError
+from vlm_social_nav.sim.random_scenes import RandomScenesConfig
 from vlm_social_nav.vlm.base import (
     DEFAULT_MAX_ANSWER_CHARS,
     VLMBackend,
@@ -75,8 +76,15 @@ class CollectConfig(FiniteModel):
     )
     scenarios: list[str] = Field(
         default_factory=_packaged_scenarios,
-        min_length=1,
         description="scenario names or YAML paths, in this order; default every packaged one",
+    )
+    random_scenes: list[int] = Field(
+        default_factory=list,
+        description="indices of generated scenes (sim.random_scenes.random_scenario) played "
+        "after the scenarios, each at every seed; default [] (none)",
+    )
+    random_scenes_config: RandomScenesConfig = Field(
+        default_factory=RandomScenesConfig, description="the scene generator's ranges and seed"
     )
     seeds: list[int] = Field(
         default_factory=lambda: [0], min_length=1, description="episode seeds; default [0]"
@@ -95,6 +103,14 @@ class CollectConfig(FiniteModel):
         description="end each episode after this much simulated time instead of the "
         "scenario's timeout [s] (short collects, tests); default None (the scenario's)",
     )
+
+    @model_validator(mode="after")
+    def _some_scene(self) -> CollectConfig:
+        if not self.scenarios and not self.random_scenes:
+            raise ValueError("no episodes: give scenarios or random_scenes")
+        if any(i < 0 for i in self.random_scenes):
+            raise ValueError("random_scenes: indices must be >= 0")
+        return self
 
 
 @dataclass(frozen=True)
@@ -153,6 +169,7 @@ def _sample(
     teacher: str,
     answer: str,
     scene: dict[str, Any] | None,
+    tracks: list[tuple[float, float, float, float, float]] | None = None,
 ) -> DistillSample:
     from vlm_social_nav.social.answer import parse_answer
 
@@ -173,7 +190,19 @@ def _sample(
         direction=None if behavior is None else behavior.direction,
         speed=None if behavior is None else behavior.speed,
         scene=scene,
+        tracks=tracks,
     )
+
+
+def request_tracks(request: VLMRequest) -> list[tuple[float, float, float, float, float]] | None:
+    """The request's tracked people in the robot frame (`features.robot_frame_tracks`), as
+    the manifest keeps them; None when the request has none (no tracker)."""
+    from vlm_social_nav.distill.features import robot_frame_tracks
+
+    if request.people is None or request.state is None:
+        return None
+    rows = robot_frame_tracks(request.people, request.state)
+    return [(float(x), float(y), float(vx), float(vy), float(r)) for x, y, vx, vy, r in rows]
 
 
 @dataclass(frozen=True)
@@ -228,6 +257,7 @@ def match_samples(
             teacher,
             reply.text,
             scene_to_json(call.request.scene),
+            request_tracks(call.request),
         )
         samples.append((sample, np.asarray(call.request.image)))
     return samples, failed, no_image
@@ -306,7 +336,10 @@ def collect(
     from vlm_social_nav.social.advisor import AdvisorConfig
 
     config = config or CollectConfig()
+    from vlm_social_nav.sim.random_scenes import random_scenario
+
     scenarios = [load_scenario(s) for s in config.scenarios]
+    scenarios += [random_scenario(i, config.random_scenes_config) for i in config.random_scenes]
     if config.timeout_s is not None:
         scenarios = [s.model_copy(update={"timeout": config.timeout_s}) for s in scenarios]
     advisor = AdvisorConfig.model_validate(config.policy_options.get("advisor") or {})

@@ -65,6 +65,15 @@ class DistillSample(FiniteModel):
     scene: dict[str, Any] | None = Field(
         None, description="the SceneDescription as JSON (simulator only), for the oracle"
     )
+    tracks: list[tuple[float, float, float, float, float]] | None = Field(
+        None,
+        description="the advisor's tracked people at the query, robot frame: x, y [m], vx, vy "
+        "[m/s], radius [m] each (features.robot_frame_tracks); None: no tracker (a log)",
+    )
+
+    def track_array(self) -> np.ndarray:
+        """`tracks` as an (n, 5) array ((0, 5) when None)."""
+        return np.asarray(self.tracks or [], dtype=float).reshape(-1, 5)
 
     @property
     def labelled(self) -> bool:

@@ -2,7 +2,9 @@
 
 Each labelled sample (the teacher's answer parsed) is asked again, as the advisor asked it:
 `VLMRequest(prompt, image, scene, simulated=True)` with the sample's prompt, its frame and,
-when the sample has one, the simulator's scene (so the oracle can answer). The reply goes
+when the sample has one, the simulator's scene (so the oracle can answer), and its tracks as
+the people seen from a robot at the origin heading +x (`people`, `state`: the student reads
+them back exactly, `features.robot_frame_tracks`). The reply goes
 through `bound_reply` and `parse_answer` like any answer. It agrees when its direction and
 speed both equal the teacher's ("agreement"); "direction" and "speed" count each alone. An
 answer that does not parse, or a query that fails, disagrees on both (and is counted in
@@ -145,13 +147,24 @@ def evaluate(
 
 def _ask(backend: Any, dir: Path, sample: DistillSample) -> Any:
     """The backend's reply to the sample's question, or None when the query failed."""
+    from vlm_social_nav.types import RobotState, TrackedPerson
     from vlm_social_nav.vlm.base import VLMError, VLMRequest
 
+    # the sample's tracks are in the robot frame: the same people seen from a robot at the
+    # origin heading +x, which `features.robot_frame_tracks` turns back into them exactly
+    people = None
+    if sample.tracks is not None:
+        people = tuple(
+            TrackedPerson(id=i, x=x, y=y, vx=vx, vy=vy, radius=r)
+            for i, (x, y, vx, vy, r) in enumerate(sample.tracks)
+        )
     request = VLMRequest(
         prompt=sample.prompt,
         image=load_image(dir, sample),
         scene=scene_from_json(sample.scene, f"{dir / 'manifest.jsonl'}: sample {sample.id!r}"),
         simulated=True,
+        people=people,
+        state=RobotState(0.0, 0.0, 0.0, sample.v, sample.w),
     )
     try:
         return backend.query(request)

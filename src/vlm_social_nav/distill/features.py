@@ -11,6 +11,12 @@
   `StudentInputConfig.people` people the distance, the bearing sector (one-hot) and the motion
   word (one-hot). A prompt without the section (the paper's prompt, `vsn ask`) gives zeros
   there and a 0 in the "section present" slot; a line that does not parse is skipped.
+- the tracks (`StudentInputConfig.tracks` > 0): the same people in numbers, as the advisor's
+  tracker has them (`VLMRequest.people` and `.state`, turned into the robot frame by
+  `robot_frame_tracks`; a dataset's `tracks`): for each of the nearest `tracks` tracks its
+  position, velocity, bearing and, for the straight relative motion at the robot's speed,
+  how fast it closes in, when and how near it comes closest (the usual features of learned
+  crowd navigation, e.g. CADRL's, Chen et al. 2017). No tracks (`vsn ask`, a log) give zeros.
 
 The layout of the prompt vector (`prompt_feature_names` names each slot):
 
@@ -26,6 +32,12 @@ The layout of the prompt vector (`prompt_feature_names` names each slot):
              word and sector, the nearest listed person's closeness 1 - distance /
              people_range (0 beyond people_range), 0 when nobody is there: every listed person,
              whatever their rank (the order-free summary the few person slots cannot give)
+    per track (nearest first, `tracks` of them; robot frame, x forward, y left; R =
+             people_range, S = speed_scale, relative motion r = (vx - v, vy)):
+             present (0/1), x / R, y / R, vx / S, vy / S, distance / R, cos and sin of the
+             bearing, closing speed -(p . r) / |p| / S, time of closest approach
+             clip(-(p . r) / |r|^2, 0, approach_horizon) / approach_horizon, and at that time
+             the distance / R and y / R (both clipped to [-1, 1])
 """
 
 from __future__ import annotations
@@ -37,7 +49,7 @@ import numpy as np
 from pydantic import ConfigDict, Field
 
 from vlm_social_nav.finite import FiniteModel
-from vlm_social_nav.types import DIRECTIONS, SPEEDS
+from vlm_social_nav.types import DIRECTIONS, SPEEDS, RobotState, TrackedPerson, world_to_robot
 
 __all__ = [
     "DIRECTIONS",
@@ -49,6 +61,7 @@ __all__ = [
     "prompt_feature_names",
     "prompt_input",
     "prompt_size",
+    "robot_frame_tracks",
 ]
 
 # social.prompt.bearing_words' sectors and the middle of each [deg, + left of the heading].
@@ -110,13 +123,29 @@ class StudentInputConfig(FiniteModel):
     motion_grid: bool = Field(
         True, description="append the motion x sector closeness grid (default True)"
     )
+    tracks: int = Field(
+        4, ge=0, le=10, description="tracks encoded, nearest first [-] (default 4; 0: none)"
+    )
+    speed_scale: float = Field(
+        1.5, gt=0, description="velocity scale of the track slots [m/s] (default 1.5)"
+    )
+    approach_horizon: float = Field(
+        10.0, gt=0, description="closest approaches later than this are clipped to it [s]"
+    )
+
+
+TRACK_SLOTS = (
+    "present", "x", "y", "vx", "vy", "distance", "cos", "sin", "closing", "t_closest",
+    "closest", "closest_y",
+)  # fmt: skip
 
 
 def prompt_size(config: StudentInputConfig) -> int:
     """Length of `prompt_input`'s vector."""
     per_person = 4 + len(SECTORS) + len(MOTIONS)
     grid = len(MOTIONS) * len(SECTORS) if config.motion_grid else 0
-    return 1 + config.speed_slots + len(DIRECTIONS) + 2 + config.people * per_person + grid
+    words = 1 + config.speed_slots + len(DIRECTIONS) + 2 + config.people * per_person + grid
+    return words + config.tracks * len(TRACK_SLOTS)
 
 
 def prompt_feature_names(config: StudentInputConfig) -> list[str]:
@@ -129,6 +158,7 @@ def prompt_feature_names(config: StudentInputConfig) -> list[str]:
         names += [f"p{i}.motion={m}" for m in MOTIONS]
     if config.motion_grid:
         names += [f"grid.{m}.{s}" for m in MOTIONS for s, _ in SECTORS]
+    names += [f"t{i}.{slot}" for i in range(config.tracks) for slot in TRACK_SLOTS]
     return names
 
 
@@ -172,12 +202,56 @@ def _people_lines(prompt: str) -> list[str] | None:
     return section
 
 
-def prompt_input(prompt: str, config: StudentInputConfig) -> np.ndarray:
-    """The (prompt_size(config),) float32 vector of the prompt (see the module docstring)."""
+def robot_frame_tracks(
+    people: tuple[TrackedPerson, ...] | None, state: RobotState | None
+) -> np.ndarray:
+    """(n, 5) x, y, vx, vy, radius of the tracked people (world frame) seen from the robot at
+    `state` (x forward, y left) [m, m/s]; (0, 5) without people or without a state."""
+    if not people or state is None:
+        return np.zeros((0, 5))
+    xy = world_to_robot(np.array([(p.x, p.y) for p in people], dtype=float), state)
+    c, s = math.cos(state.theta), math.sin(state.theta)
+    v = np.array([(p.vx, p.vy) for p in people], dtype=float)
+    radius = np.array([p.radius for p in people], dtype=float)
+    return np.column_stack([xy, c * v[:, 0] + s * v[:, 1], -s * v[:, 0] + c * v[:, 1], radius])
+
+
+def _track_slots(tracks: np.ndarray, v: float, config: StudentInputConfig) -> np.ndarray:
+    """The (config.tracks * len(TRACK_SLOTS),) slots of the tracks (n, >= 4), nearest first."""
+    out = np.zeros((config.tracks, len(TRACK_SLOTS)), dtype=np.float64)
+    tracks = np.asarray(tracks, dtype=float)
+    if tracks.size == 0:
+        return out.ravel()
+    distance = np.hypot(tracks[:, 0], tracks[:, 1])
+    R, S, T = config.people_range, config.speed_scale, config.approach_horizon
+    for k, i in enumerate(np.argsort(distance, kind="stable")[: config.tracks]):
+        x, y, vx, vy = (float(value) for value in tracks[i, :4])
+        d = float(distance[i])
+        rx, ry = vx - v, vy  # the person's motion relative to a robot driving straight at v
+        rr = rx * rx + ry * ry
+        t = min(max(-(x * rx + y * ry) / rr, 0.0), T) if rr > 1e-12 else 0.0
+        cx, cy = x + rx * t, y + ry * t
+        out[k] = (
+            1.0, x / R, y / R, vx / S, vy / S, d / R,
+            x / d if d > 0 else 1.0, y / d if d > 0 else 0.0,
+            -(x * rx + y * ry) / d / S if d > 0 else 0.0, t / T,
+            min(math.hypot(cx, cy) / R, 1.0), min(max(cy / R, -1.0), 1.0),
+        )  # fmt: skip
+    return np.clip(out, -10.0, 10.0).ravel()
+
+
+def prompt_input(
+    prompt: str, config: StudentInputConfig, tracks: np.ndarray | None = None
+) -> np.ndarray:
+    """The (prompt_size(config),) float32 vector of the prompt and the tracks (n, 5) in the
+    robot frame (`robot_frame_tracks`; None: none), see the module docstring."""
     out = np.zeros(prompt_size(config), dtype=np.float32)
     match = _SPEED.search(prompt)
     v = min(max(float(match.group(1)), 0.0), config.speed_max) if match else 0.0
     out[0] = v
+    if config.tracks:
+        where = prompt_size(config) - config.tracks * len(TRACK_SLOTS)
+        out[where:] = _track_slots(np.zeros((0, 5)) if tracks is None else tracks, v, config)
     for k in range(config.speed_slots):
         # thermometer: slot k is 1 from v = (k + 1) * step on (a tiny margin for rounding:
         # the prompt prints v with 2 decimals, 0.15 must reach the 0.15 slot)

@@ -74,6 +74,14 @@ class TrainConfig(FiniteModel):
         description="training augmentation: random shift of the input image by up to this "
         "many pixels, edges repeated [px of the net's input] (2)",
     )
+    frame_dropout: float = Field(
+        0.0,
+        ge=0,
+        lt=1,
+        description="training augmentation: the share of each batch whose frame is blanked "
+        "(all zeros), a seeded draw, so that the net also learns to answer from the prompt "
+        "and the tracks and cannot lean on the look of the training scenes alone [-] (0.0)",
+    )
     threads: int = Field(2, ge=1, le=64, description="torch threads [-] (2)")
     net: StudentNetConfig = Field(
         default_factory=StudentNetConfig, description="the architecture (distill.weights)"
@@ -179,10 +187,13 @@ def train(
     config: TrainConfig | None = None,
     overwrite: bool = False,
     progress: Callable[[str], None] | None = None,
+    val_dirs: Sequence[str | Path] = (),
 ) -> dict[str, Any]:
     """Fit the student on the labelled samples of one dataset folder or several and write
-    `out_path`; the report (see the module docstring). ValueError (one line naming out_path)
-    when it exists and not `overwrite`; the dataset's InputErrors pass through."""
+    `out_path`; the report (see the module docstring). The folders `val_dirs` only validate:
+    their scenarios join `config.val_scenarios` (held out whole, wherever they occur).
+    ValueError (one line naming out_path) when it exists and not `overwrite`; the dataset's
+    InputErrors pass through."""
     from vlm_social_nav.distill.dataset import load_image, read_manifest
 
     config = config or TrainConfig()
@@ -192,14 +203,19 @@ def train(
     say = progress or (lambda line: None)
     started = time.perf_counter()
     dirs = [dataset_dir] if isinstance(dataset_dir, str | Path) else list(dataset_dir)
+    dirs += list(val_dirs)
     named = ", ".join(str(d) for d in dirs)
     folders = [(i, d, s) for i, d in enumerate(dirs) for s in read_manifest(d) if s.labelled]
+    if val_dirs:
+        only_val = {s.scenario for i, _, s in folders if i >= len(dirs) - len(val_dirs)}
+        held_out = sorted(set(config.val_scenarios) | only_val)
+        config = config.model_copy(update={"val_scenarios": held_out})
     samples = [s for _, _, s in folders]
     if not samples:
         raise ValueError(f"dataset {named}: no labelled samples to train on")
     inputs = config.net.inputs
     images = np.stack([image_input(load_image(d, s), inputs) for _, d, s in folders])
-    prompts = np.stack([prompt_input(s.prompt, inputs) for s in samples])
+    prompts = np.stack([prompt_input(s.prompt, inputs, s.track_array()) for s in samples])
     y_dir = np.array([DIRECTIONS.index(s.direction) for s in samples])  # type: ignore[arg-type]
     y_speed = np.array([SPEEDS.index(s.speed) for s in samples])  # type: ignore[arg-type]
     scenarios = [s.scenario for s in samples]
@@ -280,6 +296,9 @@ def _fit(
         for start in range(0, len(order), config.batch_size):
             idx = torch.from_numpy(order[start : start + config.batch_size])
             x = _shifted(X[idx], rng, config.shift_px)
+            if config.frame_dropout > 0:
+                blank = torch.from_numpy(rng.random(len(idx)) < config.frame_dropout)
+                x = torch.where(blank[:, None, None, None], torch.zeros_like(x), x)
             logits_dir, logits_speed = net(x, P[idx])
             loss = ce(logits_dir, D[idx], weight=w_dir) + ce(logits_speed, S[idx], weight=w_speed)
             opt.zero_grad()

@@ -142,10 +142,13 @@ class StudentInference:
         speed = hidden @ a["speed.weight"].T + a["speed.bias"]
         return direction, speed
 
-    def __call__(self, image: np.ndarray, prompt: str) -> tuple[str, str]:
-        """The behaviour for one HxWx3 uint8 frame and its prompt."""
+    def __call__(
+        self, image: np.ndarray, prompt: str, tracks: np.ndarray | None = None
+    ) -> tuple[str, str]:
+        """The behaviour for one HxWx3 uint8 frame, its prompt and the tracks (n, 5) in the
+        robot frame (`features.robot_frame_tracks`; None: none)."""
         x = image_input(image, self.config.inputs)[None]
-        p = prompt_input(prompt, self.config.inputs)[None]
+        p = prompt_input(prompt, self.config.inputs, tracks)[None]
         direction, speed = self.logits(x, p)
         return DIRECTIONS[int(np.argmax(direction[0]))], SPEEDS[int(np.argmax(speed[0]))]
 
@@ -208,7 +211,11 @@ def read_student(path: str | Path) -> tuple[StudentNetConfig, dict[str, np.ndarr
         reason = " ".join(str(exc).split()) or type(exc).__name__
         raise InputError(f"student weights {path} cannot be read: {reason}") from None
     try:
-        config = StudentNetConfig.model_validate_json(config_json)
+        config_data = json.loads(config_json)
+    except json.JSONDecodeError:
+        raise InputError(f"student weights {path}: its config is not JSON") from None
+    try:
+        config = StudentNetConfig.model_validate(_with_old_defaults(config_data))
     except ValidationError as exc:
         first = exc.errors()[0]
         where = ".".join(str(p) for p in first["loc"])
@@ -217,6 +224,15 @@ def read_student(path: str | Path) -> tuple[StudentNetConfig, dict[str, np.ndarr
         ) from None
     check_arrays(path, config, arrays)
     return config, arrays, meta
+
+
+def _with_old_defaults(config: Any) -> Any:
+    """A config JSON of a file written before an input existed, with that input off: files
+    from before the track slots (`StudentInputConfig.tracks`) have none."""
+    inputs = config.get("inputs") if isinstance(config, dict) else None
+    if isinstance(inputs, dict) and "tracks" not in inputs:
+        config = {**config, "inputs": {**inputs, "tracks": 0}}
+    return config
 
 
 def load_student(path: str | Path) -> StudentInference:

@@ -490,6 +490,8 @@ class SocialAdvisor:
             scene=obs.scene,
             simulated=self._execution.simulated,
             timeout_s=self.config.query_timeout_s,  # a backend need not wait longer
+            people=self._people,
+            state=state,
         )
         query = Query(
             t_start=t, prompt=prompt, v_t=state.v, cues=cues, request=request, urgency=urgency

@@ -31,7 +31,7 @@ from pydantic import BaseModel, ValidationError
 from vlm_social_nav.io import InputError, format_validation_error
 from vlm_social_nav.registry import Registry
 from vlm_social_nav.secrets import redact
-from vlm_social_nav.types import SceneDescription
+from vlm_social_nav.types import RobotState, SceneDescription, TrackedPerson
 
 
 @dataclass(frozen=True)
@@ -47,6 +47,11 @@ class VLMRequest:
     # The caller's own deadline for this query (the advisor's query_timeout_s) [s]: a backend
     # that can stop waiting sooner does (openai: min(its timeout_s, this)). None: its own only.
     timeout_s: float | None = None
+    # The tracked people (world frame) and the robot's state the prompt was made from (the
+    # advisor's; None where there is no tracker, e.g. `vsn ask`): the "People around you"
+    # lines in numbers. A real VLM reads the prompt's words; the `student` reads these.
+    people: tuple[TrackedPerson, ...] | None = None
+    state: RobotState | None = None
 
 
 @dataclass(frozen=True)

@@ -19,6 +19,7 @@ from pathlib import Path
 
 from pydantic import ConfigDict, Field
 
+from vlm_social_nav.distill.features import robot_frame_tracks
 from vlm_social_nav.distill.weights import StudentInference, load_student
 from vlm_social_nav.finite import FiniteModel
 from vlm_social_nav.vlm.base import VLMError, VLMReply, VLMRequest, register_backend
@@ -66,7 +67,8 @@ class StudentBackend:
             raise VLMError("student needs a camera frame")
         started = time.perf_counter()
         try:
-            direction, speed = self.model(request.image, request.prompt)
+            tracks = robot_frame_tracks(request.people, request.state)
+            direction, speed = self.model(request.image, request.prompt, tracks)
         except ValueError as exc:
             raise VLMError(f"student: {exc}") from None
         elapsed = time.perf_counter() - started
