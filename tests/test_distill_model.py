@@ -376,6 +376,12 @@ def test_report_counts_per_val_scenario_and_class(toy):
     rows = report["per_val_scenario"]
     assert sum(r["n"] for r in rows.values()) == report["samples"]["val"]
     assert rows["c"]["n"] == 48
+    # headline numbers only per scenario (c is the one held out: its row is that report's)
+    assert set(rows["c"]) == {"n", "agreement", "direction", "speed"}
+    held = report["val_held_out_scenarios"]
+    assert [rows["c"][k] for k in ("agreement", "direction", "speed")] == [
+        held[k] for k in ("agreement", "direction", "speed")
+    ]
     val = report["val"]
     for head, names in (("direction", DIRECTIONS), ("speed", SPEEDS)):
         for name in names:

@@ -257,8 +257,8 @@ def train(
         "val": report_of(val),
         "val_held_out_scenarios": report_of(val_scen),
         "val_held_out_seeds": report_of(val_seeds),
-        "per_val_scenario": {
-            name: report_of(np.array([i for i in val if scenarios[i] == name], dtype=int))
+        "per_val_scenario": {  # the headline numbers only: hundreds of generated scenes
+            name: _headline(report_of(np.array([i for i in val if scenarios[i] == name], int)))
             for name in sorted({scenarios[i] for i in val})
         },
         "train_time_s": round(time.perf_counter() - started, 1),
@@ -267,6 +267,11 @@ def train(
     save_student(out_path, config.net, arrays_of(net), report)
     say(_summary(report))
     return report
+
+
+def _headline(report: dict[str, Any]) -> dict[str, Any]:
+    """n, agreement, direction and speed of an `agreement_report` (no confusion, no classes)."""
+    return {key: report[key] for key in ("n", "agreement", "direction", "speed")}
 
 
 def _fit(
