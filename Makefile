@@ -85,20 +85,23 @@ bench: $(VENV)/.core
 	$(BIN)/python benchmarks/eval_bench.py
 
 # The packaged student advisor (issue 12, docs/distill.md): the oracle's answers at every
-# query moment of every packaged scenario, seeds 100..111 (never the bench's 0..20), collected
-# as two datasets in parallel (one per core), then the student trained on both, five scenarios
-# held out whole for validation. Deterministic for the seeds; about 7 min on 2 cores.
+# query moment of 560 generated scenes (sim.random_scenes, the training set), then of every
+# packaged scenario at seeds 100..103 (never the bench's 0..20; validation only, so every
+# packaged scenario is an unseen one), each as two collects in parallel (one per core), then
+# the student trained. Deterministic; about 20 min on 2 cores.
 STUDENT_DATA ?= out/student
-STUDENT_VAL := exiting_room,group_walking_three,perpendicular_traffic,intersection_wait_gesture,robot_overtaking
 student: $(VENV)/.all
 	@mkdir -p $(MESA_SHADER_CACHE_DIR)
 	rm -rf $(STUDENT_DATA)
-	$(BIN)/vsn distill collect --out $(STUDENT_DATA)/a --teacher oracle --seeds 100..105 & a=$$!; \
-	  $(BIN)/vsn distill collect --out $(STUDENT_DATA)/b --teacher oracle --seeds 106..111 & b=$$!; \
+	$(BIN)/vsn distill collect --out $(STUDENT_DATA)/r1 --random-scenes 0..279 --seeds 0 & a=$$!; \
+	  $(BIN)/vsn distill collect --out $(STUDENT_DATA)/r2 --random-scenes 280..559 --seeds 0 & b=$$!; \
 	  wait $$a && wait $$b
-	$(BIN)/vsn distill train $(STUDENT_DATA)/a $(STUDENT_DATA)/b --seed 0 --force \
-	  --val-scenarios $(STUDENT_VAL) --out src/vlm_social_nav/distill/default_student.npz \
-	  > $(STUDENT_DATA)/train.log
+	$(BIN)/vsn distill collect --out $(STUDENT_DATA)/p1 --seeds 100..101 & a=$$!; \
+	  $(BIN)/vsn distill collect --out $(STUDENT_DATA)/p2 --seeds 102..103 & b=$$!; \
+	  wait $$a && wait $$b
+	$(BIN)/vsn distill train $(STUDENT_DATA)/r1 $(STUDENT_DATA)/r2 --seed 0 --force \
+	  --val-dir $(STUDENT_DATA)/p1 --val-dir $(STUDENT_DATA)/p2 \
+	  --out src/vlm_social_nav/distill/default_student.npz > $(STUDENT_DATA)/train.log
 	@grep -v -e '^{' -e '^epoch' $(STUDENT_DATA)/train.log | head -n 5
 
 clean:

@@ -2,10 +2,11 @@
 
 One process pinned to one core (sched_setaffinity) with BLAS/OpenMP threads 1, numpy only (no
 torch is imported): each query is a 320x240 frame (simulator-sized RGB noise) and a prompt with
-three people lines through `StudentBackend.query` (block means, prompt parsing, the numpy
-forward pass). Weights: `--weights FILE`, else the packaged default, else random weights of the
-default architecture (the compute is the same). Prints one JSON object: median and p90 of the
-whole answer and of its parts, on the machine it ran on.
+three people lines and the same three people as tracks through `StudentBackend.query` (block
+means, prompt parsing, the track slots, the numpy forward pass). Weights: `--weights FILE`,
+else the packaged default, else random weights of the default architecture (the compute is
+the same). Prints one JSON object: median and p90 of the whole answer and of its parts, on the
+machine it ran on.
 
     .venv/bin/python benchmarks/student.py [--queries 200] [--weights FILE]
 """
@@ -51,9 +52,10 @@ def main() -> None:
     if hasattr(os, "sched_setaffinity"):
         os.sched_setaffinity(0, {min(os.sched_getaffinity(0))})
 
-    from vlm_social_nav.distill.features import image_input, prompt_input
+    from vlm_social_nav.distill.features import image_input, prompt_input, robot_frame_tracks
     from vlm_social_nav.distill.weights import StudentNetConfig, save_student
     from vlm_social_nav.social.prompt import build_prompt
+    from vlm_social_nav.types import RobotState, TrackedPerson
     from vlm_social_nav.vlm.base import VLMRequest
     from vlm_social_nav.vlm.student import DEFAULT_WEIGHTS, make_student
 
@@ -81,9 +83,16 @@ def main() -> None:
         "- 2.5 m behind you, walking toward you",
     ]
     prompt = build_prompt(0.42, 0.0, people=people)
-    request = VLMRequest(prompt=prompt, image=frame)
+    state = RobotState(0.0, 0.0, 0.0, 0.42, 0.0)
+    tracked = (
+        TrackedPerson(1, 1.43, 1.10, -1.0, 0.0),
+        TrackedPerson(2, 0.0, -3.2, 0.0, 0.0),
+        TrackedPerson(3, -2.5, 0.0, 1.2, 0.0),
+    )
+    request = VLMRequest(prompt=prompt, image=frame, people=tracked, state=state)
+    tracks = robot_frame_tracks(tracked, state)
     x = image_input(frame, model.config.inputs)[None]
-    p = prompt_input(prompt, model.config.inputs)[None]
+    p = prompt_input(prompt, model.config.inputs, tracks)[None]
     n_weights = sum(int(a.size) for a in model.arrays.values())
     result = {
         "machine": f"{cpu_model()}, {os.cpu_count()} cores (pinned to 1)",
@@ -94,7 +103,9 @@ def main() -> None:
         "answer": backend.query(request).text,
         **timed(lambda: backend.query(request), args.queries),
         "image_input": timed(lambda: image_input(frame, model.config.inputs), args.queries),
-        "prompt_input": timed(lambda: prompt_input(prompt, model.config.inputs), args.queries),
+        "prompt_input": timed(
+            lambda: prompt_input(prompt, model.config.inputs, tracks), args.queries
+        ),
         "forward": timed(lambda: model.logits(x, p), args.queries),
         "target_median_ms": 20.0,
     }

@@ -12,6 +12,7 @@ import numpy as np
 from vlm_social_nav.distill.weights import read_student
 from vlm_social_nav.eval.runner import run_episode
 from vlm_social_nav.eval.suite import POLICIES
+from vlm_social_nav.sim.scenario import scenario_names
 from vlm_social_nav.sim.world import World
 from vlm_social_nav.social.answer import parse_answer
 from vlm_social_nav.social.prompt import build_prompt
@@ -21,24 +22,21 @@ from vlm_social_nav.vlm.base import VLMRequest, make_backend
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def makefile_variable(name: str) -> str:
-    text = (ROOT / "Makefile").read_text()
-    match = re.search(rf"^{name} :?= (.+)$", text, re.MULTILINE)
-    assert match, f"{name} not in the Makefile"
-    return match.group(1).strip()
-
-
 def test_the_packaged_student_is_small_and_was_trained_as_make_student_says():
-    """Under 512 kB; trained with seed 0 on two datasets, the Makefile's five scenarios held
-    out whole (so the report in the file is on scenarios and seeds it never saw)."""
+    """Under 512 kB; trained with seed 0 on generated scenes only (two collects of
+    `--random-scenes`), every packaged scenario in the two `--val-dir` collects and held out
+    whole, so the report's held-out scenarios are scenes it never trained on; it reads the
+    tracks (`StudentInputConfig.tracks`)."""
     path = student_module.DEFAULT_WEIGHTS
     assert path.is_file(), "run `make student`"
     assert path.stat().st_size < 512 * 1024
-    _, _, meta = read_student(path)
-    held = makefile_variable("STUDENT_VAL").split(",")
-    assert meta["val_scenarios"] == sorted(held) and len(held) == 5
+    config, _, meta = read_student(path)
+    assert config.inputs.tracks > 0
+    assert meta["val_scenarios"] == scenario_names()
     assert meta["config"]["seed"] == 0
-    assert meta["dataset"].count(",") == 1  # the two collects, a and b
+    assert meta["dataset"].count(",") == 3  # r1, r2 (training), p1, p2 (validation)
+    recipe = (ROOT / "Makefile").read_text()
+    assert "--random-scenes 0..279" in recipe and "--val-dir $(STUDENT_DATA)/p2" in recipe
     assert meta["val_held_out_scenarios"]["n"] > 0 and meta["val_held_out_seeds"]["n"] > 0
     # the counts add up: every held-out sample is in val, train and val are apart
     assert (
