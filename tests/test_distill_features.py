@@ -314,3 +314,75 @@ def test_robot_frame_tracks_turns_world_tracks_into_the_robot_frame():
     assert robot_frame_tracks(None, state).shape == (0, 5)
     assert robot_frame_tracks(people, None).shape == (0, 5)
     assert robot_frame_tracks((), state).shape == (0, 5)
+
+
+def test_track_slots_at_the_robot_fast_and_far_sideways():
+    """A track exactly at the robot (d = 0): bearing (1, 0), closing 0. One at (0.6, 0.8)
+    (d = 1, not beyond): its bearing is (0.6, 0.8). Velocities are divided by speed_scale
+    (vx 3 -> 2) and every slot is clipped to [-10, 10] (vx 30 m/s -> 10, -30 -> -10); the
+    closest approach's y / R to [-1, 1] (standing 20 m to either side, the robot at rest:
+    closest now, at y = -20 and +20)."""
+    rest = build_prompt(0.0, 0.0)
+    at_robot = prompt_input(rest, TRACKED, np.array([[0.0, 0.0, 0.5, 0.0, 0.25]]))
+    assert at_robot[slot("t0.cos", TRACKED)] == 1 and at_robot[slot("t0.sin", TRACKED)] == 0
+    assert at_robot[slot("t0.closing", TRACKED)] == 0
+    near = prompt_input(rest, TRACKED, np.array([[0.6, 0.8, 3.0, -1.5, 0.25]]))
+    assert near[slot("t0.cos", TRACKED)] == pytest.approx(0.6)
+    assert near[slot("t0.sin", TRACKED)] == pytest.approx(0.8)
+    assert near[slot("t0.vx", TRACKED)] == pytest.approx(2.0)
+    assert near[slot("t0.vy", TRACKED)] == pytest.approx(-1.0)
+    # p . r = 0.6 * 3 + 0.8 * -1.5 = 0.6 at rest: closing at -0.6 / 1 / 1.5 (moving away)
+    assert near[slot("t0.closing", TRACKED)] == pytest.approx(-0.4)
+    fast = np.array([[2.0, 0.0, 30.0, -30.0, 0.25]])
+    got = prompt_input(rest, TRACKED, fast)
+    assert (got[slot("t0.vx", TRACKED)], got[slot("t0.vy", TRACKED)]) == (10.0, -10.0)
+    side = np.array([[0.0, -20.0, 0.0, 0.0, 0.25], [0.0, 20.5, 0.0, 0.0, 0.25]])
+    got = prompt_input(rest, TRACKED, side)
+    assert got[slot("t0.closest_y", TRACKED)] == -1  # -20 / 8 clipped
+    assert got[slot("t1.closest_y", TRACKED)] == 1  # 20.5 / 8 clipped
+
+
+def test_a_person_line_with_an_unknown_word_stays_out_of_the_grid():
+    """A sector the student knows with a motion word it does not (or the other way round):
+    the person fills its slot where it can, and the order-free grid not at all."""
+    prompt = build_prompt(0.3, 0.0, people=["- 2 people", "- 2.0 m ahead, dancing",
+                                            "- 3.0 m over there, standing"])  # fmt: skip
+    got = prompt_input(prompt, SMALL)
+    names = prompt_feature_names(SMALL)
+    assert not any(got[i] for i, n in enumerate(names) if n.startswith("grid."))
+    assert got[slot("p0.sector=ahead")] == 1 and got[slot("p1.motion=standing")] == 1
+
+
+def test_robot_frame_tracks_at_a_general_heading():
+    """theta = atan2(3, 4) (cos 0.8, sin 0.6): a person at the robot's (1, 1) + 5 (0.8, 0.6)
+    walking (0.8, 0.6) is 5 m ahead walking away at 1 m/s; walking (-0.6, 0.8), 5 m ahead
+    crossing to the left at 1 m/s."""
+    theta = math.atan2(3.0, 4.0)
+    state = RobotState(1.0, 1.0, theta, 0.0, 0.0)
+    people = (
+        TrackedPerson(id=1, x=5.0, y=4.0, vx=0.8, vy=0.6),
+        TrackedPerson(id=2, x=5.0, y=4.0, vx=-0.6, vy=0.8, radius=0.4),
+    )
+    got = robot_frame_tracks(people, state)
+    want = [[5.0, 0.0, 1.0, 0.0, 0.25], [5.0, 0.0, 0.0, 1.0, 0.4]]
+    np.testing.assert_allclose(got, want, atol=1e-12)
+
+
+def test_tracks_at_equal_distances_keep_their_order():
+    """Ties in distance keep the tracks' own order (a stable sort): 17 tracks ahead at 1, 2 or
+    3 m, each with its index as vx; the four slots get the 1 m tracks 3, 4, 5, 6 in order
+    (numpy's default sort gives 3, 6, 5, 4 here)."""
+    distances = [3, 2, 2, 1, 1, 1, 1, 1, 1, 3, 2, 3, 2, 2, 3, 3, 2]
+    tracks = np.array([[d, 0.0, float(i), 0.0, 0.25] for i, d in enumerate(distances)])
+    four = TRACKED.model_copy(update={"tracks": 4, "speed_scale": 1.0})
+    got = prompt_input(build_prompt(0.0, 0.0), four, tracks)
+    assert [got[slot(f"t{k}.vx", four)] for k in range(4)] == [3.0, 4.0, 5.0, 6.0]
+
+
+def test_a_relative_speed_at_the_threshold_counts_as_none():
+    """|r|^2 = 1e-12 exactly (vx = -1e-6 at rest: 1e-6 ** 2 == 1e-12 in floats) is not above
+    the 1e-12 threshold: closest now (t 0), not 2e6 s later clipped to the horizon."""
+    assert (1e-6) ** 2 == 1e-12
+    got = prompt_input(build_prompt(0.0, 0.0), TRACKED, np.array([[2.0, 0.0, -1e-6, 0.0, 0.25]]))
+    assert got[slot("t0.t_closest", TRACKED)] == 0
+    assert got[slot("t0.closest", TRACKED)] == pytest.approx(2 / 8)
