@@ -47,7 +47,7 @@ from vlm_social_nav.distill.dataset import (
 )
 from vlm_social_nav.finite import FiniteModel
 from vlm_social_nav.io import InputError
-from vlm_social_nav.sim.random_scenes import RandomScenesConfig
+from vlm_social_nav.sim.random_scenes import RandomScenesConfig, random_scenario
 from vlm_social_nav.vlm.base import (
     DEFAULT_MAX_ANSWER_CHARS,
     VLMBackend,
@@ -336,8 +336,6 @@ def collect(
     from vlm_social_nav.social.advisor import AdvisorConfig
 
     config = config or CollectConfig()
-    from vlm_social_nav.sim.random_scenes import random_scenario
-
     scenarios = [load_scenario(s) for s in config.scenarios]
     scenarios += [random_scenario(i, config.random_scenes_config) for i in config.random_scenes]
     if config.timeout_s is not None:

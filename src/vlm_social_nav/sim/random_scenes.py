@@ -3,12 +3,12 @@
 `random_scenario(index, config)` builds one `Scenario` from its index alone (numpy's
 `default_rng((config.seed, index, attempt))`): a straight corridor of random width and
 length, the robot near one end (heading down the corridor, a little off its axis) and its goal
-near the other, and either a door across the corridor (`door`) or one or two of the other
-situations below, each placed with random geometry (x along the corridor from the robot's
-start, y to its left; W the corridor's width, L the goal's distance):
+near the other. With chance `layout_share` the map is one of the `LAYOUTS`, the scene's only
+situation; otherwise one or two of the corridor situations are placed in it, each with random
+geometry (x along the corridor from the robot's start, y to its left):
 
 - `oncoming`: a person walks toward the robot, near the corridor's middle.
-- `crossing`: a person walks across the corridor, wall to wall, after a random delay.
+- `crossing`: one to three people walk across the corridor, wall to wall, after random delays.
 - `slow_ahead`: a person strolls ahead of the robot the same way, slower than it.
 - `from_behind`: a person starts behind the robot and walks the same way, faster than it.
 - `standing`: a person stands in or near the robot's way.
@@ -16,17 +16,26 @@ start, y to its left; W the corridor's width, L the goal's distance):
 - `walking_group`: two or three people walk abreast toward the robot.
 - `gesture`: an oncoming person stops and shows the stop gesture when the robot is near.
 - `wave`: an oncoming person stops and waves the robot through when it is near.
+
+The layouts:
+
 - `door`: a wall across the corridor with a door gap, and (most of the time) a person who
   comes through the door toward the robot after a random delay.
+- `side_door`: a room beside the corridor, a door in the side wall, the goal in the room, and
+  (most of the time) a person who comes out through the door after a random delay.
+- `side_corridor`: an intersection; one or two people walk along the crossing corridor.
+- `crowd`: a hall 6-10 m wide (`CROWD_WIDTH`) with a crowd of four to eight people looping
+  through random waypoints (drawn by the simulator per episode seed) and up to two pillars.
 
 The `expected` of a scene is its first situation's (distillation reads none of it; a bench of
 these scenes would judge by it as usual). A draw that `parse_scenario` rejects (a body in a
-wall, two starts on each other) is drawn again with the next `attempt`, so every index gives
-a valid scene; the same (seed, index) always gives the same scene.
+wall, a group that cannot stand) or whose starts are too close (`_starts_apart`) is drawn
+again with the next `attempt`, so every index gives a valid scene; the same (seed, index)
+always gives the same scene.
 
-Their use is distillation (`vsn distill collect --random-scenes N`): a student trained on
+Their use is distillation (`vsn distill collect --random-scenes A..B`): a student trained on
 these scenes alone has never seen a packaged scenario, so every packaged scenario is an
-unseen one for it. The draws are uniform within each `RandomScenesConfig` range.
+unseen one for it. The draws are uniform within each range.
 """
 
 from __future__ import annotations
@@ -41,7 +50,7 @@ from pydantic import ConfigDict, Field, model_validator
 from vlm_social_nav.finite import FiniteModel
 from vlm_social_nav.sim.scenario import Scenario, parse_scenario
 
-__all__ = ["SITUATIONS", "RandomScenesConfig", "random_scenario"]
+__all__ = ["LAYOUTS", "SITUATIONS", "RandomScenesConfig", "random_scenario"]
 
 MAX_ATTEMPTS = 100  # draws per index before giving up (none failed that often in tests) [-]
 

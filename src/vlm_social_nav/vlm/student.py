@@ -2,7 +2,8 @@
 
 `student` uses the packaged weights (`vlm_social_nav/distill/default_student.npz`, trained by
 `make student`), `student:PATH` a weights file of `vsn distill train`. The net reads the
-camera frame and the prompt (ego state, the "People around you" lines) with numpy only
+camera frame, the prompt (ego state, the "People around you" lines) and the tracked people
+(`VLMRequest.people` seen from `VLMRequest.state`; none: zeros) with numpy only
 (`distill.weights.StudentInference`, no torch) and answers in the paper's grammar, "Move
 DIRECTION with SPEED", so the parser, the scoring, the advisor and the logs apply unchanged.
 
