@@ -85,10 +85,10 @@ bench: $(VENV)/.core
 	$(BIN)/python benchmarks/eval_bench.py
 
 # The packaged student advisor (issue 12, docs/distill.md): the oracle's answers at every
-# query moment of 560 generated scenes (sim.random_scenes, the training set), then of every
+# query moment of 1,120 generated scenes (sim.random_scenes, the training set), then of every
 # packaged scenario at seeds 100..103 (never the bench's 0..20; validation only, so every
 # packaged scenario is an unseen one), each as two collects in parallel (one per core), then
-# the student trained. Deterministic; about 20 min on 2 cores.
+# the student trained. Deterministic; about 35 min on 2 cores.
 STUDENT_DATA ?= out/student
 student: $(VENV)/.all
 	@mkdir -p $(MESA_SHADER_CACHE_DIR)
@@ -96,10 +96,14 @@ student: $(VENV)/.all
 	$(BIN)/vsn distill collect --out $(STUDENT_DATA)/r1 --random-scenes 0..279 --seeds 0 & a=$$!; \
 	  $(BIN)/vsn distill collect --out $(STUDENT_DATA)/r2 --random-scenes 280..559 --seeds 0 & b=$$!; \
 	  wait $$a && wait $$b
+	$(BIN)/vsn distill collect --out $(STUDENT_DATA)/r3 --random-scenes 560..839 --seeds 0 & a=$$!; \
+	  $(BIN)/vsn distill collect --out $(STUDENT_DATA)/r4 --random-scenes 840..1119 --seeds 0 & b=$$!; \
+	  wait $$a && wait $$b
 	$(BIN)/vsn distill collect --out $(STUDENT_DATA)/p1 --seeds 100..101 & a=$$!; \
 	  $(BIN)/vsn distill collect --out $(STUDENT_DATA)/p2 --seeds 102..103 & b=$$!; \
 	  wait $$a && wait $$b
-	$(BIN)/vsn distill train $(STUDENT_DATA)/r1 $(STUDENT_DATA)/r2 --seed 0 --force \
+	$(BIN)/vsn distill train $(STUDENT_DATA)/r1 $(STUDENT_DATA)/r2 $(STUDENT_DATA)/r3 \
+	  $(STUDENT_DATA)/r4 --seed 0 --force \
 	  --val-dir $(STUDENT_DATA)/p1 --val-dir $(STUDENT_DATA)/p2 \
 	  --out src/vlm_social_nav/distill/default_student.npz > $(STUDENT_DATA)/train.log
 	@grep -v -e '^{' -e '^epoch' $(STUDENT_DATA)/train.log | head -n 5

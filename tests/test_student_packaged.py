@@ -34,9 +34,9 @@ def test_the_packaged_student_is_small_and_was_trained_as_make_student_says():
     assert config.inputs.tracks > 0
     assert meta["val_scenarios"] == scenario_names()
     assert meta["config"]["seed"] == 0
-    assert meta["dataset"].count(",") == 3  # r1, r2 (training), p1, p2 (validation)
+    assert meta["dataset"].count(",") == 5  # r1-r4 (training), p1, p2 (validation)
     recipe = (ROOT / "Makefile").read_text()
-    assert "--random-scenes 0..279" in recipe and "--val-dir $(STUDENT_DATA)/p2" in recipe
+    assert "--random-scenes 840..1119" in recipe and "--val-dir $(STUDENT_DATA)/p2" in recipe
     assert meta["val_held_out_scenarios"]["n"] > 0 and meta["val_held_out_seeds"]["n"] > 0
     # the counts add up: every held-out sample is in val, train and val are apart
     assert (
