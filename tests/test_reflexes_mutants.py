@@ -23,7 +23,6 @@ from vlm_social_nav.social.reflexes import (
     ReflexContext,
     ReflexRule,
     ReflexRuleConfig,
-    _robot_frame,
     closest_approach,
     make_reflexes,
     reflex_names,
@@ -53,7 +52,7 @@ def test_robot_frame_of_a_robot_away_from_the_origin_facing_north() -> None:
     right). Velocity (0.3, -1): forward c*0.3 + s*(-1) = -1 (coming at the robot), left
     -s*0.3 + c*(-1) = -0.3. Tolerance: cos(pi/2) is 6e-17, not 0, in floats."""
     state = RobotState(1.0, 2.0, math.pi / 2, 0.5, 0.0)
-    got = _robot_frame(person(1.5, 5.0, 0.3, -1.0), state)
+    got = person(1.5, 5.0, 0.3, -1.0).seen_from(state)  # the reflexes' robot frame
     assert got == pytest.approx((3.0, -0.5, -1.0, -0.3), abs=1e-12)
 
 

@@ -311,6 +311,14 @@ class TrackedPerson:
     def speed(self) -> float:
         return math.hypot(self.vx, self.vy)
 
+    def seen_from(self, state: RobotState) -> tuple[float, float, float, float]:
+        """x, y, vx, vy: the position and own velocity in the frame of the robot at `state`
+        (x forward, y left) [m, m/s]."""
+        c, s = math.cos(state.theta), math.sin(state.theta)
+        dx, dy = self.x - state.x, self.y - state.y
+        vx, vy = self.vx, self.vy
+        return c * dx + s * dy, -s * dx + c * dy, c * vx + s * vy, -s * vx + c * vy
+
     def to_dict(self) -> dict[str, Any]:
         return {
             "id": int(self.id),

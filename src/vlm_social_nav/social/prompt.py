@@ -20,12 +20,11 @@ import math
 from collections.abc import Sequence
 from pathlib import Path
 
-import numpy as np
 from pydantic import ConfigDict, Field, PrivateAttr, model_validator
 
 from vlm_social_nav.finite import FiniteModel
 from vlm_social_nav.io import load_yaml
-from vlm_social_nav.types import DIRECTIONS, SPEEDS, RobotState, TrackedPerson, world_to_robot
+from vlm_social_nav.types import DIRECTIONS, SPEEDS, RobotState, TrackedPerson
 
 RULES_DIR = Path(__file__).with_name("rules")
 PAPER_TASK = (
@@ -177,13 +176,11 @@ def describe_people(
     config = config or PromptConfig()
     if not people:
         return ["- no people tracked"]
-    xy = world_to_robot(np.array([(p.x, p.y) for p in people]), state)
-    c, s = math.cos(state.theta), math.sin(state.theta)
     near = []
-    for p, (x, y) in zip(people, xy, strict=True):
+    for p in people:
+        x, y, vx, vy = p.seen_from(state)
         distance = math.hypot(x, y)
         if distance <= config.people_range:
-            vx, vy = c * p.vx + s * p.vy, -s * p.vx + c * p.vy  # robot frame
             near.append((distance, x, y, vx, vy))
     if not near:
         return ["- no people tracked"]

@@ -132,13 +132,6 @@ def make_reflexes(configs: dict[str, dict[str, Any]], where: str) -> list[Reflex
     return rules
 
 
-def _robot_frame(p: TrackedPerson, state: RobotState) -> tuple[float, float, float, float]:
-    """The person's position and own velocity in the robot frame (x forward, y left)."""
-    c, s = math.cos(state.theta), math.sin(state.theta)
-    dx, dy = p.x - state.x, p.y - state.y
-    return c * dx + s * dy, -s * dx + c * dy, c * p.vx + s * p.vy, -s * p.vx + c * p.vy
-
-
 def speed_toward(x: float, y: float, vx: float, vy: float) -> float:
     """The person's speed toward the robot at the origin [m/s] (> 0: coming closer)."""
     d = math.hypot(x, y)
@@ -204,7 +197,7 @@ class ApproachReflex(ReflexRule):
     def fires(self, context: ReflexContext) -> bool:
         c, state = self.config, context.state
         for p in context.people:
-            x, y, vx, vy = _robot_frame(p, state)
+            x, y, vx, vy = p.seen_from(state)
             if math.hypot(x, y) > c.range or speed_toward(x, y, vx, vy) < c.min_speed:
                 continue
             if vx >= 0 or abs(vy) > c.head_on_ratio * -vx:  # not coming head-on
@@ -239,7 +232,7 @@ class DoorReflex(ReflexRule):
             return False
         c, state = self.config, context.state
         for p in context.people:
-            x, y, vx, vy = _robot_frame(p, state)
+            x, y, vx, vy = p.seen_from(state)
             d = math.hypot(x, y)
             own = speed_toward(x, y, vx, vy)
             if x <= 0 or d > c.range or own < c.min_speed:
