@@ -49,7 +49,7 @@ import numpy as np
 from pydantic import ConfigDict, Field
 
 from vlm_social_nav.finite import FiniteModel
-from vlm_social_nav.types import DIRECTIONS, SPEEDS, RobotState, TrackedPerson, world_to_robot
+from vlm_social_nav.types import DIRECTIONS, SPEEDS, RobotState, TrackedPerson
 
 __all__ = [
     "DIRECTIONS",
@@ -209,19 +209,16 @@ def robot_frame_tracks(
     `state` (x forward, y left) [m, m/s]; (0, 5) without people or without a state."""
     if not people or state is None:
         return np.zeros((0, 5))
-    xy = world_to_robot(np.array([(p.x, p.y) for p in people], dtype=float), state)
-    c, s = math.cos(state.theta), math.sin(state.theta)
-    v = np.array([(p.vx, p.vy) for p in people], dtype=float)
-    radius = np.array([p.radius for p in people], dtype=float)
-    return np.column_stack([xy, c * v[:, 0] + s * v[:, 1], -s * v[:, 0] + c * v[:, 1], radius])
+    return np.array([(*p.seen_from(state), p.radius) for p in people], dtype=float)
 
 
-def _track_slots(tracks: np.ndarray, v: float, config: StudentInputConfig) -> np.ndarray:
-    """The (config.tracks * len(TRACK_SLOTS),) slots of the tracks (n, >= 4), nearest first."""
+def _track_slots(tracks: np.ndarray | None, v: float, config: StudentInputConfig) -> np.ndarray:
+    """The (config.tracks * len(TRACK_SLOTS),) slots of the tracks (n, >= 4), nearest first;
+    zeros for None or no track."""
     out = np.zeros((config.tracks, len(TRACK_SLOTS)), dtype=np.float64)
-    tracks = np.asarray(tracks, dtype=float)
-    if tracks.size == 0:
+    if tracks is None or np.size(tracks) == 0:
         return out.ravel()
+    tracks = np.asarray(tracks, dtype=float)
     distance = np.hypot(tracks[:, 0], tracks[:, 1])
     R, S, T = config.people_range, config.speed_scale, config.approach_horizon
     for k, i in enumerate(np.argsort(distance, kind="stable")[: config.tracks]):
@@ -250,8 +247,7 @@ def prompt_input(
     v = min(max(float(match.group(1)), 0.0), config.speed_max) if match else 0.0
     out[0] = v
     if config.tracks:
-        where = prompt_size(config) - config.tracks * len(TRACK_SLOTS)
-        out[where:] = _track_slots(np.zeros((0, 5)) if tracks is None else tracks, v, config)
+        out[len(out) - config.tracks * len(TRACK_SLOTS) :] = _track_slots(tracks, v, config)
     for k in range(config.speed_slots):
         # thermometer: slot k is 1 from v = (k + 1) * step on (a tiny margin for rounding:
         # the prompt prints v with 2 decimals, 0.15 must reach the 0.15 slot)

@@ -203,11 +203,12 @@ def train(
     say = progress or (lambda line: None)
     started = time.perf_counter()
     dirs = [dataset_dir] if isinstance(dataset_dir, str | Path) else list(dataset_dir)
+    first_val = len(dirs)  # folders from here on only validate
     dirs += list(val_dirs)
     named = ", ".join(str(d) for d in dirs)
     folders = [(i, d, s) for i, d in enumerate(dirs) for s in read_manifest(d) if s.labelled]
     if val_dirs:
-        only_val = {s.scenario for i, _, s in folders if i >= len(dirs) - len(val_dirs)}
+        only_val = {s.scenario for i, _, s in folders if i >= first_val}
         held_out = sorted(set(config.val_scenarios) | only_val)
         config = config.model_copy(update={"val_scenarios": held_out})
     samples = [s for _, _, s in folders]
