@@ -138,7 +138,9 @@ def test_each_situation_is_what_its_name_says(scenes):
 def test_bad_index_or_ranges(monkeypatch):
     with pytest.raises(ValueError, match="index must be >= 0"):
         random_scenario(-1)
-    for field, value in (("width", (5.0, 3.0)), ("width", (1.5, 3.0)), ("length", (5.0, 9.0))):
+    bad = (("width", (5.0, 3.0)), ("width", (1.5, 3.0)), ("crowd_width", (1.0, 8.0)),
+           ("length", (5.0, 9.0)))  # fmt: skip
+    for field, value in bad:
         with pytest.raises(ValueError, match=f"{field}: expected .* <= low <= high"):
             RandomScenesConfig(**{field: value})
     monkeypatch.setattr(random_scenes, "_starts_apart", lambda data: False)

@@ -24,8 +24,9 @@ The layouts:
 - `side_door`: a room beside the corridor, a door in the side wall, the goal in the room, and
   (most of the time) a person who comes out through the door after a random delay.
 - `side_corridor`: an intersection; one or two people walk along the crossing corridor.
-- `crowd`: a hall 6-10 m wide (`CROWD_WIDTH`) with a crowd of four to eight people looping
-  through random waypoints (drawn by the simulator per episode seed) and up to two pillars.
+- `crowd`: a hall 6-10 m wide (`RandomScenesConfig.crowd_width`) with a crowd of four to
+  eight people looping through random waypoints (drawn by the simulator per episode seed) and
+  up to two pillars.
 
 The `expected` of a scene is its first situation's (distillation reads none of it; a bench of
 these scenes would judge by it as usual). A draw that `parse_scenario` rejects (a body in a
@@ -66,6 +67,9 @@ class RandomScenesConfig(FiniteModel):
     width: tuple[float, float] = Field(
         (2.6, 6.0), description="corridor width, wall to wall, >= 2 [m] (default 2.6-6.0)"
     )
+    crowd_width: tuple[float, float] = Field(
+        (6.0, 10.0), description="width of a crowd's hall, >= 2 [m] (default 6-10)"
+    )
     length: tuple[float, float] = Field(
         (9.0, 14.0),
         description="distance from the robot's start to its goal, >= 6 [m] (default 9-14)",
@@ -86,7 +90,7 @@ class RandomScenesConfig(FiniteModel):
 
     @model_validator(mode="after")
     def _ranges(self) -> RandomScenesConfig:
-        for name, least in (("width", 2.0), ("length", 6.0)):
+        for name, least in (("width", 2.0), ("crowd_width", 2.0), ("length", 6.0)):
             low, high = getattr(self, name)
             if not least <= low <= high:
                 raise ValueError(f"{name}: expected {least} <= low <= high, got [{low}, {high}]")
@@ -349,7 +353,6 @@ SITUATIONS: dict[str, Callable[[np.random.Generator, float, float], Piece]] = {
 # Each of these shapes the whole map: it is the scene's only situation.
 LAYOUTS = ("door", "side_door", "side_corridor", "crowd")
 CORRIDOR_SITUATIONS = tuple(name for name in SITUATIONS if name not in LAYOUTS)
-CROWD_WIDTH = (6.0, 10.0)  # a crowd's hall is wider than a corridor [m]
 
 
 def _side_wall(side: float, half: float, end: float, gaps: list[tuple[float, float]]) -> list:
@@ -369,7 +372,7 @@ def _draw(rng: np.random.Generator, config: RandomScenesConfig, name: str) -> di
     if rng.random() < config.layout_share:
         kinds = [LAYOUTS[int(rng.integers(len(LAYOUTS)))]]
         if kinds[0] == "crowd":
-            width = _u(rng, *CROWD_WIDTH)
+            width = _u(rng, *config.crowd_width)
     else:
         count = 2 if rng.random() < config.two_situations else 1
         picks = rng.choice(len(CORRIDOR_SITUATIONS), size=count, replace=False)
