@@ -155,15 +155,94 @@ def test_always_a_valid_behavior(people, listed):
     assert name in {
         "gesture",
         "doorway",
+        "crowd",
         "crossing",
         "group",
         "approach",
+        "overtake",
         "standing",
         "behind",
         "through_door",
         "resume",
         "default",
     }
+
+
+# four people in view within 4 m, none of them on course to come within 1 m of the robot
+# were it to drive straight at pass_speed 0.4 m/s (relative velocity (vx - 0.4, vy)):
+# (3, 2) alongside at 0.4 m/s keeps 3.61 m; (2, -2.5) walking off to the right and (2.5, -1)
+# walking ahead faster are nearest now (3.20 m, 2.69 m); the one crossing 1.53 m ahead at
+# (1.5, 0.3), walking left off the path, comes nearest at t = 0.34 s: 1.49 m. Alone, that one
+# is a "stop" for rule 4.
+CROWD = (
+    person(3.0, 2.0, vx=0.4, pid=0),
+    person(2.0, -2.5, vy=-0.8, pid=1),
+    person(2.5, -1.0, vx=0.5, pid=2),
+    person(1.5, 0.3, vy=0.9, pid=3),
+)
+
+
+def test_a_yielding_robot_in_a_crowd_sets_off_into_a_gap():
+    assert oracle_behavior(scene(CROWD[3]), speed=0.0) == (Behavior(*STOP), "crossing")
+    # already yielding (ego speed below yield_speed 0.2 m/s): go on slowly, straight
+    for speed in (0.0, 0.1, 0.19):
+        assert oracle_behavior(scene(*CROWD), speed=speed) == (
+            Behavior("straight", "speed up"),
+            "crowd",
+        )
+    # moving (0.2 and faster) or speed unknown: the yielding rules apply, here the crossing
+    # person 1.53 m ahead stops it
+    for speed in (0.2, 0.5, None):
+        assert oracle_behavior(scene(*CROWD), speed=speed) == (Behavior(*STOP), "crossing")
+    assert oracle_behavior(scene(*CROWD), OracleConfig(yield_speed=0.3), speed=0.25)[1] == "crowd"
+    # three are no crowd (crowd_count 4): the crossing person stops the robot again
+    assert oracle_behavior(scene(*CROWD[1:]), speed=0.0) == (Behavior(*STOP), "crossing")
+    assert oracle_behavior(scene(*CROWD[1:]), OracleConfig(crowd_count=3), speed=0.0)[1] == "crowd"
+
+
+def with_first(first):
+    return scene(first, *CROWD[1:])
+
+
+def test_crowd_waits_while_someone_is_on_course_to_come_near():
+    # (2, y) walking at -0.8 m/s: relative -1.2 m/s, abreast of the robot at t = 1.67 s, |y| away
+    assert oracle_behavior(with_first(person(2.0, 1.0, vx=-0.8)), speed=0.0)[1] == "crowd"
+    assert oracle_behavior(with_first(person(2.0, 0.9, vx=-0.8)), speed=0.0)[1] == "crossing"
+    # standing at (2, 0.5): nearest only because the robot drives on at pass_speed, at t = 3 s
+    # (0.8, 0.5): 0.94 m (a robot standing still would keep 2.06 m)
+    standing = with_first(person(2.0, 0.5))
+    assert oracle_behavior(standing, speed=0.0)[1] == "crossing"
+    assert oracle_behavior(standing, OracleConfig(crowd_gap=0.9), speed=0.0)[1] == "crowd"
+    # (3.9, 0) at -0.2 m/s: relative -0.6 m/s, 2.1 m away at the horizon 3 s, 0.9 m at 5 s
+    slow = with_first(person(3.9, 0.0, vx=-0.2))
+    assert oracle_behavior(slow, speed=0.0)[1] == "crowd"
+    assert oracle_behavior(slow, OracleConfig(crowd_gap_horizon_s=5.0), speed=0.0)[1] == "crossing"
+
+
+def test_crowd_range_is_inclusive_and_a_config_field():
+    at_range = person(4.0, 0.0, vx=0.4, pid=0)  # exactly crowd_range 4.0 m away, keeping it
+    beyond = person(4.01, 0.0, vx=0.4, pid=0)
+    assert oracle_behavior(with_first(at_range), speed=0.0)[1] == "crowd"
+    assert oracle_behavior(with_first(beyond), speed=0.0)[1] == "crossing"
+    wide = OracleConfig(crowd_range=4.5)
+    assert oracle_behavior(with_first(beyond), wide, speed=0.0)[1] == "crowd"
+
+
+def test_crowd_counts_people_behind_only_when_the_prompt_lists_them():
+    behind = with_first(person(-2.0, 0.5, vx=0.4))  # out of the camera's view, 2.06 m
+    assert oracle_behavior(behind, speed=0.0)[1] == "crossing"
+    assert oracle_behavior(behind, speed=0.0, people_listed=True)[1] == "crowd"
+    # the count is by distance, not by view: 4.5 m behind is too far either way
+    far = with_first(person(-4.5, 0.0, vx=0.4))
+    assert oracle_behavior(far, speed=0.0, people_listed=True)[1] == "crossing"
+
+
+def test_a_gesture_or_a_door_in_use_still_stops_the_robot_in_a_crowd():
+    assert oracle_behavior(scene(*CROWD), speed=0.0)[1] == "crowd"
+    gesturing = with_first(person(3.0, 2.0, vx=0.4, gesturing=True))
+    assert oracle_behavior(gesturing, speed=0.0) == (Behavior(*STOP), "gesture")
+    in_door = scene(*CROWD, doors=(DOOR,))  # (2.5, -1) walks past the gap (2.5, 0) 1.0 m off
+    assert oracle_behavior(in_door, speed=0.0) == (Behavior(*STOP), "doorway")
 
 
 def test_resume_after_a_stop_when_the_way_is_clear():

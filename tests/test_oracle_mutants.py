@@ -78,13 +78,13 @@ def test_doorway_which_doors_count() -> None:
 def test_doorway_looks_only_door_horizon_s_ahead() -> None:
     # walking (0, -1) from (2, 5) toward the door at (2, 0): in 3 s at (2, 2), 2 m from it
     # (> door_person_radius 1.5): no doorway stop; the person crosses toward the path
-    # (|y| = 5 > 1.2 but y * vy < 0, 5.39 m away): "straight with slow down" by rule 3
+    # (|y| = 5 > 1.2 but y * vy < 0, 5.39 m away): "straight with slow down" by rule 4
     walker = person(2.0, 5.0, vy=-1.0)
     assert answer(walker, doors=[door(2.0, 0.0)]) == ("straight", "slow down", "crossing")
     assert answer(walker, doors=[door(2.0, 0.0)], door_horizon_s=5.0)[2] == "doorway"
 
 
-# -- crossing (rule 3) ------------------------------------------------------------------------
+# -- crossing (rule 4) ------------------------------------------------------------------------
 
 
 def test_the_nearest_crossing_person_decides() -> None:
@@ -143,7 +143,7 @@ def test_crossing_path_edges() -> None:
     assert answer(person(3.0, 0.0), **free) == ("left", "slow down", "crossing")
 
 
-# -- groups (rule 4) and find_groups ----------------------------------------------------------
+# -- groups (rule 5) and find_groups ----------------------------------------------------------
 
 
 def names(groups) -> list[list[int]]:
@@ -187,7 +187,7 @@ def test_group_centre_with_the_left_hand_rules() -> None:
     assert answer(*pair, rules="left-hand") == ("left", "slow down", "group")
 
 
-# -- approach (rule 5) ------------------------------------------------------------------------
+# -- approach (rule 6) ------------------------------------------------------------------------
 
 
 def test_approach_edges() -> None:
@@ -216,7 +216,7 @@ def test_approach_edges() -> None:
     )
 
 
-# -- overtake (rule 6) ------------------------------------------------------------------------
+# -- overtake (rule 7) ------------------------------------------------------------------------
 
 
 def test_overtake_needs_a_known_ego_speed_and_the_nearest_decides() -> None:
@@ -242,7 +242,7 @@ def test_overtake_edges() -> None:
     assert answer(person(3.0, 0.0, vx=0.5), speed=0.75, approach_min_speed=0.25)[2] == "overtake"
 
 
-# -- standing (rule 7) ------------------------------------------------------------------------
+# -- standing (rule 8) ------------------------------------------------------------------------
 
 
 def test_standing_edges_and_the_nearest_decides() -> None:
@@ -272,7 +272,7 @@ def test_away_side_edges() -> None:
     assert answer(person(3.0, 0.0), group_center_tolerance=0.0) == ("left", "slow down", "standing")
 
 
-# -- behind (rule 8) --------------------------------------------------------------------------
+# -- behind (rule 9) --------------------------------------------------------------------------
 
 
 def test_behind_edges() -> None:
@@ -290,7 +290,7 @@ def test_behind_edges() -> None:
     )
 
 
-# -- doors ahead (rule 9) ---------------------------------------------------------------------
+# -- doors ahead (rule 10) ---------------------------------------------------------------------
 
 
 def test_which_door_is_ahead() -> None:
@@ -394,7 +394,8 @@ def test_the_nearest_group_decides() -> None:
     # (1.25, -2.25) at 1.77 m (x 1.25 < 1.5) would say straight (already passed on the left)
     g1 = (person(1.5, 0.0), person(1.5, 1.0))
     g2 = (person(1.25, -1.25), person(1.25, -2.25))
-    config = {"group_distance": 1.0, "path_half_width": 1.25}
+    # (four people within 4 m would be a crowd, rule 3: this is about groups)
+    config = {"group_distance": 1.0, "path_half_width": 1.25, "crowd_count": 5}
     assert answer(*g2, *g1, **config) == ("right", "slow down", "group")
     assert answer(*g2, **config) == ("straight", "slow down", "group")  # G2 alone
 

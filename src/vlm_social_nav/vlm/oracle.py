@@ -15,14 +15,24 @@ only people the camera would see count, see `OracleConfig.view_half_angle_deg`):
 2. `doorway`: a door gap ahead within `door_range`, and a person in it or about to use it (the
    person's constant-velocity path over `door_horizon_s` comes within `door_person_radius` of
    the gap's centre) -> "Move straight with stop" (wait outside, let the person through).
-3. `crossing`: a person ahead within `crossing_range`, walking mostly sideways
+3. `crowd`: the robot is already yielding (the prompt's ego speed is below `yield_speed`) and
+   at least `crowd_count` people are within `crowd_range` of it (those in view; all of them
+   when the prompt lists the people around the robot, as for rule 9) -> "Move straight with
+   speed up". Among that many people someone is always crossing or coming near: yielding to
+   each in turn (rules 4 and 6) never ends, the freezing robot problem (Trautman & Krause
+   2010). A careful walker who has stopped in a crowd sets off again slowly, into a gap: only
+   when no one of them is on course to come within `crowd_gap` of the robot in
+   `crowd_gap_horizon_s` (constant velocities, the robot driving straight at `pass_speed`);
+   once moving, rules 4-9 apply again. The planner still keeps the clearance to every tracked
+   person, and a stop gesture or a door in use (rules 1-2) still stops the robot.
+4. `crossing`: a person ahead within `crossing_range`, walking mostly sideways
    (|vy| >= `crossing_min_speed` and |vy| >= `crossing_ratio` * |vx|), on the robot's path
    (|y| <= `path_half_width`) or walking toward it. The nearest such person decides: closer
    than `crossing_stop_distance` -> "Move straight with stop"; not on the path yet -> "Move
    straight with slow down" (let the person cross first); on the path -> pass behind the
    person: "Move right with slow down" when the person walks to the robot's left (vy > 0),
    "Move left with slow down" when to the right.
-4. `group`: two or more people ahead in view within `approach_range` who stand or walk
+5. `group`: two or more people ahead in view within `approach_range` who stand or walk
    together (each within `group_distance` of another member, all standing, or walking with
    velocities within `group_speed_tolerance` of each other), with a member within
    `path_half_width` of the robot's path -> go around the whole group, on the side away from
@@ -33,44 +43,44 @@ only people the camera would see count, see `OracleConfig.view_half_angle_deg`):
    `pass_speed`: "slow down" above it, "speed up" more than `speed_band` below it, else
    "constant" (at a standstill "slow down" would never get the robot round). Never between
    them.
-5. `approach`: a person ahead within `approach_range`, within `path_half_width` of the robot's
+6. `approach`: a person ahead within `approach_range`, within `path_half_width` of the robot's
    path, coming toward the robot faster than `approach_min_speed`
    -> "Move right with slow down" (keep right), "Move left with slow down" with the
    `left-hand` rule set, "straight with slow down" once the person is `pass_offset` to the
    other side. When the prompt's ego speed is below `yield_speed` the robot is already
    yielding: "Move straight with stop" (at v_t = 0, "right with slow down" would only turn it
    on the spot).
-6. `overtake`: a person ahead in view within `approach_range`, within `path_half_width` of
+7. `overtake`: a person ahead in view within `approach_range`, within `path_half_width` of
    the path, walking the robot's way (vx > `standing_speed`) but slower than the robot by at
    least `approach_min_speed` -> overtake on the rule set's overtaking side (the right-hand
    rules: "Pass on the left when overtaking a person"): "Move left with ...", "straight" once
    the person is `pass_offset` to the other side, "with speed up" (overtaking needs the
    speed: "constant" would hold the speed the robot had when it asked).
-7. `standing`: a person standing (slower than `standing_speed`) ahead in view within
+8. `standing`: a person standing (slower than `standing_speed`) ahead in view within
    `approach_range` and within `path_half_width` of the path -> pass on the side away from
    them (the rule set's side when they stand on the path, |y| < `group_center_tolerance`),
-   "straight" once they are `pass_offset` to the side, at the pace of rule 4.
-8. `behind`: only when the prompt lists the people around the robot ("People around you:",
+   "straight" once they are `pass_offset` to the side, at the pace of rule 5.
+9. `behind`: only when the prompt lists the people around the robot ("People around you:",
    `social.prompt.describe_people`), which is how a VLM learns of people outside the camera's
    view: a person behind the robot (x < 0) within `behind_range`, within `path_half_width` of
    its path, closing in faster than `approach_min_speed` relative to the robot (overtaking) ->
    keep to the rule set's side and go on: "Move right with constant" ("left" with `left-hand`).
-9. `through_door`: nothing of the above, and a (free) door gap ahead within `door_range` lies
+10. `through_door`: nothing of the above, and a (free) door gap ahead within `door_range` lies
    more than `door_align_deg` off the heading -> "Move left/right with ..." toward the gap,
-   at the pace of rule 4 (toward `pass_speed`: a turn into a door is made slowly): after
+   at the pace of rule 5 (toward `pass_speed`: a turn into a door is made slowly): after
    waiting at the door, go through it (with w_h = 0, "straight" would hold a heading that
    misses the gap). No flip-flop: the backend remembers the turn it gave for the door ahead,
    and once the robot has turned past the gap (it holds w_h = delta_d for a whole query
    period, so it overshoots) the rule answers "straight" instead of the opposite turn; the
    memory is cleared when no door is ahead.
-10. `resume`: nothing of the above, and the prompt's ego state says the robot moves slower than
+11. `resume`: nothing of the above, and the prompt's ego state says the robot moves slower than
    `cruise_speed` -> "Move straight with speed up" (with a door ahead within `door_range`:
-   at the pace of rule 4, "constant" or "slow down" once near `pass_speed`). The paper's
+   at the pace of rule 5, "constant" or "slow down" once near `pass_speed`). The paper's
    preferred speed is v_h = v_t + delta_s, so at a standstill "constant" would mean "stay
    stopped" for as long as a cue (a door, a person walking away) stays in view, and
    "constant" after slowing down would hold the slow speed; a careful VLM reading "linear
    velocity: 0.00" with a clear way ahead says "speed up".
-11. `default`: "Move straight with constant".
+12. `default`: "Move straight with constant".
 
 Like a VLM, the oracle reads the ego state from the prompt ("- linear velocity: 0.28", paper
 Fig. 3); the image is replaced by the scene. Velocities in the scene are the people's own
@@ -81,6 +91,7 @@ from __future__ import annotations
 
 import math
 import re
+from functools import partial
 from typing import Literal
 
 import numpy as np
@@ -128,6 +139,21 @@ class OracleConfig(FiniteModel):
     )
     crossing_stop_distance: float = Field(
         2.0, ge=0, description="closer than this to a crossing person: stop [m]"
+    )
+    crowd_count: int = Field(
+        4, ge=1, description="at least this many people within crowd_range make a crowd [-]"
+    )
+    crowd_range: float = Field(
+        4.0, gt=0, description="distance from the robot within which people count as a crowd [m]"
+    )
+    crowd_gap: float = Field(
+        1.0,
+        ge=0,
+        description="a yielding robot sets off in a crowd only when no one's closest approach "
+        "(centre to centre) would come nearer than this [m]",
+    )
+    crowd_gap_horizon_s: float = Field(
+        3.0, ge=0, description="look-ahead of the crowd rule's closest approach [s]"
     )
     approach_range: float = Field(
         6.0, gt=0, description="distance up to which an approaching person is considered [m]"
@@ -220,6 +246,28 @@ def _doorway(scene: SceneDescription, config: OracleConfig, speed: float | None)
     return None
 
 
+def _crowd(
+    scene: SceneDescription, config: OracleConfig, speed: float | None, around: bool = False
+) -> Behavior | None:
+    """Rule 3; `around`: count everyone around the robot, not only the people in view."""
+    if speed is None or speed >= config.yield_speed:
+        return None
+    near = [
+        p
+        for p in scene.people
+        if math.hypot(p.x, p.y) <= config.crowd_range and (around or in_view(p, config))
+    ]
+    if len(near) < config.crowd_count:
+        return None
+    for p in near:  # a gap: no one on course to come near were the robot to set off
+        reach = closest_approach(
+            p.x, p.y, p.vx - config.pass_speed, p.vy, 0.0, 0.0, config.crowd_gap_horizon_s
+        )
+        if reach < config.crowd_gap:
+            return None
+    return Behavior("straight", "speed up")
+
+
 def _crossing(
     scene: SceneDescription, config: OracleConfig, speed: float | None
 ) -> Behavior | None:
@@ -281,7 +329,7 @@ def _pass_pace(speed: float | None, config: OracleConfig) -> str:
 
 
 def find_groups(people: list[PersonState], config: OracleConfig) -> list[list[PersonState]]:
-    """People who stand or walk together (rule 4): the connected components of "within
+    """People who stand or walk together (rule 5): the connected components of "within
     `group_distance`, both standing or both walking at velocities within
     `group_speed_tolerance`", of 2 or more people each."""
     if len(people) < 2:
@@ -367,6 +415,7 @@ def _behind(scene: SceneDescription, config: OracleConfig, speed: float | None) 
 RULES = (
     ("gesture", _gesture),
     ("doorway", _doorway),
+    ("crowd", _crowd),
     ("crossing", _crossing),
     ("group", _group),
     ("approach", _approach),
@@ -396,10 +445,15 @@ def oracle_behavior(
     `speed` is the robot's linear velocity from the prompt [m/s] (None: unknown). `door_turn`
     is the direction ("left"/"right") this door's `through_door` rule already gave: the rule
     never reverses it (see the module docstring), it says "straight" instead.
-    `people_listed`: the prompt lists the people around the robot (rule 8 applies).
+    `people_listed`: the prompt lists the people around the robot (rule 9 applies, and
+    rule 3 counts everyone around).
     """
     config = config or OracleConfig()
-    rules = (*RULES, ("behind", _behind)) if people_listed else RULES
+    rules = RULES
+    if people_listed:  # everyone around counts for a crowd, and people behind get rule 9
+        around = partial(_crowd, around=True)
+        rules = (*((name, around if name == "crowd" else rule) for name, rule in RULES),
+                 ("behind", _behind))  # fmt: skip
     for name, rule in rules:
         behavior = rule(scene, config, speed)
         if behavior is not None:
