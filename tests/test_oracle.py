@@ -226,6 +226,10 @@ def test_crowd_range_is_inclusive_and_a_config_field():
     assert oracle_behavior(with_first(beyond), speed=0.0)[1] == "crossing"
     wide = OracleConfig(crowd_range=4.5)
     assert oracle_behavior(with_first(beyond), wide, speed=0.0)[1] == "crowd"
+    # the distance, not x alone: (3.5, 2.5) is 4.30 m away
+    aside = person(3.5, 2.5, vx=0.4, pid=0)
+    assert oracle_behavior(with_first(aside), speed=0.0)[1] == "crossing"
+    assert oracle_behavior(with_first(aside), wide, speed=0.0)[1] == "crowd"
 
 
 def test_crowd_counts_people_behind_only_when_the_prompt_lists_them():
