@@ -13,6 +13,7 @@ from vlm_social_nav.vlm.base import VLMError, VLMRequest, make_backend
 from vlm_social_nav.vlm.oracle import (
     OracleBackend,
     OracleConfig,
+    abreast_y,
     closest_approach,
     ego_speed,
     oracle_behavior,
@@ -247,6 +248,61 @@ def test_a_gesture_or_a_door_in_use_still_stops_the_robot_in_a_crowd():
     assert oracle_behavior(gesturing, speed=0.0) == (Behavior(*STOP), "gesture")
     in_door = scene(*CROWD, doors=(DOOR,))  # (2.5, -1) walks past the gap (2.5, 0) 1.0 m off
     assert oracle_behavior(in_door, speed=0.0) == (Behavior(*STOP), "doorway")
+
+
+def test_abreast_y_is_where_a_person_will_be_when_the_robot_comes_abreast():
+    config = OracleConfig()  # pass_horizon_s 3 s
+    # closing at 0.5 + 1.0 = 1.5 m/s from 4 m: abreast at t = 8/3 s, y = 2 - 0.5 * 8/3
+    assert abreast_y(person(4.0, 2.0, vx=-1.0, vy=-0.5), 0.5, config) == pytest.approx(2 / 3)
+    # from 9 m that is 6 s away: the horizon, 3 s, y = 2 - 1.5
+    assert abreast_y(person(9.0, 2.0, vx=-1.0, vy=-0.5), 0.5, config) == pytest.approx(0.5)
+    short = OracleConfig(pass_horizon_s=1.0)
+    assert abreast_y(person(4.0, 2.0, vx=-1.0, vy=-0.5), 0.5, short) == pytest.approx(1.5)
+    # unknown ego speed: 0 (closing at 1 m/s from 2 m: t = 2 s)
+    assert abreast_y(person(2.0, 2.0, vx=-1.0, vy=-0.5), None, config) == pytest.approx(1.0)
+    # not closing in (walking away as fast, or faster) or not ahead: where they are
+    assert abreast_y(person(4.0, 2.0, vx=0.5, vy=-0.5), 0.5, config) == 2.0
+    assert abreast_y(person(4.0, 2.0, vx=1.0, vy=-0.5), 0.5, config) == 2.0
+    assert abreast_y(person(-1.0, 2.0, vx=-1.0, vy=-0.5), 0.5, config) == 2.0
+    assert abreast_y(person(0.0, 2.0, vx=-1.0, vy=-0.5), 0.5, config) == 2.0
+
+
+def test_a_group_drifting_toward_the_path_is_not_passed_yet():
+    # three abreast at y 1.2, 1.95, 2.7 (centre left: pass right), walking at (-1, -0.45): at
+    # 0.5 m/s the robot is abreast in 8/3 s, when the nearest is at y = 0.0, not beyond
+    # pass_offset 1.0 as now
+    drifting = [person(4.0, y, vx=-1.0, vy=-0.45, pid=i) for i, y in enumerate((1.2, 1.95, 2.7))]
+    assert oracle_behavior(scene(*drifting), speed=0.5) == (Behavior(*RIGHT_SLOW), "group")
+    parallel = [person(4.0, y, vx=-1.0, pid=i) for i, y in enumerate((1.2, 1.95, 2.7))]
+    assert oracle_behavior(scene(*parallel), speed=0.5) == (Behavior(*STRAIGHT_SLOW), "group")
+    # one person approaching the same way: (4, 1.1) is at y = 1.1 - 0.3 * 8/3 = 0.3 abreast
+    assert oracle_behavior(scene(person(4.0, 1.1, vx=-1.0, vy=-0.3)), speed=0.5) == (
+        Behavior(*RIGHT_SLOW),
+        "approach",
+    )
+    assert oracle_behavior(scene(person(4.0, 1.1, vx=-1.0)), speed=0.5) == (
+        Behavior(*STRAIGHT_SLOW),
+        "approach",
+    )
+    # overtaking (3, -1.1) walking at (0.4, 0.1) at 0.6 m/s: closing at 0.2 m/s, abreast after
+    # the horizon, 3 s: y = -0.8, not yet pass_offset to the right; walking straight: passed
+    drifting_slow = person(3.0, -1.1, vx=0.4, vy=0.1)
+    assert oracle_behavior(scene(drifting_slow), speed=0.6) == (
+        Behavior("left", "speed up"),
+        "overtake",
+    )
+    assert oracle_behavior(scene(person(3.0, -1.1, vx=0.4)), speed=0.6) == (
+        Behavior("straight", "speed up"),
+        "overtake",
+    )
+    # a standing person (0.15 m/s, below standing_speed) stepping toward the path: at 0.5 m/s
+    # abreast after the horizon, y = 1.05 - 0.45 = 0.6
+    shuffling = person(3.0, 1.05, vy=-0.15)
+    assert oracle_behavior(scene(shuffling), speed=0.5) == (Behavior(*RIGHT_SLOW), "standing")
+    assert oracle_behavior(scene(person(3.0, 1.05)), speed=0.5) == (
+        Behavior(*STRAIGHT_SLOW),
+        "standing",
+    )
 
 
 def test_resume_after_a_stop_when_the_way_is_clear():

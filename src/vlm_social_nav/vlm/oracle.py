@@ -82,6 +82,13 @@ only people the camera would see count, see `OracleConfig.view_half_angle_deg`):
    velocity: 0.00" with a clear way ahead says "speed up".
 12. `default`: "Move straight with constant".
 
+"Passed clear" (rules 5-8: "straight" once the people are `pass_offset` to the other side) is
+judged where each person will be when the robot, driving straight on at its ego speed, comes
+abreast of them (`abreast_y`: constant velocities, at most `pass_horizon_s` ahead), not where
+they are now: a walking group still to the side but drifting toward the path is not passed
+yet, and "straight" (with the advisor's reflexes: back onto the way to the goal) would turn the
+robot into it.
+
 Like a VLM, the oracle reads the ego state from the prompt ("- linear velocity: 0.28", paper
 Fig. 3); the image is replaced by the scene. Velocities in the scene are the people's own
 velocities expressed in the robot frame.
@@ -185,6 +192,12 @@ class OracleConfig(FiniteModel):
         description="a person (group member) this far to the side of the robot's "
         "path, on the side away from the pass, is being passed clear: 'straight' instead of "
         "turning further (person radius + robot radius + about 0.5 m) [m]",
+    )
+    pass_horizon_s: float = Field(
+        3.0,
+        ge=0,
+        description="look-ahead for where a person will be when the robot comes abreast of "
+        "them: the 'passed clear' test of pass_offset uses that offset (abreast_y) [s]",
     )
     pass_speed: float = Field(
         0.4,
@@ -301,7 +314,8 @@ def _approach(
             if speed is not None and speed < config.yield_speed:
                 return Behavior("straight", "stop")  # already yielding: wait, do not spin
             side = "right" if config.rules == "right-hand" else "left"
-            return Behavior(_pass_direction(side, [p.y], config), "slow down")  # type: ignore[arg-type]
+            passing = [abreast_y(p, speed, config)]
+            return Behavior(_pass_direction(side, passing, config), "slow down")  # type: ignore[arg-type]
     return None
 
 
@@ -310,6 +324,16 @@ def _away_side(y: float, config: OracleConfig) -> str:
     if abs(y) < config.group_center_tolerance:
         return "right" if config.rules == "right-hand" else "left"
     return "right" if y > 0 else "left"
+
+
+def abreast_y(person: PersonState, speed: float | None, config: OracleConfig) -> float:
+    """The person's lateral offset [m] when the robot, driving straight on at `speed` (None:
+    0), comes abreast of them: y + vy * t, t = x / closing speed (constant velocities), at
+    most `pass_horizon_s`; y itself for a person not ahead or not closing in."""
+    closing = (speed or 0.0) - person.vx
+    if person.x <= 0.0 or closing <= 0.0:
+        return person.y
+    return person.y + person.vy * min(person.x / closing, config.pass_horizon_s)
 
 
 def _pass_direction(side: str, people_y: list[float], config: OracleConfig) -> str:
@@ -360,7 +384,8 @@ def _group(scene: SceneDescription, config: OracleConfig, speed: float | None) -
         return None
     nearest = min(on_path, key=lambda g: min(math.hypot(p.x, p.y) for p in g))
     center_y = sum(p.y for p in nearest) / len(nearest)
-    side = _pass_direction(_away_side(center_y, config), [p.y for p in nearest], config)
+    passing = [abreast_y(p, speed, config) for p in nearest]
+    side = _pass_direction(_away_side(center_y, config), passing, config)
     return Behavior(side, _pass_pace(speed, config))  # type: ignore[arg-type]
 
 
@@ -381,7 +406,8 @@ def _overtake(
         return None
     nearest = min(slower, key=lambda p: math.hypot(p.x, p.y))
     side = "left" if config.rules == "right-hand" else "right"
-    return Behavior(_pass_direction(side, [nearest.y], config), "speed up")  # type: ignore[arg-type]
+    passing = [abreast_y(nearest, speed, config)]
+    return Behavior(_pass_direction(side, passing, config), "speed up")  # type: ignore[arg-type]
 
 
 def _standing(
@@ -398,7 +424,8 @@ def _standing(
     if not standing:
         return None
     nearest = min(standing, key=lambda p: math.hypot(p.x, p.y))
-    side = _pass_direction(_away_side(nearest.y, config), [nearest.y], config)
+    passing = [abreast_y(nearest, speed, config)]
+    side = _pass_direction(_away_side(nearest.y, config), passing, config)
     return Behavior(side, _pass_pace(speed, config))  # type: ignore[arg-type]
 
 
