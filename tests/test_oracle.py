@@ -265,6 +265,8 @@ def test_abreast_y_is_where_a_person_will_be_when_the_robot_comes_abreast():
     assert abreast_y(person(4.0, 2.0, vx=1.0, vy=-0.5), 0.5, config) == 2.0
     assert abreast_y(person(-1.0, 2.0, vx=-1.0, vy=-0.5), 0.5, config) == 2.0
     assert abreast_y(person(0.0, 2.0, vx=-1.0, vy=-0.5), 0.5, config) == 2.0
+    # close ahead: 0.5 m at 1.5 m/s, t = 1/3 s
+    assert abreast_y(person(0.5, 2.0, vx=-1.0, vy=-0.5), 0.5, config) == pytest.approx(11 / 6)
 
 
 def test_a_group_drifting_toward_the_path_is_not_passed_yet():
@@ -284,6 +286,12 @@ def test_a_group_drifting_toward_the_path_is_not_passed_yet():
         Behavior(*STRAIGHT_SLOW),
         "approach",
     )
+    # the robot's own speed counts: (2, 0.7) drifting out at 0.2 m/s is at y = 0.97 when a
+    # robot at 0.5 m/s is abreast (t = 4/3 s), not yet passed; at 1.1 for a standing robot
+    drifting_out = person(2.0, 0.7, vx=-1.0, vy=0.2)
+    assert oracle_behavior(scene(drifting_out), speed=0.5) == (Behavior(*RIGHT_SLOW), "approach")
+    group_out = [person(2.0, y, vx=-1.0, vy=0.2, pid=i) for i, y in enumerate((0.7, 1.45, 2.2))]
+    assert oracle_behavior(scene(*group_out), speed=0.5) == (Behavior(*RIGHT_SLOW), "group")
     # overtaking (3, -1.1) walking at (0.4, 0.1) at 0.6 m/s: closing at 0.2 m/s, abreast after
     # the horizon, 3 s: y = -0.8, not yet pass_offset to the right; walking straight: passed
     drifting_slow = person(3.0, -1.1, vx=0.4, vy=0.1)
