@@ -337,7 +337,8 @@ def abreast_y(person: PersonState, speed: float | None, config: OracleConfig) ->
 
 
 def _pass_direction(side: str, people_y: list[float], config: OracleConfig) -> str:
-    """`side`, or "straight" once every person is `pass_offset` to the other side already."""
+    """`side`, or "straight" once every person is `pass_offset` to the other side: `people_y`
+    are their offsets when the robot comes abreast of them (`abreast_y`)."""
     if side == "right" and min(people_y) >= config.pass_offset:
         return "straight"
     if side == "left" and max(people_y) <= -config.pass_offset:
@@ -477,10 +478,10 @@ def oracle_behavior(
     """
     config = config or OracleConfig()
     rules = RULES
-    if people_listed:  # everyone around counts for a crowd, and people behind get rule 9
-        around = partial(_crowd, around=True)
-        rules = (*((name, around if name == "crowd" else rule) for name, rule in RULES),
-                 ("behind", _behind))  # fmt: skip
+    if people_listed:  # the prompt lists everyone around: rule 3 counts them all, rule 9 applies
+        crowd_around = partial(_crowd, around=True)
+        rules = tuple((name, crowd_around if name == "crowd" else rule) for name, rule in RULES)
+        rules += (("behind", _behind),)
     for name, rule in rules:
         behavior = rule(scene, config, speed)
         if behavior is not None:
