@@ -574,9 +574,10 @@ def robot_to_world(points: np.ndarray, state: RobotState) -> np.ndarray:
     """Transform (N, 2) robot-frame points into the world frame."""
     pts = np.asarray(points, dtype=float).reshape(-1, 2)
     c, s = math.cos(state.theta), math.sin(state.theta)
-    x = state.x + c * pts[:, 0] - s * pts[:, 1]
-    y = state.y + s * pts[:, 0] + c * pts[:, 1]
-    return np.stack([x, y], axis=1)
+    out = np.empty((len(pts), 2))
+    out[:, 0] = state.x + c * pts[:, 0] - s * pts[:, 1]
+    out[:, 1] = state.y + s * pts[:, 0] + c * pts[:, 1]
+    return out
 
 
 def world_to_robot(points: np.ndarray, state: RobotState) -> np.ndarray:
@@ -584,7 +585,10 @@ def world_to_robot(points: np.ndarray, state: RobotState) -> np.ndarray:
     pts = np.asarray(points, dtype=float).reshape(-1, 2)
     c, s = math.cos(state.theta), math.sin(state.theta)
     dx, dy = pts[:, 0] - state.x, pts[:, 1] - state.y
-    return np.stack([c * dx + s * dy, -s * dx + c * dy], axis=1)
+    out = np.empty((len(pts), 2))
+    out[:, 0] = c * dx + s * dy
+    out[:, 1] = -s * dx + c * dy
+    return out
 
 
 @runtime_checkable

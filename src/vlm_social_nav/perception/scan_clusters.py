@@ -12,7 +12,7 @@ That is what this module does, in numpy, on the scan's own beam order:
    after Borges and Aldon 2004); a full ring closes (the last point is next to the first);
 2. keep the small segments (width <= max_width; a wall is wider and is dropped here), then
    merge those whose centroids lie within merge_distance (two legs of one person, up to about
-   0.4 m apart mid-stride), transitively: the near pairs from a KD-tree, then the connected
+   0.4 m apart mid-stride), transitively: the near pairs (`near_pairs`), then the connected
    components by label propagation (a transitive closure by squaring the n x n matrix cost
    about 50 ms for the ~190 small segments of a random 360-beam scan, this under 1 ms);
 3. keep the merged clusters of person size (min_width..max_width, at least min_points).
@@ -24,6 +24,8 @@ neighbourhoods for free.
 """
 
 from __future__ import annotations
+
+from functools import lru_cache
 
 import numpy as np
 from pydantic import ConfigDict, Field
@@ -90,9 +92,24 @@ def scan_points(
     with np.errstate(invalid="ignore"):
         ok = np.isfinite(r) & (r > 0.0) & (r < range_max)
     index = np.flatnonzero(ok)
-    a = angle_min + angle_increment * index
+    cos, sin = beam_directions(float(angle_min), float(angle_increment), len(r))
     r = r[ok]
-    return np.stack([r * np.cos(a), r * np.sin(a)], axis=1), index
+    points = np.empty((len(index), 2))
+    np.multiply(r, cos[index], out=points[:, 0])
+    np.multiply(r, sin[index], out=points[:, 1])
+    return points, index
+
+
+@lru_cache(maxsize=8)
+def beam_directions(
+    angle_min: float, angle_increment: float, beams: int
+) -> tuple[np.ndarray, np.ndarray]:
+    """cos and sin (read-only, (beams,)) of the beam angles angle_min + angle_increment * k: a
+    lidar's beams keep their angles from scan to scan, so they are worked out once."""
+    angles = angle_min + angle_increment * np.arange(beams)
+    cos, sin = np.cos(angles), np.sin(angles)
+    cos.flags.writeable = sin.flags.writeable = False
+    return cos, sin
 
 
 def person_clusters(
@@ -119,8 +136,8 @@ def person_clusters(
     empty = np.zeros((0, 2)), np.zeros(0)
     points = np.asarray(points, dtype=float).reshape(-1, 2)
     beam_index = np.asarray(beam_index).reshape(-1)
-    finite = np.isfinite(points).all(axis=1)
-    if not finite.all():
+    if not np.isfinite(points).all():  # the rows with a NaN or inf go
+        finite = np.isfinite(points).all(axis=1)
         points, beam_index = points[finite], beam_index[finite]
     m = len(points)
     if m == 0:
@@ -137,7 +154,9 @@ def person_clusters(
     breaks = np.hypot(gap[:, 0], gap[:, 1]) > thresholds
     breaks[-1] |= not ring or not breaks.any()
     if not breaks[-1]:  # a ring whose first segment goes on from its last: start after a break
-        order = (np.arange(m) + int(np.flatnonzero(breaks)[-1]) + 1) % m
+        shift = int(np.flatnonzero(breaks)[-1]) + 1  # (k + shift) % m for k = 0 .. m - 1
+        order = np.arange(shift, shift + m)
+        order[m - shift :] -= m
         points, ranges, beam_index, breaks = (
             points[order],
             ranges[order],
@@ -153,17 +172,11 @@ def person_clusters(
         return empty
 
     # 2. merge small segments whose centroids are near (the legs of one person) into clusters
-    total = np.concatenate([np.zeros((1, 2)), np.cumsum(points, axis=0)])
+    total = np.zeros((m + 1, 2))
+    np.cumsum(points, axis=0, out=total[1:])
     centroid = (total[ends[small] + 1] - total[starts[small]]) / count[small, None]
     n_small = len(small)
-    # candidate pairs from a tree (a radius a little wider than merge_distance, so no pair is
-    # missed by the tree's own rounding), then the exact test |c_i - c_j|^2 < merge_distance^2
-    pairs = cKDTree(centroid).query_pairs(config.merge_distance * (1 + 1e-6), output_type="ndarray")
-    i, j = pairs[:, 0], pairs[:, 1]
-    near = (centroid[i, 0] - centroid[j, 0]) ** 2 + (centroid[i, 1] - centroid[j, 1]) ** 2 < (
-        config.merge_distance**2
-    )
-    i, j = i[near], j[near]
+    i, j = near_pairs(centroid, config.merge_distance)
     # the components (transitively near), each labelled by its lowest segment
     root = _lowest_in_component(n_small, i, j)
     is_root = root == np.arange(n_small)
@@ -189,12 +202,10 @@ def person_clusters(
     keep = point_cluster >= 0
     labels, pts = point_cluster[keep], points[keep]
     n_points = np.bincount(labels, minlength=n_comp)
-    centre = (
-        np.stack(
-            [np.bincount(labels, pts[:, 0], n_comp), np.bincount(labels, pts[:, 1], n_comp)], axis=1
-        )
-        / n_points[:, None]
-    )
+    centre = np.empty((n_comp, 2))
+    centre[:, 0] = np.bincount(labels, pts[:, 0], n_comp)
+    centre[:, 1] = np.bincount(labels, pts[:, 1], n_comp)
+    centre /= n_points[:, None]
     offset = pts - centre[labels]
     width = np.zeros(n_comp)
     np.maximum.at(width, labels, 2.0 * np.hypot(offset[:, 0], offset[:, 1]))
@@ -206,6 +217,32 @@ def person_clusters(
         & ~bad[:n_comp]
     )
     return centre[ok], width[ok]
+
+
+PAIRS_BY_MATRIX = 48  # up to this many segments, near_pairs tests every pair [-]
+
+
+def near_pairs(centroid: np.ndarray, distance: float) -> tuple[np.ndarray, np.ndarray]:
+    """The pairs (i, j), i < j, of centroids (n, 2) with |c_i - c_j|^2 < distance^2, as two
+    index arrays (in no particular order).
+
+    Up to `PAIRS_BY_MATRIX` centroids every pair is tested at once (an n x n matrix: about
+    15-20 us for the 10-30 small segments of a scan, where a KD-tree costs 25-40 us); more
+    (a random scan has about 190) get candidate pairs from a KD-tree, with a radius a little
+    wider than `distance` so that no pair is missed by the tree's own rounding, then the same
+    exact test. Both give the same pairs.
+    """
+    if len(centroid) <= PAIRS_BY_MATRIX:
+        dx = centroid[:, None, 0] - centroid[None, :, 0]
+        dy = centroid[:, None, 1] - centroid[None, :, 1]
+        i, j = np.nonzero(np.triu(dx * dx + dy * dy < distance**2, 1))
+        return i, j
+    pairs = cKDTree(centroid).query_pairs(distance * (1 + 1e-6), output_type="ndarray")
+    i, j = pairs[:, 0], pairs[:, 1]
+    dx = centroid[i, 0] - centroid[j, 0]
+    dy = centroid[i, 1] - centroid[j, 1]
+    near = dx * dx + dy * dy < distance**2
+    return i[near], j[near]
 
 
 def _lowest_in_component(n: int, i: np.ndarray, j: np.ndarray) -> np.ndarray:

@@ -182,10 +182,14 @@ def cv_predict(x: np.ndarray, p: np.ndarray, f: np.ndarray, q: np.ndarray) -> No
 def cv_update(x: np.ndarray, p: np.ndarray, z: np.ndarray, r: float) -> None:
     """In place, for positions z (n, 2) with noise variance r [m^2] per axis:
     K = P H^T (H P H^T + R)^-1, x <- x + K (z - H x), P <- (I - K H) P (H picks x, y)."""
-    s = p[:, :2, :2] + r * np.eye(2)
-    det = s[:, 0, 0] * s[:, 1, 1] - s[:, 0, 1] * s[:, 1, 0]
-    s_inv = np.stack([s[:, 1, 1], -s[:, 0, 1], -s[:, 1, 0], s[:, 0, 0]], axis=1)
-    s_inv = s_inv.reshape(-1, 2, 2) / det[:, None, None]
+    s00, s01 = p[:, 0, 0] + r, p[:, 0, 1]  # S = H P H^T + R, R = r I
+    s10, s11 = p[:, 1, 0], p[:, 1, 1] + r
+    det = s00 * s11 - s01 * s10
+    s_inv = np.empty((len(p), 2, 2))
+    np.divide(s11, det, out=s_inv[:, 0, 0])
+    np.divide(-s01, det, out=s_inv[:, 0, 1])
+    np.divide(-s10, det, out=s_inv[:, 1, 0])
+    np.divide(s00, det, out=s_inv[:, 1, 1])
     k = p[:, :, :2] @ s_inv  # (n, 4, 2)
     innovation = z - x[:, :2]
     x += (k @ innovation[:, :, None])[:, :, 0]
@@ -360,7 +364,7 @@ class ScanTracker:
         n, k = len(self.x), len(z)
         if n == 0 or k == 0:
             return [], np.arange(k)
-        cost = np.hypot(*(self.x[:, None, :2] - z[None, :, :]).transpose(2, 0, 1))
+        cost = np.hypot(self.x[:, None, 0] - z[None, :, 0], self.x[:, None, 1] - z[None, :, 1])
         gated = np.where(cost <= self.config.gate, cost, 1e6)
         rows, cols = linear_sum_assignment(gated)
         ok = cost[rows, cols] <= self.config.gate  # not `gated`: a gate above the 1e6 filler
@@ -474,7 +478,7 @@ class ScanTracker:
 
     def _radius(self, width: np.ndarray) -> np.ndarray:
         cfg = self.config
-        return np.clip(width / 2 + cfg.body_margin, cfg.radius_min, cfg.radius_max)
+        return np.minimum(np.maximum(width / 2 + cfg.body_margin, cfg.radius_min), cfg.radius_max)
 
     def _keep(self, keep: np.ndarray) -> None:
         for name in ("x", "p", "ids", "hits", "misses", "last_seen", "birth", "person", "radius"):
