@@ -314,8 +314,7 @@ def _approach(
             if speed is not None and speed < config.yield_speed:
                 return Behavior("straight", "stop")  # already yielding: wait, do not spin
             side = "right" if config.rules == "right-hand" else "left"
-            passing = [abreast_y(p, speed, config)]
-            return Behavior(_pass_direction(side, passing, config), "slow down")  # type: ignore[arg-type]
+            return Behavior(_pass_direction(side, [p], speed, config), "slow down")  # type: ignore[arg-type]
     return None
 
 
@@ -336,9 +335,12 @@ def abreast_y(person: PersonState, speed: float | None, config: OracleConfig) ->
     return person.y + person.vy * min(person.x / closing, config.pass_horizon_s)
 
 
-def _pass_direction(side: str, people_y: list[float], config: OracleConfig) -> str:
-    """`side`, or "straight" once every person is `pass_offset` to the other side: `people_y`
-    are their offsets when the robot comes abreast of them (`abreast_y`)."""
+def _pass_direction(
+    side: str, people: list[PersonState], speed: float | None, config: OracleConfig
+) -> str:
+    """`side`, or "straight" once every person is `pass_offset` to the other side where the
+    robot, at `speed`, comes abreast of them (`abreast_y`)."""
+    people_y = [abreast_y(p, speed, config) for p in people]
     if side == "right" and min(people_y) >= config.pass_offset:
         return "straight"
     if side == "left" and max(people_y) <= -config.pass_offset:
@@ -385,8 +387,7 @@ def _group(scene: SceneDescription, config: OracleConfig, speed: float | None) -
         return None
     nearest = min(on_path, key=lambda g: min(math.hypot(p.x, p.y) for p in g))
     center_y = sum(p.y for p in nearest) / len(nearest)
-    passing = [abreast_y(p, speed, config) for p in nearest]
-    side = _pass_direction(_away_side(center_y, config), passing, config)
+    side = _pass_direction(_away_side(center_y, config), nearest, speed, config)
     return Behavior(side, _pass_pace(speed, config))  # type: ignore[arg-type]
 
 
@@ -407,8 +408,7 @@ def _overtake(
         return None
     nearest = min(slower, key=lambda p: math.hypot(p.x, p.y))
     side = "left" if config.rules == "right-hand" else "right"
-    passing = [abreast_y(nearest, speed, config)]
-    return Behavior(_pass_direction(side, passing, config), "speed up")  # type: ignore[arg-type]
+    return Behavior(_pass_direction(side, [nearest], speed, config), "speed up")  # type: ignore[arg-type]
 
 
 def _standing(
@@ -425,8 +425,7 @@ def _standing(
     if not standing:
         return None
     nearest = min(standing, key=lambda p: math.hypot(p.x, p.y))
-    passing = [abreast_y(nearest, speed, config)]
-    side = _pass_direction(_away_side(nearest.y, config), passing, config)
+    side = _pass_direction(_away_side(nearest.y, config), [nearest], speed, config)
     return Behavior(side, _pass_pace(speed, config))  # type: ignore[arg-type]
 
 
