@@ -367,7 +367,10 @@ def test_people_behind_count_only_when_the_prompt_lists_them():
     behavior, rule = oracle_behavior(overtaker, speed=0.5, people_listed=True)
     assert (behavior.direction, behavior.speed, rule) == ("right", "constant", "behind")
     left = OracleConfig(rules="left-hand")
-    assert oracle_behavior(overtaker, left, speed=0.5, people_listed=True)[0].direction == "left"
+    straight_behind = scene(person(-2.0, 0.0, vx=1.0))
+    assert oracle_behavior(straight_behind, left, speed=0.5, people_listed=True)[0].direction == (
+        "left"
+    )
     # closing speed 1.0 - 0.95 = 0.05 < approach_min_speed 0.1: not overtaking
     assert oracle_behavior(overtaker, speed=0.95, people_listed=True)[1] != "behind"
     # farther than behind_range (3 m) or off the path (|y| > 1.2 m): ignored

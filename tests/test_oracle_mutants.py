@@ -290,6 +290,21 @@ def test_behind_edges() -> None:
     )
 
 
+def test_behind_gives_way_to_the_side_the_person_is_not_on() -> None:
+    # coming up at least behind_side_offset (0.1 m) to one side: the robot takes the other
+    right, left = ("right", "constant", "behind"), ("left", "constant", "behind")
+    assert answer(person(-2.0, -0.5, vx=0.5), listed=True) == left  # behind on the right
+    assert answer(person(-2.0, 0.5, vx=0.5), listed=True) == right  # behind on the left
+    assert answer(person(-2.0, -0.1, vx=0.5), listed=True) == left  # exactly the offset
+    assert answer(person(-2.0, -0.09, vx=0.5), listed=True) == right  # directly behind
+    assert answer(person(-2.0, -0.5, vx=0.5), listed=True, behind_side_offset=0.6) == right
+    assert answer(person(-2.0, -0.5, vx=0.5), listed=True, behind_side_offset=0.5) == left
+    # the left-hand rules keep left when the person is directly behind, and mirror the rest
+    assert answer(person(-2.0, 0.05, vx=0.5), listed=True, rules="left-hand") == left
+    assert answer(person(-2.0, 0.5, vx=0.5), listed=True, rules="left-hand") == right
+    assert answer(person(-2.0, -0.5, vx=0.5), listed=True, rules="left-hand") == left
+
+
 # -- doors ahead (rule 10) ---------------------------------------------------------------------
 
 

@@ -64,7 +64,11 @@ only people the camera would see count, see `OracleConfig.view_half_angle_deg`):
    `social.prompt.describe_people`), which is how a VLM learns of people outside the camera's
    view: a person behind the robot (x < 0) within `behind_range`, within `path_half_width` of
    its path, closing in faster than `approach_min_speed` relative to the robot (overtaking) ->
-   keep to the rule set's side and go on: "Move right with constant" ("left" with `left-hand`).
+   give way and go on: directly behind (|y| < `behind_side_offset`) keep to the rule set's
+   side, "Move right with constant" ("left" with `left-hand`), so the person overtakes on the
+   other; coming up on one side, move to the other ("Move left with constant" for a person
+   behind on the right): the person overtakes where they already are, and keeping right would
+   steer the robot across their way.
 10. `through_door`: nothing of the above, and a (free) door gap ahead within `door_range` lies
    more than `door_align_deg` off the heading -> "Move left/right with ..." toward the gap,
    at the pace of rule 5 (toward `pass_speed`: a turn into a door is made slowly): after
@@ -208,6 +212,13 @@ class OracleConfig(FiniteModel):
     speed_band: float = Field(0.15, ge=0, description="see pass_speed [m/s]")
     behind_range: float = Field(
         3.0, gt=0, description="distance up to which a person behind the robot is considered [m]"
+    )
+    behind_side_offset: float = Field(
+        0.1,
+        ge=0,
+        description="a person behind at least this far to one side of the robot's path "
+        "overtakes on that side: the robot gives way to the other (rule 9); closer, the "
+        "rule set's side [m]",
     )
     door_align_deg: float = Field(
         10.0, ge=0, le=180, description="steer to a free door gap further off the heading [deg]"
@@ -435,6 +446,8 @@ def _behind(scene: SceneDescription, config: OracleConfig, speed: float | None) 
         near = p.x < 0.0 and math.hypot(p.x, p.y) <= config.behind_range
         if near and abs(p.y) <= config.path_half_width and p.vx - ego >= config.approach_min_speed:
             side = "right" if config.rules == "right-hand" else "left"
+            if abs(p.y) >= config.behind_side_offset:  # coming up on one side: the other
+                side = "left" if p.y < 0.0 else "right"
             return Behavior(side, "constant")
     return None
 
