@@ -272,6 +272,40 @@ def test_away_side_edges() -> None:
     assert answer(person(3.0, 0.0), group_center_tolerance=0.0) == ("left", "slow down", "standing")
 
 
+# -- "on the path" now or when abreast (rules 5-8) --------------------------------------------
+
+
+def test_on_path_counts_where_the_person_will_be_when_abreast() -> None:
+    # (4, 1.5) at (-0.6, -0.5), the robot at 0.4: closing 1.0 m/s, abreast at min(4 s, 3 s):
+    # y = 1.5 - 0.5 * 3 = 0.0, on the path although 1.5 m > path_half_width 1.2 now
+    assert answer(person(4.0, 1.5, vx=-0.6, vy=-0.5), speed=0.4) == (
+        "right",
+        "slow down",
+        "approach",
+    )
+    # vy -0.1: 1.5 - 0.3 = 1.2 (<= 1.2, on it); vy -0.09: 1.23 (not): the pace rule resumes
+    assert answer(person(4.0, 1.5, vx=-0.6, vy=-0.1), speed=0.4)[2] == "approach"
+    assert answer(person(4.0, 1.5, vx=-0.6, vy=-0.09), speed=0.4) == (
+        "straight",
+        "speed up",
+        "resume",
+    )
+    # on the path now (0.5) and drifting off (abreast at 2.0): it still counts, passed clear
+    assert answer(person(4.0, 0.5, vx=-0.6, vy=0.5), speed=0.4) == (
+        "straight",
+        "slow down",
+        "approach",
+    )
+    # a walking pair at y 1.6 and 2.35 drifting at -0.3 m/s: abreast at 0.7 and 1.45, the
+    # nearer on the path: around the group on the side away from its centre (1.975 > 0)
+    pair = (person(5.0, 1.6, vx=-0.6, vy=-0.3, pid=1), person(5.0, 2.35, vx=-0.6, vy=-0.3, pid=2))
+    assert answer(*pair, speed=0.4) == ("right", "slow down", "group")
+    # a slower person ahead walking the robot's way (0.3 m/s, the robot 0.6), drifting in:
+    # closing 0.3 m/s, abreast capped at 3 s: 1.5 - 0.2 * 3 = 0.9, on the path: overtake
+    assert answer(person(3.0, 1.5, vx=0.3, vy=-0.2), speed=0.6) == ("left", "speed up", "overtake")
+    assert answer(person(3.0, 1.5, vx=0.3), speed=0.6) == DEFAULT
+
+
 # -- behind (rule 9) --------------------------------------------------------------------------
 
 

@@ -92,6 +92,11 @@ abreast of them (`abreast_y`: constant velocities, at most `pass_horizon_s` ahea
 they are now: a walking group still to the side but drifting toward the path is not passed
 yet, and "straight" (with the advisor's reflexes: back onto the way to the goal) would turn the
 robot into it.
+"On the path" (rules 5-8: within `path_half_width` of it) counts both ways: where the person
+is now, or where they will be when the robot comes abreast (`on_path`). A robot turned aside
+to pass a group sees the group far to the side of its new heading; judged by the present
+alone, the group left the rules, the answer became "straight", and the robot, pulled back
+toward its goal, turned into people who were drifting toward its way.
 
 Like a VLM, the oracle reads the ego state from the prompt ("- linear velocity: 0.28", paper
 Fig. 3); the image is replaced by the scene. Velocities in the scene are the people's own
@@ -321,7 +326,7 @@ def _approach(
 ) -> Behavior | None:
     for p in scene.people:
         ahead = in_view(p, config) and math.hypot(p.x, p.y) <= config.approach_range
-        if ahead and abs(p.y) <= config.path_half_width and -p.vx >= config.approach_min_speed:
+        if ahead and on_path(p, speed, config) and -p.vx >= config.approach_min_speed:
             if speed is not None and speed < config.yield_speed:
                 return Behavior("straight", "stop")  # already yielding: wait, do not spin
             side = "right" if config.rules == "right-hand" else "left"
@@ -344,6 +349,13 @@ def abreast_y(person: PersonState, speed: float | None, config: OracleConfig) ->
     if person.x <= 0.0 or closing <= 0.0:
         return person.y
     return person.y + person.vy * min(person.x / closing, config.pass_horizon_s)
+
+
+def on_path(person: PersonState, speed: float | None, config: OracleConfig) -> bool:
+    """True when the person is within `path_half_width` of the robot's path now or where the
+    robot, at `speed`, comes abreast of them (`abreast_y`): rules 5-8's "on the path"."""
+    y = min(abs(person.y), abs(abreast_y(person, speed, config)))
+    return y <= config.path_half_width
 
 
 def _pass_direction(
@@ -391,12 +403,12 @@ def _group(scene: SceneDescription, config: OracleConfig, speed: float | None) -
         for p in scene.people
         if in_view(p, config) and math.hypot(p.x, p.y) <= config.approach_range
     ]
-    on_path = [
-        g for g in find_groups(ahead, config) if any(abs(p.y) <= config.path_half_width for p in g)
+    in_the_way = [
+        g for g in find_groups(ahead, config) if any(on_path(p, speed, config) for p in g)
     ]
-    if not on_path:
+    if not in_the_way:
         return None
-    nearest = min(on_path, key=lambda g: min(math.hypot(p.x, p.y) for p in g))
+    nearest = min(in_the_way, key=lambda g: min(math.hypot(p.x, p.y) for p in g))
     center_y = sum(p.y for p in nearest) / len(nearest)
     side = _pass_direction(_away_side(center_y, config), nearest, speed, config)
     return Behavior(side, _pass_pace(speed, config))  # type: ignore[arg-type]
@@ -411,7 +423,7 @@ def _overtake(
         for p in scene.people
         if in_view(p, config)
         and math.hypot(p.x, p.y) <= config.approach_range
-        and abs(p.y) <= config.path_half_width
+        and on_path(p, speed, config)
         and p.vx > config.standing_speed
         and ego - p.vx >= config.approach_min_speed
     ]
@@ -430,7 +442,7 @@ def _standing(
         for p in scene.people
         if in_view(p, config)
         and math.hypot(p.x, p.y) <= config.approach_range
-        and abs(p.y) <= config.path_half_width
+        and on_path(p, speed, config)
         and math.hypot(p.vx, p.vy) < config.standing_speed
     ]
     if not standing:
