@@ -304,6 +304,16 @@ def test_on_path_counts_where_the_person_will_be_when_abreast() -> None:
     # closing 0.3 m/s, abreast capped at 3 s: 1.5 - 0.2 * 3 = 0.9, on the path: overtake
     assert answer(person(3.0, 1.5, vx=0.3, vy=-0.2), speed=0.6) == ("left", "speed up", "overtake")
     assert answer(person(3.0, 1.5, vx=0.3), speed=0.6) == DEFAULT
+    # the ego speed sets when the robot comes abreast: (2, 1.5) at (-0.5, -0.14), the robot at
+    # 0.5: closing 1.0 m/s, abreast at 2 s, y = 1.22 (off the path); at speed 0 it would be
+    # 3 s and 1.08 (on it)
+    drifting = person(2.0, 1.5, vx=-0.5, vy=-0.14)
+    assert answer(drifting, speed=0.5) == DEFAULT
+    assert answer(drifting, person(2.0, 2.25, vx=-0.5, vy=-0.14, pid=1), speed=0.5) == DEFAULT
+    assert answer(drifting, speed=0.0) == ("straight", "stop", "approach")
+    # a standing person (0.15 m/s) at (3, 1.5) drifting in: the robot at 0.6 comes abreast at
+    # min(5 s, 3 s), y = 1.05: on the path, and >= pass_offset 1.0 to the left: passed clear
+    assert answer(person(3.0, 1.5, vy=-0.15), speed=0.6) == ("straight", "slow down", "standing")
 
 
 # -- behind (rule 9) --------------------------------------------------------------------------
@@ -333,6 +343,8 @@ def test_behind_gives_way_to_the_side_the_person_is_not_on() -> None:
     assert answer(person(-2.0, -0.09, vx=0.5), listed=True) == right  # directly behind
     assert answer(person(-2.0, -0.5, vx=0.5), listed=True, behind_side_offset=0.6) == right
     assert answer(person(-2.0, -0.5, vx=0.5), listed=True, behind_side_offset=0.5) == left
+    # with no offset, y = 0 is not to the right (y < 0): the rule set's side
+    assert answer(person(-2.0, 0.0, vx=0.5), listed=True, behind_side_offset=0.0) == right
     # the left-hand rules keep left when the person is directly behind, and mirror the rest
     assert answer(person(-2.0, 0.05, vx=0.5), listed=True, rules="left-hand") == left
     assert answer(person(-2.0, 0.5, vx=0.5), listed=True, rules="left-hand") == right
