@@ -88,7 +88,7 @@ bench: $(VENV)/.core
 # query moment of 1,120 generated scenes (sim.random_scenes, the training set), then of every
 # packaged scenario at seeds 100..103 (never the bench's 0..20; validation only, so every
 # packaged scenario is an unseen one), each as two collects in parallel (one per core), then
-# the student trained. Deterministic; about 35 min on 2 cores.
+# the student trained. Deterministic; 22-35 min on 2 cores (docs/distill.md).
 STUDENT_DATA ?= out/student
 student: $(VENV)/.all
 	@mkdir -p $(MESA_SHADER_CACHE_DIR)
