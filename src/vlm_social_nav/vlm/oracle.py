@@ -92,6 +92,7 @@ abreast of them (`abreast_y`: constant velocities, at most `pass_horizon_s` ahea
 they are now: a walking group still to the side but drifting toward the path is not passed
 yet, and "straight" (with the advisor's reflexes: back onto the way to the goal) would turn the
 robot into it.
+
 "On the path" (rules 5-8: within `path_half_width` of it) counts both ways: where the person
 is now, or where they will be when the robot comes abreast (`on_path`). A robot turned aside
 to pass a group sees the group far to the side of its new heading; judged by the present
