@@ -142,6 +142,13 @@ def test_approach_reflex_preferred_action_is_eq3_at_the_onset():
     # "right with slow down" at v = 0.5: v_h = 0.5 - 0.15, w_h = -0.3 (the default tables)
     assert advice is not None and advice.source == "reflex:approach"
     assert (advice.v_h, advice.w_h) == pytest.approx((0.35, -0.3))
+    assert advice.cues == ("person",)
+    # 4 m away, beyond track_cue_range (3 m), no box: the tick has no cue, the reflex's own
+    # kind says what the advice is about (the planner's side step reads it)
+    quiet = SocialAdvisor(SlowVLM(latency_s=3.0), AdvisorConfig(reflexes=True), mode="simulated")
+    advice = quiet.observe(obs, [], ROBOT, [person])
+    assert advice is not None and advice.source == "reflex:approach"
+    assert advice.cues == ("person",)
     # left-hand rules: the other side
     left = AdvisorConfig(reflexes=True, prompt={"rules": "left-hand"})
     advisor = SocialAdvisor(SlowVLM(latency_s=3.0), left, mode="simulated")
@@ -265,3 +272,7 @@ def test_a_firm_reflex_gives_way_only_to_an_answer_no_faster(firm):
     # the third answer (asked at 1.0, refresh_after_s 0.5 after 0.5) is a stop: it replaces
     assert out[1.0].source == "vlm" and out[1.0].answer == "Move straight with stop"
     assert out[1.1].source == "vlm" and out[1.1].v_h == 0.0
+
+
+def test_each_reflex_names_the_kind_of_cue_it_is_about():
+    assert (GestureReflex.cue, ApproachReflex.cue, DoorReflex.cue) == ("gesture", "person", "door")

@@ -17,7 +17,12 @@ import pytest
 
 from vlm_social_nav.planner.config import DWAConfig
 from vlm_social_nav.planner.critics.base import PlanContext
-from vlm_social_nav.planner.critics.social import SocialConfig, SocialCritic, path_turn
+from vlm_social_nav.planner.critics.social import (
+    SocialConfig,
+    SocialCritic,
+    is_side_step,
+    path_turn,
+)
 from vlm_social_nav.planner.rollout import rollout
 from vlm_social_nav.planner.window import DynamicWindow
 from vlm_social_nav.social.advisor import AdvisorConfig, SocialAdvisor
@@ -70,6 +75,60 @@ def test_path_turn_by_hand() -> None:
     assert path_turn(ctx, 0.3, SocialConfig(path_gain=0.0)) == pytest.approx(0.3)
 
 
+def test_a_side_step_turns_at_its_own_rate_and_settles_wider() -> None:
+    """The defaults: side_step_rate 0.5 rad/s, side_step_gain 0.4 1/s. At heading 0.5 (error
+    -0.5): 'right' (any w_h < 0) -0.5 + 0.4 * -0.5 = -0.7, 'left' 0.5 - 0.2 = 0.3, whatever
+    the table's magnitude; 'straight' (w_h 0) stays path_gain's -0.5. Without side_step the
+    table's w_h with path_gain: 'left' 0.3 - 0.5 = -0.2."""
+    ctx, own = context(0.5), SocialConfig()
+    assert (own.side_step_rate, own.side_step_gain, own.path_gain) == (0.5, 0.4, 1.0)
+    assert path_turn(ctx, -0.3, own, side_step=True) == pytest.approx(-0.7)
+    assert path_turn(ctx, -0.05, own, side_step=True) == pytest.approx(-0.7)
+    assert path_turn(ctx, 0.3, own, side_step=True) == pytest.approx(0.3)
+    assert path_turn(ctx, 2.0, own, side_step=True) == pytest.approx(0.3)
+    assert path_turn(ctx, 0.0, own, side_step=True) == pytest.approx(-0.5)
+    assert path_turn(ctx, 0.3, own) == pytest.approx(-0.2)
+    assert path_turn(ctx, 0.3, own, side_step=False) == pytest.approx(-0.2)
+    # a side step held settles where the two cancel: rate / gain = 1.25 rad off the way
+    assert path_turn(context(-1.25), -0.3, own, side_step=True) == pytest.approx(0.0, abs=1e-12)
+    assert path_turn(context(-1.0), -0.3, own, side_step=True) == pytest.approx(-0.5 + 0.4)
+    assert path_turn(context(1.25), 0.3, own, side_step=True) == pytest.approx(0.0, abs=1e-12)
+    # side_step_rate None: no side step
+    off = SocialConfig(side_step_rate=None, side_step_gain=5.0)
+    assert path_turn(ctx, 0.3, off, side_step=True) == pytest.approx(-0.2)
+    for field in ("side_step_rate", "side_step_gain"):
+        with pytest.raises(ValueError, match=field):
+            SocialConfig(**{field: -0.1})
+
+
+def test_only_a_turn_about_a_person_with_no_door_is_a_side_step() -> None:
+    def advice(w_h: float, cues: tuple[str, ...]) -> Advice:
+        return Advice(v_h=0.3, w_h=w_h, heading="path", cues=cues)
+
+    assert is_side_step(advice(-0.3, ("person",)))
+    assert is_side_step(advice(0.3, ("gesture", "person")))
+    assert not is_side_step(advice(0.0, ("person",)))  # straight
+    assert not is_side_step(advice(-0.3, ("door", "person")))  # a turn toward a door gap
+    assert not is_side_step(advice(-0.3, ("door",)))
+    assert not is_side_step(advice(-0.3, ("gesture",)))
+    assert not is_side_step(advice(-0.3, ()))  # not known: as before
+
+
+def test_the_social_critic_prices_a_side_step_against_its_own_turn() -> None:
+    """Heading 0, on the way, 'right' (w_h -0.3) at v_h = v: about a person w_h' = -0.5 (the
+    side step's rate, no error), so the three candidates (-0.5, 0, +0.5 rad/s) cost 1.5 *
+    (0, 0.5, 1.0); about a door w_h' = -0.3: 1.5 * (0.2, 0.3, 0.8)."""
+    critic = SocialCritic(SocialConfig(goal_fade=0.0))
+    for cues, expected in ((("person",), [0.0, 0.75, 1.5]), (("door", "person"), [0.3, 0.45, 1.2])):
+        ctx = context(0.0, advice=Advice(v_h=0.3, w_h=-0.3, heading="path", cues=cues))
+        critic.prepare(ctx)
+        np.testing.assert_allclose(critic.score(ctx.trajectories), expected)
+    # the paper's heading "robot" takes w_h as it is, cues or not
+    ctx = context(0.0, advice=Advice(v_h=0.3, w_h=-0.3, heading="robot", cues=("person",)))
+    critic.prepare(ctx)
+    np.testing.assert_allclose(critic.score(ctx.trajectories), [0.3, 0.45, 1.2])
+
+
 def test_path_turn_takes_the_short_way_round() -> None:
     """Goal behind-left: bearing atan2(0.1, -10) = pi - 0.01; heading -pi + 0.2 (facing
     behind-right, the same as pi + 0.2 - 2 pi). The error is (pi - 0.01) - (pi + 0.2) = -0.21
@@ -104,6 +163,11 @@ def test_advice_heading_round_trips_and_is_checked() -> None:
     assert Advice.from_dict(advice.to_dict()) == advice
     assert "heading" not in Advice(v_h=0.1, w_h=0.2).to_dict()  # older records read the same
     assert Advice.from_dict({"v_h": 0.1, "w_h": 0.2}).heading == "robot"
+    about = Advice(v_h=0.1, w_h=0.2, cues=("door", "person"))
+    assert about.to_dict()["cues"] == ["door", "person"]
+    assert Advice.from_dict(about.to_dict()) == about
+    assert "cues" not in Advice(v_h=0.1, w_h=0.2).to_dict()
+    assert Advice.from_dict({"v_h": 0.1, "w_h": 0.2}).cues == ()
     with pytest.raises(ValueError, match=r"Advice\.heading is 'road'; allowed are 'robot', 'path'"):
         Advice.from_dict({"v_h": 0.1, "w_h": 0.2, "heading": "road"})
 
@@ -135,6 +199,7 @@ def test_the_advisor_marks_its_advice(reflexes: bool, heading: str | None, expec
     advice = advisor.observe(obs, [person], obs.state)
     assert advice is not None and advice.answer == "Move straight with slow down"
     assert advice.heading == expected
+    assert advice.cues == ("person",)  # what the question was asked about
     # a reflex's advice is marked the same way: the gesture reflex at the next tick
     gesture = Detection("gesture", (130, 30, 150, 60), score=0.8)
     obs = observation(0.1)
@@ -142,4 +207,5 @@ def test_the_advisor_marks_its_advice(reflexes: bool, heading: str | None, expec
     assert advice is not None
     if reflexes:
         assert advice.source == "reflex:gesture"
+        assert advice.cues == ("gesture", "person")  # the tick's cues
     assert advice.heading == expected

@@ -218,11 +218,14 @@ class Advice:
     # fast layer: w_h is added to the turn that keeps the robot on its way to the goal, so
     # "straight" means "on along the way", not "hold the heading the robot has now")
     heading: Literal["robot", "path"] = "robot"
+    # the kinds of cue the question (or the reflex) was about: "person", "gesture", "door";
+    # () when not known (an advice built by hand, an older record)
+    cues: tuple[str, ...] = ()
 
     def to_dict(self) -> dict[str, Any]:
         """Plain JSON values, every field present (behavior as {direction, speed} or None),
-        except `source` and `heading`, present only when not "vlm" and "robot" (so older records
-        read the same)."""
+        except `source`, `heading` and `cues`, present only when not "vlm", "robot" and ()
+        (so older records read the same)."""
         data = {
             "v_h": float(self.v_h),
             "w_h": float(self.w_h),
@@ -237,6 +240,8 @@ class Advice:
             data["source"] = self.source
         if self.heading != "robot":
             data["heading"] = self.heading
+        if self.cues:
+            data["cues"] = list(self.cues)
         return data
 
     @classmethod
@@ -254,6 +259,7 @@ class Advice:
             latency_s=None if latency is None else float(latency),
             source=str(data.get("source", "vlm")),
             heading=_advice_heading(data.get("heading", "robot")),
+            cues=tuple(str(kind) for kind in data.get("cues", ())),
         )
 
 

@@ -82,6 +82,8 @@ vlm_social_nav:
         social:
           goal_fade: 1.5
           path_gain: 1.0
+          side_step_gain: 0.4
+          side_step_rate: 0.5
           w_a: 1.5
           w_l: 4.0
           weight: 1.0

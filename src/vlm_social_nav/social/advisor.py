@@ -392,6 +392,7 @@ class SocialAdvisor:
                 latency_s=None,
                 source=f"reflex:{reflex.rule.name}",
                 heading=self._heading,
+                cues=tuple(sorted(cues | {reflex.rule.cue})),
             )
         if current is None:
             return None
@@ -407,6 +408,7 @@ class SocialAdvisor:
             age=age,
             latency_s=current.latency_s,
             heading=self._heading,
+            cues=tuple(sorted(current.cues)),
         )
 
     # -- reflexes ----------------------------------------------------------------------------

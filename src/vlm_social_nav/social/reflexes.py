@@ -87,6 +87,7 @@ class ReflexRule:
 
     name: ClassVar[str] = ""
     urgency: ClassVar[int] = 0
+    cue: ClassVar[str] = ""  # the kind of cue it is about ("gesture", "person", "door")
     config_type: ClassVar[type[ReflexRuleConfig]] = ReflexRuleConfig
 
     def __init__(self, config: ReflexRuleConfig) -> None:
@@ -160,6 +161,7 @@ class GestureConfig(ReflexRuleConfig):
 @register_reflex("gesture")
 class GestureReflex(ReflexRule):
     urgency = 3
+    cue = "gesture"
     config_type = GestureConfig
 
     def fires(self, context: ReflexContext) -> bool:
@@ -191,6 +193,7 @@ class ApproachConfig(ReflexRuleConfig):
 @register_reflex("approach")
 class ApproachReflex(ReflexRule):
     urgency = 2
+    cue = "person"
     config_type = ApproachConfig
     config: ApproachConfig
 
@@ -224,6 +227,7 @@ class DoorConfig(ReflexRuleConfig):
 @register_reflex("door")
 class DoorReflex(ReflexRule):
     urgency = 1
+    cue = "door"
     config_type = DoorConfig
     config: DoorConfig
 

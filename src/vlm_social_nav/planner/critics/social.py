@@ -26,6 +26,7 @@ from pydantic import Field
 from vlm_social_nav.planner.critics.base import Critic, CriticConfig, PlanContext, register_critic
 from vlm_social_nav.planner.rollout import Trajectories
 from vlm_social_nav.social.scoring import social_cost
+from vlm_social_nav.types import Advice
 
 
 class SocialConfig(CriticConfig):
@@ -34,6 +35,21 @@ class SocialConfig(CriticConfig):
     )
     w_a: float = Field(
         1.5, ge=0, allow_inf_nan=False, description="angular term of C_social (eq. 4) [1/(rad/s)]"
+    )
+    side_step_rate: float | None = Field(
+        0.5,
+        ge=0,
+        allow_inf_nan=False,
+        description="advice with heading 'path' asked about a person and no door (cue "
+        "'person', not 'door'): the turn rate of 'left' and 'right' in place of "
+        "the direction table's |w_h| [rad/s]; None: no side step, w_h as it is",
+    )
+    side_step_gain: float = Field(
+        0.4,
+        ge=0,
+        allow_inf_nan=False,
+        description="the side step's turn rate per radian of heading error to the way added "
+        "to side_step_rate; held, it settles side_step_rate / side_step_gain off the way [1/s]",
     )
     path_gain: float = Field(
         1.0,
@@ -61,18 +77,33 @@ class SocialCritic(Critic):
         if advice is None or advice.weight == 0:
             return np.zeros(len(trajectories))
         own = self.config
-        w_h = advice.w_h if advice.heading == "robot" else path_turn(self.context, advice.w_h, own)
+        w_h = advice.w_h
+        if advice.heading == "path":
+            w_h = path_turn(self.context, w_h, own, side_step=is_side_step(advice))
         cost = social_cost(trajectories.v, trajectories.w, advice.v_h, w_h, own.w_l, own.w_a)
         return advice.weight * goal_fade(self.context, own.goal_fade) * cost
 
 
-def path_turn(context: PlanContext, w_h: float, config: SocialConfig) -> float:
-    """w_h against the way: w_h + path_gain * wrap(bearing - theta), clipped to +-max yaw rate."""
+def is_side_step(advice: Advice) -> bool:
+    """True for a "left" or "right" (w_h != 0) asked about a person with no door in view: a
+    turn to make room for people, not one toward a door gap."""
+    return advice.w_h != 0.0 and "person" in advice.cues and "door" not in advice.cues
+
+
+def path_turn(
+    context: PlanContext, w_h: float, config: SocialConfig, side_step: bool = False
+) -> float:
+    """w_h against the way: turn + gain * wrap(bearing - theta), clipped to +-max yaw rate;
+    turn, gain = w_h, path_gain, or for a side step (with side_step_rate set)
+    side_step_rate with w_h's sign, side_step_gain."""
     state = context.state
     bearing = context.goal_bearing(np.array([state.x]), np.array([state.y]), follow_path=True)
     error = math.remainder(float(bearing[0]) - state.theta, 2 * math.pi)
+    turn, gain = w_h, config.path_gain
+    if side_step and config.side_step_rate is not None and w_h != 0.0:
+        turn, gain = math.copysign(config.side_step_rate, w_h), config.side_step_gain
     limit = context.config.limits.max_yaw_rate
-    return min(max(w_h + config.path_gain * error, -limit), limit)
+    return min(max(turn + gain * error, -limit), limit)
 
 
 def goal_fade(context: PlanContext, fade: float) -> float:
