@@ -168,6 +168,10 @@ def test_advice_heading_round_trips_and_is_checked() -> None:
     assert Advice.from_dict(about.to_dict()) == about
     assert "cues" not in Advice(v_h=0.1, w_h=0.2).to_dict()
     assert Advice.from_dict({"v_h": 0.1, "w_h": 0.2}).cues == ()
+    assert Advice.from_dict({"v_h": 0.1, "w_h": 0.2, "cues": ("door",)}).cues == ("door",)
+    for bad in ("person", [1], {"person": 1}):
+        with pytest.raises(ValueError, match=r"Advice\.cues is .*; allowed is a list of cue kinds"):
+            Advice.from_dict({"v_h": 0.1, "w_h": 0.2, "cues": bad})
     with pytest.raises(ValueError, match=r"Advice\.heading is 'road'; allowed are 'robot', 'path'"):
         Advice.from_dict({"v_h": 0.1, "w_h": 0.2, "heading": "road"})
 

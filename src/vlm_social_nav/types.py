@@ -259,8 +259,14 @@ class Advice:
             latency_s=None if latency is None else float(latency),
             source=str(data.get("source", "vlm")),
             heading=_advice_heading(data.get("heading", "robot")),
-            cues=tuple(str(kind) for kind in data.get("cues", ())),
+            cues=_advice_cues(data.get("cues", ())),
         )
+
+
+def _advice_cues(value: Any) -> tuple[str, ...]:
+    if not isinstance(value, list | tuple) or not all(isinstance(k, str) for k in value):
+        raise ValueError(f"Advice.cues is {value!r}; allowed is a list of cue kinds (strings)")
+    return tuple(value)
 
 
 def _advice_heading(value: Any) -> Literal["robot", "path"]:

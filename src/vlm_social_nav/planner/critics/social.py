@@ -10,6 +10,14 @@ rate), bearing the heading along the free-space path at the robot (`PlanContext.
 the heading critic's), so "straight" steers back onto the way instead of holding a heading an
 earlier "left" left the robot with. With `heading == "robot"` (the paper) w_h is used as it is.
 
+A side step (beyond the paper): a "left" or "right" against the way that was asked about a
+person with no door in view (`Advice.cues`, `is_side_step`) turns at `side_step_rate` with the
+sign of w_h, pulled back by `side_step_gain`: w_h' = clip(side_step_rate * sign(w_h) +
+side_step_gain * wrap(bearing - theta), +-max yaw rate). Held, it settles side_step_rate /
+side_step_gain (0.5 / 0.4 = 1.25 rad) off the way where no other critic pulls back: room to
+pass people walking toward the robot. With a door in view a turn is one toward the gap, and a
+wide one overshoots it: those keep w_h and path_gain.
+
 fade = min(1, d_goal / goal_fade) (beyond the paper): within `goal_fade` metres of the goal
 the advice fades out linearly, so an answer about the way ahead ("speed up", "constant",
 "right") cannot carry the robot past its goal or hold it off it; 0 turns the fade off. A
