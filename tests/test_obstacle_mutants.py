@@ -16,6 +16,7 @@ import math
 import numpy as np
 import pytest
 
+from vlm_social_nav.planner import kernels
 from vlm_social_nav.planner.config import DWAConfig
 from vlm_social_nav.planner.critics.base import PlanContext
 from vlm_social_nav.planner.critics.obstacle import (
@@ -23,19 +24,19 @@ from vlm_social_nav.planner.critics.obstacle import (
     ObstacleCritic,
     _body,
     _colliding,
-    _continuation_cost,
     _distance,
     _distance_here,
     _free_length,
     _hardest_straight_braking,
     _ramp,
-    people_clearance_ahead,
+    _structure,
+    people_ahead,
     people_clearance_samples,
     people_in_reach,
     people_least_clearance,
     people_relief,
 )
-from vlm_social_nav.planner.distance import ObstacleField
+from vlm_social_nav.planner.distance import ObstacleField, nearest_distance_brute
 from vlm_social_nav.planner.rollout import Trajectories
 from vlm_social_nav.planner.window import DynamicWindow
 from vlm_social_nav.types import RobotLimits, RobotState, TrackedPerson
@@ -144,10 +145,10 @@ def test_continuation_cost_ramp_when_free_share_lost_when_blocked() -> None:
     )
     horizon = np.array([0.5, 0.5, 0.5, 0.0, 1.5])
     step = np.array([0.25, 0.25, 0.25, 0.25, 0.25])
-    cost = _continuation_cost(clearance, horizon, step, 0.5, 1.25)
+    cost = kernels.continuation_costs(clearance, horizon, step, 0.5, 1.25)
     np.testing.assert_allclose(cost, [0.5, 1.0, 2.0 - 0.8, 2.0, 1.0], rtol=0, atol=TIGHT)
     # none blocked: the ramps only
-    free = _continuation_cost(clearance[:2], horizon[:2], step[:2], 0.5, 1.25)
+    free = kernels.continuation_costs(clearance[:2], horizon[:2], step[:2], 0.5, 1.25)
     np.testing.assert_allclose(free, [0.5, 1.0], rtol=0, atol=TIGHT)
 
 
@@ -392,14 +393,54 @@ def test_people_clearance_samples_against_a_brute_force_loop() -> None:
     np.testing.assert_array_equal(empty, np.full((3, 4), np.inf))
 
 
-def test_people_clearance_ahead_against_the_people_held_at_the_horizon() -> None:
-    """Points against each person `near` at its centre predicted at T dt = 1 s, less the body
+def continuations_through(
+    points: list[list[tuple[float, float]]], grid: np.ndarray | None = None, cap: float = 100.0
+) -> dict[str, object]:
+    """`kernels.continuation_clearances`' arguments for rows whose two samples on the heading
+    continuation, and on the goal continuation alike, are the given points (row: [p1, p2],
+    p2 - p1 the step): end p1 - (p2 - p1), step |p2 - p1|, direction (p2 - p1) / step. No
+    distance grid unless `grid` (then over [0, 1] x [0, 1], cells of 0.25 m, 4 x 4)."""
+    a = np.array(points, dtype=float)  # (k, 2, 2)
+    step = np.hypot(*(a[:, 1] - a[:, 0]).T)
+    direction = (a[:, 1] - a[:, 0]) / step[:, None]
+    end = a[:, 0] - (a[:, 1] - a[:, 0])
+    return {
+        "x_end": end[:, 0],
+        "y_end": end[:, 1],
+        "directions": np.concatenate([direction, direction], axis=1),
+        "step_c": step,
+        "rows": np.arange(len(a)),
+        "samples": 2,
+        "grid": np.zeros(0) if grid is None else grid.ravel(),
+        "origin_x": 0.0,
+        "origin_y": 0.0,
+        "inverse_cell": 4.0,
+        "columns": 4,
+        "cap": cap,
+        "base": BASE,
+    }
+
+
+def clearances_through(arguments: dict[str, object], **more: object) -> tuple[np.ndarray, ...]:
+    """`kernels.continuation_clearances` on `continuations_through`'s arguments and `more`
+    (people, walls, walls_box; none unless given)."""
+    settings = {"people": np.zeros((0, 3)), "walls": np.zeros(0), "walls_box": np.zeros(5)}
+    settings.update(more)
+    return kernels.continuation_clearances(**arguments, **settings)
+
+
+def test_continuations_against_the_people_held_at_the_horizon() -> None:
+    """Samples against each person `near` at its centre predicted at T dt = 1 s, less the body
     (no sampling margin): person 1 at (1.5 - 0.5, 0.5) = (1, 0.5), person 2 at (0.8, -0.6)
-    (relative to OFFSET)."""
+    (relative to OFFSET); no distance grid, so cap - base elsewhere."""
     ctx = people_context()
-    x = np.array([[1.0, 1.0], [0.8, 2.0]]) + OFFSET[0]
-    y = np.array([[0.0, 0.5], [0.0, 0.5]]) + OFFSET[1]
-    ahead = people_clearance_ahead(ctx, x, y, np.array([0, 1]))
+    ox, oy = OFFSET
+    rows = [
+        [(1.0 + ox, 0.0 + oy), (1.0 + ox, 0.5 + oy)],
+        [(0.8 + ox, 0.0 + oy), (2.0 + ox, 0.5 + oy)],
+    ]
+    arguments = continuations_through(rows)
+    heading, goal, walls = clearances_through(arguments, people=people_ahead(ctx, np.array([0, 1])))
     # (1, 0): 0.5 to person 1, hypot(0.2, 0.6) to person 2; (1, 0.5): 0 to person 1;
     # (0.8, 0): hypot(0.2, 0.5) to 1, 0.6 to 2; (2, 0.5): 1 to 1, hypot(1.2, 1.1) to 2
     expected = (
@@ -411,11 +452,131 @@ def test_people_clearance_ahead_against_the_people_held_at_the_horizon() -> None
         )
         - 0.75
     )
-    np.testing.assert_allclose(ahead, expected, rtol=0, atol=TIGHT)
-    only_2 = people_clearance_ahead(ctx, x, y, np.array([1]))
-    assert only_2[0, 1] == pytest.approx(math.hypot(0.2, 1.1) - 0.75, abs=TIGHT)
-    nobody = people_clearance_ahead(ctx, x, y, np.zeros(0, dtype=int))
-    np.testing.assert_array_equal(nobody, np.full((2, 2), np.inf))
+    np.testing.assert_allclose(heading, expected, rtol=0, atol=1e-9)
+    np.testing.assert_array_equal(goal, heading)  # the same points both ways
+    np.testing.assert_array_equal(walls, [np.inf, np.inf])  # no walls given
+    only_2 = clearances_through(arguments, people=people_ahead(ctx, np.array([1])))[0]
+    assert only_2[0, 1] == pytest.approx(math.hypot(0.2, 1.1) - 0.75, abs=1e-9)
+    nobody = clearances_through(arguments, people=people_ahead(ctx, np.zeros(0, dtype=int)))[0]
+    np.testing.assert_array_equal(nobody, np.full((2, 2), 100.0 - BASE))
+    # a person farther than the grid's cap changes nothing: the least of the two
+    far = np.array([[500.0, 500.0, 0.75]])
+    np.testing.assert_array_equal(clearances_through(arguments, people=far)[0], nobody)
+
+
+def test_people_ahead_is_the_centre_at_the_horizons_end_and_the_body() -> None:
+    ctx = people_context()
+    out = people_ahead(ctx, np.array([1, 0]))
+    centres = ctx.people_centres()
+    np.testing.assert_array_equal(out[:, :2], [centres[1, -1], centres[0, -1]])
+    np.testing.assert_array_equal(out[:, 2], [_body(ctx, 1), _body(ctx, 0)])
+    assert people_ahead(ctx, np.zeros(0, dtype=int)).shape == (0, 3)
+
+
+def test_continuations_read_the_distance_grid_in_its_cells() -> None:
+    """Cell (int(x / 0.25), int(y / 0.25)) of the 4 x 4 grid, less base; row 1's samples in
+    cells (0, 3) and (3, 0)."""
+    grid = np.arange(16, dtype=float).reshape(4, 4) / 8.0  # cell (i, j) holds (4 i + j) / 8
+    rows = [[(0.1, 0.1), (0.6, 0.35)], [(0.2, 0.8), (0.9, 0.1)]]
+    heading, goal, _ = clearances_through(continuations_through(rows, grid))
+    expected = np.array([[0.0, 9.0], [3.0, 12.0]]) / 8.0 - BASE  # (0,0), (2,1); (0,3), (3,0)
+    np.testing.assert_allclose(heading, expected, rtol=0, atol=1e-12)
+    np.testing.assert_array_equal(goal, heading)
+
+
+def test_continuations_walls_are_the_least_structure_clearance_along_the_goal_one() -> None:
+    """The goal continuation's least wall clearance (cells of 0.5 m from (-1, -1), 3 x 2),
+    less base; a sample outside the walls' box counts as free (inf)."""
+    walls = np.array([[2.0, 1.5], [1.0, 3.0], [0.75, 2.5]])  # (nx, ny) = (3, 2)
+    box = np.array([-1.0, -1.0, 0.5, 3.0, 2.0])
+    inside = [[(-0.9, -0.9), (-0.2, -0.4)], [(0.1, -0.9), (0.2, -0.2)]]
+    walled = {"walls": walls.ravel(), "walls_box": box}
+    _, _, least = clearances_through(continuations_through(inside), **walled)
+    # row 0: cells (0, 0) 2.0 and (1, 1) 3.0; row 1: (2, 0) 0.75 and (2, 1) 2.5
+    np.testing.assert_allclose(least, [2.0 - BASE, 0.75 - BASE], rtol=0, atol=1e-12)
+    outside = [[(-0.9, -0.9), (0.6, -0.9)], [(-1.2, 0.3), (0.6, 0.3)]]  # x = 0.6: cell 3 of 3
+    _, _, least = clearances_through(continuations_through(outside), **walled)
+    np.testing.assert_allclose(least, [2.0 - BASE, np.inf], rtol=0, atol=1e-12)
+
+
+def test_structure_is_the_navigation_grids_clearance_and_box() -> None:
+    walls, box = _structure(None)
+    assert walls.shape == (0,) and box.shape == (5,)
+
+
+def rollout_field(seed: int) -> tuple[ObstacleField, np.ndarray, np.ndarray, np.ndarray]:
+    """Random points and rollout samples around them, a grid of 0.1 m over the samples."""
+    rng = np.random.default_rng(seed)
+    points = rng.uniform(-2.0, 2.0, size=(40, 2))
+    x = rng.uniform(-2.5, 2.5, size=(60, 8))
+    y = rng.uniform(-2.5, 2.5, size=(60, 8))
+    threshold = rng.uniform(0.05, 0.4, size=60)
+    field = ObstacleField.covering(points, x, y, cap=0.9, resolution=0.1)
+    return field, x, y, threshold
+
+
+def kernel_clearance(
+    field: ObstacleField, x: np.ndarray, y: np.ndarray, threshold: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, int]:
+    out = np.empty(x.shape)
+    colliding, least, exact = kernels.rollout_clearance(
+        x, y, field.grid, field.origin[0], field.origin[1], 1.0 / field.resolution,
+        field.shape[1], threshold, field.error, field.points, field.cap, out,
+    )  # fmt: skip
+    return out, colliding, least, exact
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_rollout_clearance_decides_collisions_exactly_against_brute_force(seed: int) -> None:
+    """A row collides exactly when some sample's exact clearance (brute force over every
+    point, capped) is below 0; an admissible row's clearances are the exact ones wherever the
+    grid's are within its error of 0, the grid's elsewhere, and its least is their least."""
+    field, x, y, threshold = rollout_field(seed)
+    grid = field.distance_xy(x, y) - threshold[:, None]
+    exact = nearest_distance_brute(field.points, np.stack([x.ravel(), y.ravel()], axis=1))
+    exact = np.minimum(exact, field.cap).reshape(x.shape) - threshold[:, None]
+    clearance, colliding, least, _ = kernel_clearance(field, x, y, threshold)
+    np.testing.assert_array_equal(colliding, (exact < 0.0).any(axis=1))
+    assert 0 < colliding.sum() < len(colliding)  # the case holds both kinds
+    free = ~colliding
+    expected = np.where(grid <= field.error, exact, grid)[free]
+    np.testing.assert_array_equal(clearance[free], expected)
+    np.testing.assert_array_equal(least[free], expected.min(axis=1))
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_rollout_clearance_agrees_with_the_tree_refinement(seed: int) -> None:
+    """The compiled loop and the grid + tree path (`_colliding`, for big clouds) veto the same
+    candidates and give the admissible ones the same clearances, bit for bit."""
+    field, x, y, threshold = rollout_field(seed)
+    clearance, colliding, least, _ = kernel_clearance(field, x, y, threshold)
+    reference = field.distance_xy(x, y, in_box=True) - threshold[:, None]
+    tree_colliding, tree_least = _colliding(reference, x, y, threshold, field)
+    np.testing.assert_array_equal(colliding, tree_colliding)
+    np.testing.assert_array_equal(clearance[~colliding], reference[~colliding])
+    np.testing.assert_array_equal(least[~colliding], tree_least[~colliding])
+
+
+def test_rollout_clearance_by_hand_tries_the_least_sample_first() -> None:
+    """One point at the origin (grid h = 0.125, error 0.177 m), threshold 0.375: row 0 is
+    surely free (grid least: the cap 0.875 - 0.375 = 0.5 > error: no exact distance, its
+    grid values stay), row 1
+    surely colliding (a sample at the point: -0.375 < -error), row 2 undecided with its least
+    sample (0.25, 0) at exact -0.125: colliding after that one exact distance, its other band
+    sample (0.5, 0) left alone; row 3 free with two band samples, (0.5, 0) and (0, 0.5), both
+    exact: 0.5 - 0.375 = 0.125."""
+    field = one_point_field()
+    x = np.array([[1.0, 1.25], [0.0, 1.0], [0.5, 0.25], [0.5, 0.0]])
+    y = np.array([[0.0, 0.0], [0.0, 0.0], [0.0, 0.0], [0.0, 0.5]])
+    threshold = np.full(4, 0.375)
+    clearance, colliding, least, exact = kernel_clearance(field, x, y, threshold)
+    np.testing.assert_array_equal(colliding, [False, True, True, False])
+    assert exact == 1 + 2  # row 2's least sample, row 3's two
+    np.testing.assert_allclose(clearance[3], [0.125, 0.125], rtol=0, atol=TIGHT)
+    assert least[3] == pytest.approx(0.125, abs=TIGHT)
+    assert clearance[2, 1] == pytest.approx(-0.125, abs=TIGHT)  # the exact one
+    np.testing.assert_array_equal(clearance[0], field.distance_xy(x[0], y[0]) - 0.375)
+    assert least[0] == pytest.approx(0.875 - 0.375, abs=TIGHT)
 
 
 def test_people_relief_is_the_depth_inside_the_margin_capped_at_it() -> None:

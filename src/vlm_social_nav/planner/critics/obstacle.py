@@ -47,8 +47,10 @@ from typing import TYPE_CHECKING
 import numpy as np
 from pydantic import Field
 
+from vlm_social_nav.planner import kernels
 from vlm_social_nav.planner.critics.base import Critic, CriticConfig, PlanContext, register_critic
-from vlm_social_nav.planner.distance import ObstacleField
+from vlm_social_nav.planner.distance import LOCAL_TREE_POINTS, ObstacleField
+from vlm_social_nav.planner.navigation import NavigationFunction
 from vlm_social_nav.planner.rollout import Trajectories, slowest
 
 if TYPE_CHECKING:
@@ -115,17 +117,10 @@ class ObstacleCritic(Critic):
         bearing = ctx.end_goal_bearing(own.follow_path)[:, None]
         directions = (np.cos(heading), np.sin(heading), np.cos(bearing), np.sin(bearing))
 
-        def continuations(rows: np.ndarray | slice, samples: np.ndarray) -> list[np.ndarray]:
-            """x_h, y_h, x_g, y_g at the continuation samples `samples` of the rows."""
-            s = step_c[rows, None] * samples
-            x0, y0 = x_end[rows], y_end[rows]
-            return [x0 + s * d[rows] for d in directions[::2]] + [
-                y0 + s * d[rows] for d in directions[1::2]
-            ]
-
         # each continuation's coordinates are monotone along it (fl(a + s * c) is monotone in
-        # s): their extremes are at its first and last samples
-        ends = continuations(slice(None), along_c[[0, -1]])  # x_h, x_g, y_h, y_g
+        # s): their extremes are at its first and last samples (x_h, x_g, y_h, y_g)
+        s = step_c[:, None] * along_c[[0, -1]]
+        ends = [x_end + s * d for d in directions[::2]] + [y_end + s * d for d in directions[1::2]]
         field = ctx.obstacle_field(
             np.array([trajectories.x.min(), trajectories.x.max(), ends[0].min(), ends[0].max(),
                       ends[1].min(), ends[1].max()]),
@@ -137,13 +132,9 @@ class ObstacleCritic(Critic):
         # that margin now, the current distance (not deeper), never below contact + step / 2
         here = _distance_here(ctx, field, base + 0.5 * float(step.max()))
         threshold = np.maximum(cfg.limits.radius + 0.5 * step, np.minimum(base + 0.5 * step, here))
-        # clearances, within field.error of the truth until `_colliding` makes them exact
-        clearance = field.distance_xy(trajectories.x, trajectories.y, in_box=True)
-        clearance -= threshold[:, None]
-        # and least (K,) along the rollout, of the refined clearances
-        inadmissible, least = _colliding(
-            clearance, trajectories.x, trajectories.y, threshold, field
-        )
+        # the rollout's clearances (exact within the grid's error of the threshold), which
+        # candidates collide, and the least (K,) along each rollout
+        clearance, inadmissible, least = rollout_clearance(trajectories, threshold, field)
         near = people_in_reach(ctx) if ctx.people else np.zeros(0, dtype=int)
         if len(near):  # each pose against each person's predicted body at the same step
             least_people = people_least_clearance(ctx, trajectories, near)
@@ -158,25 +149,25 @@ class ObstacleCritic(Critic):
         keep = np.flatnonzero(~inadmissible)
         if len(keep) == 0:
             return cost
-        rows = keep if len(keep) < len(trajectories) else slice(None)
-        x_h, x_g, y_h, y_g = continuations(rows, along_c)
-        # the continuations only price, so no sampling margin there
-        clearance_h = field.distance_xy(x_h, y_h, in_box=True) - base
-        clearance_g = field.distance_xy(x_g, y_g, in_box=True) - base
-        if len(near):
-            for x_c, y_c, clear in ((x_h, y_h, clearance_h), (x_g, y_g, clearance_g)):
-                np.minimum(clear, people_clearance_ahead(ctx, x_c, y_c, near), out=clear)
+        # the continuations only price, so no sampling margin there; with `nav`, the walls
+        # along the goal continuation too (below)
+        walls, walls_box = _structure(nav)
+        grid = field.grid if field.grid is not None else np.zeros(0)
+        clearance_h, clearance_g, walls_least = kernels.continuation_clearances(
+            x_end[:, 0], y_end[:, 0], np.concatenate(directions, axis=1), step_c, keep, extra,
+            grid, field.origin[0], field.origin[1], 1.0 / field.resolution, field.shape[1],
+            field.cap, base, people_ahead(ctx, near), walls, walls_box,
+        )  # fmt: skip
         along = (horizon_length[keep], step_c[keep], cfg.obstacle_influence, lookahead)
-        ahead_g = _continuation_cost(clearance_g, *along)
-        ahead = np.minimum(_continuation_cost(clearance_h, *along), ahead_g)
+        ahead_g = kernels.continuation_costs(clearance_g, *along)
+        ahead = np.minimum(kernels.continuation_costs(clearance_h, *along), ahead_g)
         if nav is not None:
             # The way to the goal is known: a narrow passage between walls on it (a door) is
             # priced for every candidate alike; otherwise, with the cheaper of the two
             # continuations counting, facing away from a door looks cheaper than going
             # through it and the robot turns away. Walls only (the grid's structure, people
             # left out: a person is the other critics' and the advice's business).
-            walls = nav.structure_clearance(x_g, y_g) - base
-            passage = _ramp(walls.min(axis=1), cfg.obstacle_influence)
+            passage = _ramp(walls_least, cfg.obstacle_influence)
             ahead = np.maximum(ahead, passage)
         cost[keep] = np.maximum(_ramp(least[keep], cfg.obstacle_influence), ahead)
 
@@ -264,26 +255,19 @@ def people_least_clearance(
     distances in float32 relative to the robot (exact to about 1e-6 m within the few metres
     of a rollout), one square root per candidate, no grid.
     """
-    cfg = ctx.config
     x, y = ctx.relative_rollout()
-    centres = ctx.people_centres()
-    speed = np.abs(trajectories.v)
-    least = np.full(len(trajectories), np.inf)
-    dx = np.empty_like(x)
-    dy = np.empty_like(y)
-    for p in near:
-        cx = (centres[p, :, 0] - ctx.state.x).astype(np.float32)
-        cy = (centres[p, :, 1] - ctx.state.y).astype(np.float32)
-        np.subtract(x, cx, out=dx)
-        dx *= dx
-        np.subtract(y, cy, out=dy)
-        dy *= dy
-        dx += dy
-        distance = np.sqrt(dx.min(axis=1), dtype=np.float64)
-        person_speed = float(np.hypot(*ctx.people_tracks()[p, 2:4]))
-        distance -= _body(ctx, p) + 0.5 * (speed + person_speed) * cfg.dt
-        np.minimum(least, distance, out=least)
-    return least
+    centres = ctx.people_centres()[near]
+    tracks = ctx.people_tracks()[near]
+    return kernels.people_least_clearance(
+        x,
+        y,
+        (centres[:, :, 0] - ctx.state.x).astype(np.float32),
+        (centres[:, :, 1] - ctx.state.y).astype(np.float32),
+        np.array([_body(ctx, p) for p in near], dtype=float),
+        np.abs(trajectories.v),
+        np.hypot(tracks[:, 2], tracks[:, 3]),
+        ctx.config.dt,
+    )
 
 
 def people_clearance_samples(
@@ -302,16 +286,16 @@ def people_clearance_samples(
     return out
 
 
-def people_clearance_ahead(
-    ctx: PlanContext, x: np.ndarray, y: np.ndarray, near: np.ndarray
-) -> np.ndarray:
-    """Clearances [m] of the continuation samples (x, y) from the people `near`, held where
-    they are predicted at the horizon's end (the continuations only price)."""
+def people_ahead(ctx: PlanContext, near: np.ndarray) -> np.ndarray:
+    """(P, 3) the people `near` as the continuations see them: x, y where each is predicted
+    at the horizon's end [m] and the clearance threshold `_body` [m] (the continuations only
+    price: no sampling margin); (0, 3) for nobody."""
+    if len(near) == 0:
+        return np.zeros((0, 3))
     centres = ctx.people_centres()
-    out = np.full(np.shape(x), np.inf)
-    for p in near:
-        distance = _distance(x - centres[p, -1, 0], y - centres[p, -1, 1]) - _body(ctx, p)
-        np.minimum(out, distance, out=out)
+    out = np.empty((len(near), 3))
+    out[:, :2] = centres[near, -1]
+    out[:, 2] = [_body(ctx, p) for p in near]
     return out
 
 
@@ -327,24 +311,6 @@ def _distance(dx: np.ndarray, dy: np.ndarray) -> np.ndarray:
 def _ramp(clearance: np.ndarray, influence: float) -> np.ndarray:
     """clip(1 - clearance / influence, 0, 1): 0 far from everything, 1 at contact."""
     return np.minimum(np.maximum(1.0 - clearance / influence, 0.0), 1.0)
-
-
-def _continuation_cost(
-    clearance: np.ndarray,
-    horizon_length: np.ndarray,
-    step: np.ndarray,
-    influence: float,
-    lookahead: float,
-) -> np.ndarray:
-    """(K,) price of a straight continuation: the clearance ramp if it stays free, else
-    1 + the share of the look-ahead lost before it runs into something (in [1, 2])."""
-    cost = _ramp(clearance.min(axis=1), influence)
-    hit = clearance < 0.0
-    blocked = hit.any(axis=1)
-    if np.any(blocked):
-        free = horizon_length + step * np.argmax(hit, axis=1)
-        cost = np.where(blocked, 2.0 - np.minimum(free / lookahead, 1.0), cost)
-    return cost
 
 
 def _free_length(
@@ -364,6 +330,41 @@ def _free_length(
     extra = clearance.shape[1] - steps
     whole = steps * step + extra * step_c + np.maximum(clearance[:, -1] - error, 0.0)
     return np.where(hit.any(axis=1), before, whole)
+
+
+def rollout_clearance(
+    trajectories: Trajectories, threshold: np.ndarray, field: ObstacleField
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(K, T) the rollout samples' clearances from `threshold` (K,), (K,) True where one
+    collides (decided exactly), (K,) each rollout's least clearance (after the refinement).
+
+    A cloud the grid holds, of at most `LOCAL_TREE_POINTS` points: one compiled loop
+    (`kernels.rollout_clearance`, brute force for the exact distances). Otherwise the grid's
+    clearances, refined by the field's tree (`_colliding`). Both decide every collision
+    exactly and give admissible candidates the same clearances."""
+    x, y = trajectories.x, trajectories.y
+    if field.grid is not None and len(field.points) <= LOCAL_TREE_POINTS:
+        clearance = np.empty(x.shape, order="F")
+        colliding, least, exact = kernels.rollout_clearance(
+            x, y, field.grid, field.origin[0], field.origin[1], 1.0 / field.resolution,
+            field.shape[1], threshold, field.error, np.ascontiguousarray(field.points),
+            field.cap, clearance,
+        )  # fmt: skip
+        field.exact_queries += exact
+        return clearance, colliding, least
+    clearance = field.distance_xy(x, y, in_box=True)
+    clearance -= threshold[:, None]
+    colliding, least = _colliding(clearance, x, y, threshold, field)
+    return clearance, colliding, least
+
+
+def _structure(nav: NavigationFunction | None) -> tuple[np.ndarray, np.ndarray]:
+    """The navigation grid's structure clearance, flat, and its box (lo_x, lo_y, cell, nx,
+    ny), as `kernels.continuation_clearances` reads them; empty without `nav`."""
+    if nav is None:
+        return np.zeros(0), np.zeros(5)
+    box = np.array([nav.lo[0], nav.lo[1], nav.cell, *nav.shape], dtype=float)
+    return np.ascontiguousarray(nav.clearance, dtype=float).ravel(), box
 
 
 def _colliding(

@@ -36,6 +36,7 @@ from __future__ import annotations
 import numpy as np
 from pydantic import Field
 
+from vlm_social_nav.planner import kernels
 from vlm_social_nav.planner.critics.base import Critic, CriticConfig, register_critic, weight_field
 from vlm_social_nav.planner.groups import Group, GroupConfig
 from vlm_social_nav.planner.rollout import Trajectories
@@ -143,24 +144,23 @@ class ProxemicsCritic(Critic):
         # beyond sqrt(2 ln(1 / cutoff)) of its largest sigma a person costs below the cutoff
         reach = np.sqrt(2.0 * np.log(1.0 / own.cutoff)) * fronts
         cost = np.zeros(len(trajectories))
-        for p in np.flatnonzero(ctx.people_least_gap() <= reach):
-            dx = x - centres[p, :, 0]
-            dy = y - centres[p, :, 1]
-            distance = np.sqrt(dx * dx + dy * dy)  # np.hypot is about 7x slower here
-            gap = np.maximum(distance - radius - tracks[p, 4], 0.0)
-            if speeds[p] < own.groups.standing_speed:
-                exponent = gap * gap / (2.0 * own.sigma_min**2)
-            else:
-                ux, uy = tracks[p, 2] / speeds[p], tracks[p, 3] / speeds[p]
-                along = dx * ux + dy * uy
-                side = dy * ux - dx * uy
-                sigma_along = np.where(along > 0.0, fronts[p], own.rear_ratio * fronts[p])
-                sigma_side = own.side_ratio * fronts[p]
-                shrink = gap / np.maximum(distance, 1e-9)  # centre offset -> body gap
-                exponent = (along / sigma_along) ** 2 + (side / sigma_side) ** 2
-                exponent *= 0.5 * shrink * shrink
-            # the least exponent along a rollout is its most cost: one exp per candidate
-            np.maximum(cost, np.exp(-exponent.min(axis=1)), out=cost)
+        near = np.flatnonzero(ctx.people_least_gap() <= reach)
+        if len(near) == 0:
+            return cost
+        walking = speeds[near] >= own.groups.standing_speed
+        headings = np.zeros((len(near), 2))
+        headings[walking] = tracks[near][walking, 2:4] / speeds[near][walking, None]
+        sigmas = np.stack(
+            [fronts[near], own.rear_ratio * fronts[near], own.side_ratio * fronts[near]], axis=1
+        )
+        least = kernels.personal_space_exponents(
+            x, y, np.ascontiguousarray(centres[near, :, 0]),
+            np.ascontiguousarray(centres[near, :, 1]), radius, tracks[near, 4], walking,
+            headings, sigmas, 2.0 * own.sigma_min**2,
+        )  # fmt: skip
+        # the least exponent along a rollout is its most cost: one exp per candidate
+        for exponent in least:
+            np.maximum(cost, np.exp(-exponent), out=cost)
         return cost
 
     def _group_space(
