@@ -1013,3 +1013,29 @@ def test_a_heading_continuation_away_from_the_obstacle_is_free(
     cfg = config(lookahead=4.0, lookahead_samples=3)
     ctx = make_context(straight([0.5], theta=theta), [list(obstacle)], goal=goal, cfg=cfg)
     np.testing.assert_allclose(score(ctx), [FAR_ROLLOUT], rtol=0, atol=TIGHT)
+
+
+def test_sample_box_bounds_every_rollout_and_continuation_sample() -> None:
+    """Against every sample placed by hand: the rollouts and, from each end, `samples` steps
+    of step_c along both directions (the box is exactly their extremes)."""
+    rng = np.random.default_rng(3)
+    x = rng.uniform(-1.0, 1.0, size=(7, 5))
+    y = rng.uniform(-1.0, 1.0, size=(7, 5))
+    angles = rng.uniform(-math.pi, math.pi, size=(7, 2))
+    directions = np.stack(
+        [np.cos(angles[:, 0]), np.sin(angles[:, 0]), np.cos(angles[:, 1]), np.sin(angles[:, 1])],
+        axis=1,
+    )
+    step_c = rng.uniform(0.0, 0.5, size=7)
+    xs, ys = [x.ravel()], [y.ravel()]
+    for c in range(2):
+        for s in range(1, 4):
+            xs.append(x[:, -1] + step_c * s * directions[:, 2 * c])
+            ys.append(y[:, -1] + step_c * s * directions[:, 2 * c + 1])
+    every_x, every_y = np.concatenate(xs), np.concatenate(ys)
+    box = kernels.sample_box(x, y, directions, step_c, 3)
+    np.testing.assert_allclose(
+        box, [every_x.min(), every_x.max(), every_y.min(), every_y.max()], rtol=0, atol=1e-15
+    )
+    # one continuation sample: the ends alone
+    assert kernels.sample_box(x, y, directions, np.zeros(7), 1)[1] == x.max()

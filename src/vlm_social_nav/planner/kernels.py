@@ -299,3 +299,31 @@ def personal_space_exponents(
                 if exponent < least[p, i]:
                     least[p, i] = exponent
     return least
+
+
+@njit(cache=True)
+def sample_box(
+    x: np.ndarray, y: np.ndarray, directions: np.ndarray, step_c: np.ndarray, samples: int
+) -> np.ndarray:
+    """(4,) [x_lo, x_hi, y_lo, y_hi] of every sample the obstacle critic looks at: the
+    rollouts (x, y) (K, T) and both continuations from their ends (as
+    `continuation_clearances` places them). A continuation's coordinates are monotone along
+    it (fl(a + s c) is monotone in s), so its first and last samples bound it."""
+    rows, steps = x.shape
+    box = np.array([np.inf, -np.inf, np.inf, -np.inf])
+    for i in range(rows):
+        for k in range(steps):
+            box[0] = min(box[0], x[i, k])
+            box[1] = max(box[1], x[i, k])
+            box[2] = min(box[2], y[i, k])
+            box[3] = max(box[3], y[i, k])
+        for c in range(2):
+            for s in (1, samples):
+                along = step_c[i] * s
+                px = x[i, steps - 1] + along * directions[i, 2 * c]
+                py = y[i, steps - 1] + along * directions[i, 2 * c + 1]
+                box[0] = min(box[0], px)
+                box[1] = max(box[1], px)
+                box[2] = min(box[2], py)
+                box[3] = max(box[3], py)
+    return box

@@ -110,23 +110,14 @@ class ObstacleCritic(Critic):
         step_c = continuation / extra
 
         # samples: the rollout (K, T) and two straight continuations (K, extra) from its end,
-        # along the end heading and toward the goal
-        along_c = np.arange(1, extra + 1)
-        x_end, y_end = trajectories.x[:, -1:], trajectories.y[:, -1:]
+        # along the end heading and toward the goal (directions: their cos, sin)
         heading = trajectories.theta[:, -1:]
         bearing = ctx.end_goal_bearing(own.follow_path)[:, None]
-        directions = (np.cos(heading), np.sin(heading), np.cos(bearing), np.sin(bearing))
-
-        # each continuation's coordinates are monotone along it (fl(a + s * c) is monotone in
-        # s): their extremes are at its first and last samples (x_h, x_g, y_h, y_g)
-        s = step_c[:, None] * along_c[[0, -1]]
-        ends = [x_end + s * d for d in directions[::2]] + [y_end + s * d for d in directions[1::2]]
-        field = ctx.obstacle_field(
-            np.array([trajectories.x.min(), trajectories.x.max(), ends[0].min(), ends[0].max(),
-                      ends[1].min(), ends[1].max()]),
-            np.array([trajectories.y.min(), trajectories.y.max(), ends[2].min(), ends[2].max(),
-                      ends[3].min(), ends[3].max()]),
-        )  # fmt: skip
+        directions = np.concatenate(
+            [np.cos(heading), np.sin(heading), np.cos(bearing), np.sin(bearing)], axis=1
+        )
+        box = kernels.sample_box(trajectories.x, trajectories.y, directions, step_c, extra)
+        field = ctx.obstacle_field(box[:2], box[2:])
         base = cfg.limits.radius + cfg.safety_margin
         # (K,) collision threshold of each rollout sample [m]: base + step / 2, or, inside
         # that margin now, the current distance (not deeper), never below contact + step / 2
@@ -154,7 +145,7 @@ class ObstacleCritic(Critic):
         walls, walls_box = _structure(nav)
         grid = field.grid if field.grid is not None else np.zeros(0)
         clearance_h, clearance_g, walls_least = kernels.continuation_clearances(
-            x_end[:, 0], y_end[:, 0], np.concatenate(directions, axis=1), step_c, keep, extra,
+            trajectories.x[:, -1], trajectories.y[:, -1], directions, step_c, keep, extra,
             grid, field.origin[0], field.origin[1], 1.0 / field.resolution, field.shape[1],
             field.cap, base, people_ahead(ctx, near), walls, walls_box,
         )  # fmt: skip
