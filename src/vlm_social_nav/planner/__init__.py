@@ -16,7 +16,7 @@ from vlm_social_nav.planner.critics import (
     register_critic,
     weight_field,
 )
-from vlm_social_nav.planner.dwa import DWAPlanner, Plan
+from vlm_social_nav.planner.dwa import DWAPlanner, Plan, warm_up
 from vlm_social_nav.planner.speed_limit import SocialSpeedLimitConfig, social_speed_cap
 from vlm_social_nav.planner.window import DynamicWindow, dynamic_window, sample_window
 
@@ -34,5 +34,6 @@ __all__ = [
     "register_critic",
     "sample_window",
     "social_speed_cap",
+    "warm_up",
     "weight_field",
 ]

@@ -246,6 +246,19 @@ class DWAPlanner:
         return int(row[order[0]])
 
 
+def warm_up(config: DWAConfig | None = None) -> Plan:
+    """One plan of a small scene (a wall 1.5 m ahead, two people walking side by side toward
+    the robot from 1 m): the planner's compiled inner loops (planner.kernels) are compiled,
+    or loaded from their cache, now and not in a robot's first control tick. Returns it."""
+    wall = np.stack([np.full(41, 1.5), np.linspace(-2.0, 2.0, 41)], axis=1)
+    people = [
+        TrackedPerson(id=p, x=1.0, y=y, vx=-0.5, vy=0.0, radius=0.25)
+        for p, y in ((0, 0.6), (1, -0.6))
+    ]
+    planner = DWAPlanner(config)
+    return planner.plan(RobotState(0.0, 0.0, 0.0, v=0.3), (5.0, 0.0), wall, people=people)
+
+
 def points_off_people(
     points: np.ndarray, people: Sequence[TrackedPerson], margin: float
 ) -> np.ndarray:

@@ -9,7 +9,8 @@ the numpy expressions before it did, operation for operation in the same order a
 precision (float64, float32 where they were), so the planner's commands are unchanged bit for
 bit (tested against the numpy formulas and a brute-force reference).
 
-Imports numpy and numba only.
+Imports numpy and numba only. The critics import this module inside the functions that call
+it, so importing the planner does not import numba (about 0.45 s); the first plan does.
 """
 
 from __future__ import annotations

@@ -23,6 +23,7 @@ from typing import Any
 
 import numpy as np
 
+from vlm_social_nav.planner import warm_up
 from vlm_social_nav.policies.base import Policy
 from vlm_social_nav.ros.convert import (
     MarkerLine,
@@ -70,6 +71,8 @@ class PolicyAdapter:
     def __init__(self, policy: Policy, config: RosNodeConfig | None = None) -> None:
         self.policy = policy
         self.config = config or RosNodeConfig()
+        # the planner's compiled loops now (seconds on a fresh install), not in the first tick
+        warm_up()
         self._lock = threading.Lock()
         self._scan: _Stamped | None = None
         self._odom: _Stamped | None = None

@@ -47,7 +47,6 @@ from typing import TYPE_CHECKING
 import numpy as np
 from pydantic import Field
 
-from vlm_social_nav.planner import kernels
 from vlm_social_nav.planner.critics.base import Critic, CriticConfig, PlanContext, register_critic
 from vlm_social_nav.planner.distance import LOCAL_TREE_POINTS, ObstacleField
 from vlm_social_nav.planner.navigation import NavigationFunction
@@ -94,6 +93,8 @@ class ObstacleCritic(Critic):
     config: ObstacleConfig
 
     def score(self, trajectories: Trajectories) -> np.ndarray:
+        from vlm_social_nav.planner import kernels  # numba: imported by the first plan
+
         ctx = self.context
         cfg = ctx.config
         own = self.config
@@ -249,6 +250,8 @@ def people_least_clearance(
     x, y = ctx.relative_rollout()
     centres = ctx.people_centres()[near]
     tracks = ctx.people_tracks()[near]
+    from vlm_social_nav.planner import kernels  # numba: imported by the first plan
+
     return kernels.people_least_clearance(
         x,
         y,
@@ -333,6 +336,8 @@ def rollout_clearance(
     (`kernels.rollout_clearance`, brute force for the exact distances). Otherwise the grid's
     clearances, refined by the field's tree (`_colliding`). Both decide every collision
     exactly and give admissible candidates the same clearances."""
+    from vlm_social_nav.planner import kernels  # numba: imported by the first plan
+
     x, y = trajectories.x, trajectories.y
     if field.grid is not None and len(field.points) <= LOCAL_TREE_POINTS:
         clearance = np.empty(x.shape, order="F")

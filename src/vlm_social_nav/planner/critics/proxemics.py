@@ -36,7 +36,6 @@ from __future__ import annotations
 import numpy as np
 from pydantic import Field
 
-from vlm_social_nav.planner import kernels
 from vlm_social_nav.planner.critics.base import Critic, CriticConfig, register_critic, weight_field
 from vlm_social_nav.planner.groups import Group, GroupConfig
 from vlm_social_nav.planner.rollout import Trajectories
@@ -153,6 +152,8 @@ class ProxemicsCritic(Critic):
         sigmas = np.stack(
             [fronts[near], own.rear_ratio * fronts[near], own.side_ratio * fronts[near]], axis=1
         )
+        from vlm_social_nav.planner import kernels  # numba: imported by the first plan
+
         least = kernels.personal_space_exponents(
             x, y, np.ascontiguousarray(centres[near, :, 0]),
             np.ascontiguousarray(centres[near, :, 1]), radius, tracks[near, 4], walking,
