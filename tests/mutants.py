@@ -138,12 +138,26 @@ def prepare(scratch: Path, module: str, tests: list[str], pytest_args: list[str]
     (scratch / "mutants" / "src").mkdir(parents=True)
 
 
-def run_mutmut(scratch: Path, jobs: int, log: Path) -> tuple[float, float, int]:
-    """`mutmut run` in the scratch copy, output to `log`; (wall seconds, CPU seconds of mutmut
-    and its workers, exit status)."""
+def load_env(path: Path = TABLE) -> dict[str, dict[str, str]]:
+    """From tests/mutants.toml's [env]: {module: {variable: value}} set for its run (e.g.
+    NUMBA_DISABLE_JIT=1, so the planner's kernels run as the Python mutmut mutates)."""
+    data = tomllib.loads(path.read_text(encoding="utf-8"))
+    env = data.get("env", {})
+    for module in env:
+        if module not in data["modules"]:
+            raise SystemExit(f"{path.name}: [env] names {module!r}, not in [modules]")
+    return {module: {k: str(v) for k, v in values.items()} for module, values in env.items()}
+
+
+def run_mutmut(
+    scratch: Path, jobs: int, log: Path, extra_env: dict[str, str] | None = None
+) -> tuple[float, float, int]:
+    """`mutmut run` in the scratch copy, output to `log`, with `extra_env` set; (wall
+    seconds, CPU seconds of mutmut and its workers, exit status)."""
     # mutmut puts its copy (mutants/src) first on the tests' sys.path; a test's subprocess
     # (`vsn ...`) imports the same copy, never the checkout or another editable install.
-    env = {**os.environ, "PYTHONPATH": str((scratch / "mutants" / "src").resolve())}
+    env = {**os.environ, **(extra_env or {})}
+    env["PYTHONPATH"] = str((scratch / "mutants" / "src").resolve())
     command = [sys.executable, "-m", "mutmut", "run", "--max-children", str(jobs)]
     start, cpu = time.monotonic(), _children_cpu()
     with log.open("w", encoding="utf-8") as out:
@@ -266,6 +280,7 @@ def main(argv: list[str] | None = None) -> int:
     )
     args = parser.parse_args(argv)
     table, pytest_args = load_table()
+    module_env = load_env()
     accepted = load_accepted()
     modules = args.module or list(table)
     unknown = [m for m in modules if m not in table]
@@ -287,7 +302,7 @@ def main(argv: list[str] | None = None) -> int:
         else:
             print(f"mutants: {module} ({', '.join(table[module])})", flush=True)
             prepare(scratch, module, table[module], pytest_args.get(module, []))
-            seconds, cpu, status = run_mutmut(scratch, args.jobs, log)
+            seconds, cpu, status = run_mutmut(scratch, args.jobs, log, module_env.get(module))
             run = {"seconds": round(seconds, 1), "cpu": round(cpu, 1), "status": status}
             run_file.write_text(json.dumps(run))
         result = collect(scratch, module)

@@ -35,6 +35,7 @@ from vlm_social_nav.planner.critics.obstacle import (
     people_in_reach,
     people_least_clearance,
     people_relief,
+    rollout_clearance,
 )
 from vlm_social_nav.planner.distance import ObstacleField, nearest_distance_brute
 from vlm_social_nav.planner.rollout import Trajectories
@@ -1039,3 +1040,173 @@ def test_sample_box_bounds_every_rollout_and_continuation_sample() -> None:
     )
     # one continuation sample: the ends alone
     assert kernels.sample_box(x, y, directions, np.zeros(7), 1)[1] == x.max()
+
+
+def test_rollout_clearance_at_the_bands_edges_and_at_exactly_zero() -> None:
+    """One point at the origin (h = 0.125, error e = 0.177 m). Row 0: a grid clearance of
+    exactly +e (grid 0.25, threshold 0.25 - e, exact by Sterbenz): the band's edge, refined
+    (one exact distance, the same value); row 1: exactly -e (grid 0 in the point's own cell,
+    threshold e): still undecided, refined, and colliding (0.141 - e); row 2: a sample at
+    exact clearance 0 after a free first one: not a collision; row 3: its least sample
+    colliding exactly: one exact distance, the other band sample left alone."""
+    field = one_point_field()
+    e = field.error
+    x = np.array([[0.25, 1.0], [0.1, 1.0], [0.5, 0.375], [0.25, 0.5]])
+    y = np.array([[0.0, 0.0], [0.1, 0.0], [0.0, 0.0], [0.0, 0.0]])
+    grid = field.distance_xy(x[:2, 0], y[:2, 0])
+    assert grid[0] == 0.25 and grid[1] == 0.0
+    threshold = np.array([0.25 - e, e, 0.375, 0.375])
+    assert grid[0] - threshold[0] == e and grid[1] - threshold[1] == -e
+    clearance, colliding, least, exact = kernel_clearance(field, x, y, threshold)
+    np.testing.assert_array_equal(colliding, [False, True, False, True])
+    assert clearance[0, 0] == 0.25 - threshold[0] and least[0] == clearance[0, 0]
+    assert clearance[1, 0] == pytest.approx(math.hypot(0.1, 0.1) - e, abs=TIGHT)
+    assert clearance[2, 1] == 0.0 and least[2] == 0.0
+    assert exact == 1 + 1 + 2 + 1
+
+
+def test_rollout_clearance_of_one_step() -> None:
+    """T = 1: the only sample is the least one."""
+    field = one_point_field()
+    _, colliding, least, exact = kernel_clearance(
+        field, np.array([[0.25], [0.5]]), np.zeros((2, 1)), np.full(2, 0.375)
+    )
+    np.testing.assert_array_equal(colliding, [True, False])
+    assert exact == 2 and least[1] == pytest.approx(0.125, abs=TIGHT)
+
+
+def test_rollout_clearance_tries_the_first_of_tied_samples_first() -> None:
+    """Two samples in the same cell, so the same grid clearance (0.25 - 0.3): (0.25, 0) exact
+    -0.05, (0.3, 0.05) exact +0.004. The first of the tie is tried first, collides, and the
+    row stops after that one exact distance (the other first would take two)."""
+    field = one_point_field()
+    x = np.array([[0.25, 0.3]])
+    y = np.array([[0.0, 0.05]])
+    grid = field.distance_xy(x[0], y[0])
+    assert grid[0] == grid[1] == 0.25  # tied
+    _, colliding, _, exact = kernel_clearance(field, x, y, np.array([0.3]))
+    assert colliding[0] and exact == 1
+
+
+def test_rollout_clearance_refines_every_band_sample_of_a_free_row() -> None:
+    """Threshold 0.25 - e. Row 0: its least sample (0.125, 0) (grid and exact e - 0.125),
+    then (0.25, 0) at exactly +e, the band's edge: refined too (two exact distances).
+    Row 1, threshold 0.375: its least sample (0.37, 0.12) (grid 0.25 - 0.375, exact +0.014)
+    is free, then (0.375, 0) at exact clearance exactly 0: refined, still free."""
+    field = one_point_field()
+    e = field.error
+    x = np.array([[0.125, 0.25]])
+    y = np.zeros((1, 2))
+    _, colliding, _, exact = kernel_clearance(field, x, y, np.array([0.25 - e]))
+    assert not colliding[0] and exact == 2
+    x = np.array([[0.37, 0.375]])
+    y = np.array([[0.12, 0.0]])
+    clearance, colliding, least, exact = kernel_clearance(field, x, y, np.array([0.375]))
+    assert not colliding[0] and exact == 2
+    assert clearance[0, 1] == 0.0 and least[0] == 0.0
+
+
+def test_continuations_heading_and_goal_are_told_apart() -> None:
+    """Different directions for the two continuations: the heading one along +x, the goal one
+    along +y, from (0.125, 0.125), steps of 0.25 m in a 4 x 4 grid of 0.25 m cells holding
+    (4 i + j) / 8; walls (a 4 x 4 grid of 0.25 m from the origin holding i + 10 j) only along
+    the goal continuation."""
+    grid = np.arange(16, dtype=float).reshape(4, 4) / 8.0
+    arguments = continuations_through([[(0.375, 0.125), (0.625, 0.125)]], grid)
+    arguments["directions"] = np.array([[1.0, 0.0, 0.0, 1.0]])
+    walls = np.array([[i + 10.0 * j for j in range(4)] for i in range(4)])
+    box = np.array([0.0, 0.0, 0.25, 4.0, 4.0])
+    heading, goal, least = clearances_through(arguments, walls=walls.ravel(), walls_box=box)
+    # heading samples (0.375, 0.125), (0.625, 0.125): cells (1, 0), (2, 0) -> 4 / 8, 8 / 8
+    np.testing.assert_allclose(heading[0], np.array([4.0, 8.0]) / 8.0 - BASE, atol=1e-12)
+    # goal samples (0.125, 0.375), (0.125, 0.625): cells (0, 1), (0, 2) -> 1 / 8, 2 / 8
+    np.testing.assert_allclose(goal[0], np.array([1.0, 2.0]) / 8.0 - BASE, atol=1e-12)
+    # walls along the goal one only: cells (0, 1) 10 and (0, 2) 20 -> 10; along the heading
+    # one they would be (1, 0) 1 and (2, 0) 2
+    assert least[0] == pytest.approx(10.0 - BASE, abs=1e-12)
+
+
+def test_continuations_walls_box_edges_and_one_cell_grids() -> None:
+    """A sample at exactly the walls' box's low edge is in its first cell, one at exactly its
+    high edge is outside; a one-cell distance grid and a one-cell walls grid are read."""
+    walls = np.array([[2.0, 1.5], [1.0, 3.0], [0.75, 2.5]])  # (nx, ny) = (3, 2), cells of 0.5
+    box = np.array([-1.0, -1.0, 0.5, 3.0, 2.0])
+    edges = [[(-1.0, -1.0), (0.5, -1.0)], [(0.25, -1.0), (0.5, 0.0)]]  # (0.5, y): fx = 3
+    walled = {"walls": walls.ravel(), "walls_box": box}
+    _, _, least = clearances_through(continuations_through(edges), **walled)
+    # row 0: (-1, -1) in cell (0, 0) = 2.0, (0.5, -1) outside; row 1: (0.25, -1) cell (2, 0)
+    # = 0.75, (0.5, 0) outside (fx = 3 = nx)
+    np.testing.assert_allclose(least, [2.0 - BASE, 0.75 - BASE], rtol=0, atol=1e-12)
+    low_y = [[(-0.9, -1.0), (-0.9, -0.5)]]  # fy = 0 exactly, then fy = 1
+    _, _, least = clearances_through(continuations_through(low_y), **walled)
+    assert least[0] == pytest.approx(1.5 - BASE, abs=1e-12)  # cells (0, 0) 2.0, (0, 1) 1.5
+    high_y = [[(-0.9, -0.5), (-0.9, 0.0)]]  # fy = 1, then fy = 2 = ny: outside
+    _, _, least = clearances_through(continuations_through(high_y), **walled)
+    assert least[0] == pytest.approx(1.5 - BASE, abs=1e-12)
+    # one cell each
+    one = continuations_through([[(0.1, 0.1), (0.2, 0.1)]], np.array([[0.625]]))
+    one["columns"] = 1
+    heading, _, least = clearances_through(
+        one, walls=np.array([0.875]), walls_box=np.array([0.0, 0.0, 1.0, 1.0, 1.0])
+    )
+    np.testing.assert_allclose(heading[0], [0.625 - BASE] * 2, atol=1e-12)
+    assert least[0] == pytest.approx(0.875 - BASE, abs=1e-12)
+
+
+def test_sample_box_with_one_continuation_sample_reaches_it() -> None:
+    """samples = 1: the box holds the one continuation sample a step beyond each end."""
+    x, y = np.zeros((1, 2)), np.zeros((1, 2))
+    directions = np.array([[1.0, 0.0, 0.0, -1.0]])
+    box = kernels.sample_box(x, y, directions, np.array([0.5]), 1)
+    np.testing.assert_array_equal(box, [0.0, 0.5, -0.5, 0.0])
+
+
+def test_colliding_round_two_exact_zero_is_not_a_collision() -> None:
+    """Round 1 refines the row's least band sample (0.5, 0): 0.5 - 0.375 = 0.125, free; round
+    2 the other, (0.375, 0): exactly 0, touching, not colliding."""
+    field = one_point_field()
+    clearance = np.array([[0.0625, 0.125]])
+    x, y = np.array([[0.5, 0.375]]), np.zeros((1, 2))
+    colliding, least = _colliding(clearance, x, y, np.array([0.375]), field)
+    assert not colliding[0]
+    assert clearance[0, 1] == 0.0 and least[0] == 0.0
+    assert field.exact_queries == 2
+
+
+def test_people_least_clearance_is_the_float32_formula_bit_for_bit() -> None:
+    """Against the numpy formula (the squares in float32 relative to the robot, one float64
+    square root per candidate): equal, not only close."""
+    ctx = people_context()
+    near = np.array([0, 1, 2])
+    x, y = ctx.relative_rollout()
+    centres = ctx.people_centres()
+    speed = np.abs(ctx.trajectories.v)
+    expected = np.full(len(ctx.trajectories), np.inf)
+    for p in near:
+        cx = (centres[p, :, 0] - ctx.state.x).astype(np.float32)
+        cy = (centres[p, :, 1] - ctx.state.y).astype(np.float32)
+        squared = (x - cx) * (x - cx) + (y - cy) * (y - cy)
+        distance = np.sqrt(squared.min(axis=1), dtype=np.float64)
+        person_speed = float(np.hypot(*ctx.people_tracks()[p, 2:4]))
+        distance -= _body(ctx, p) + 0.5 * (speed + person_speed) * ctx.config.dt
+        expected = np.minimum(expected, distance)
+    np.testing.assert_array_equal(people_least_clearance(ctx, ctx.trajectories, near), expected)
+
+
+def test_people_ahead_has_one_row_of_three_per_person() -> None:
+    ctx = people_context()
+    assert people_ahead(ctx, np.array([0, 2])).shape == (2, 3)
+
+
+def test_rollout_clearance_counts_its_exact_distances_on_the_field() -> None:
+    """The compiled path adds its exact distances to `field.exact_queries` (benchmarks read
+    it): the hand case's three, on top of what the field had counted."""
+    field = one_point_field()
+    field.exact_queries = 5
+    x = np.array([[1.0, 1.25], [0.0, 1.0], [0.5, 0.25], [0.5, 0.0]])
+    y = np.array([[0.0, 0.0], [0.0, 0.0], [0.0, 0.0], [0.0, 0.5]])
+    candidates = np.zeros((4, 2))
+    trajectories = Trajectories(candidates=candidates, x=x, y=y, theta=np.zeros((4, 2)), dt=0.25)
+    _, colliding, _ = rollout_clearance(trajectories, np.full(4, 0.375), field)
+    np.testing.assert_array_equal(colliding, [False, True, True, False])
+    assert field.exact_queries == 5 + 3

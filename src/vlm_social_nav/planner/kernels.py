@@ -21,7 +21,6 @@ import numpy as np
 from numba import njit
 
 
-@njit(cache=True)
 def _nearest(x: float, y: float, points: np.ndarray, cap: float) -> float:
     """Distance [m] from (x, y) to the nearest of `points` (N, 2), capped at `cap`: the
     squares compared, one square root (`nearest_distance_brute`'s arithmetic)."""
@@ -35,7 +34,6 @@ def _nearest(x: float, y: float, points: np.ndarray, cap: float) -> float:
     return min(math.sqrt(best), cap)
 
 
-@njit(cache=True)
 def rollout_clearance(
     x: np.ndarray,
     y: np.ndarray,
@@ -109,7 +107,6 @@ def rollout_clearance(
     return colliding, least, exact
 
 
-@njit(cache=True)
 def people_least_clearance(
     x: np.ndarray,
     y: np.ndarray,
@@ -146,7 +143,6 @@ def people_least_clearance(
     return least
 
 
-@njit(cache=True)
 def continuation_clearances(
     x_end: np.ndarray,
     y_end: np.ndarray,
@@ -218,7 +214,6 @@ def continuation_clearances(
     return heading, goal, walls_least
 
 
-@njit(cache=True)
 def continuation_costs(
     clearance: np.ndarray,
     horizon_length: np.ndarray,
@@ -244,12 +239,11 @@ def continuation_costs(
         if first_hit >= 0:
             free = horizon_length[n] + step[n] * first_hit
             cost[n] = 2.0 - min(free / lookahead, 1.0)
-        else:
-            cost[n] = min(max(1.0 - least / influence, 0.0), 1.0)
+        else:  # least >= 0 here, so the ramp is at most 1
+            cost[n] = max(1.0 - least / influence, 0.0)
     return cost
 
 
-@njit(cache=True)
 def personal_space_exponents(
     x: np.ndarray,
     y: np.ndarray,
@@ -302,7 +296,6 @@ def personal_space_exponents(
     return least
 
 
-@njit(cache=True)
 def sample_box(
     x: np.ndarray, y: np.ndarray, directions: np.ndarray, step_c: np.ndarray, samples: int
 ) -> np.ndarray:
@@ -328,3 +321,16 @@ def sample_box(
                 box[2] = min(box[2], py)
                 box[3] = max(box[3], py)
     return box
+
+
+# Compiled here rather than by decorators, once per process on the first call (numba's cache
+# makes that milliseconds after the first run): mutation testing (mutmut) leaves decorated
+# functions alone, and with NUMBA_DISABLE_JIT=1 (`make mutants`) these names stay the plain
+# Python functions above, which mutmut can then reach.
+_nearest = njit(cache=True)(_nearest)
+rollout_clearance = njit(cache=True)(rollout_clearance)
+people_least_clearance = njit(cache=True)(people_least_clearance)
+continuation_clearances = njit(cache=True)(continuation_clearances)
+continuation_costs = njit(cache=True)(continuation_costs)
+personal_space_exponents = njit(cache=True)(personal_space_exponents)
+sample_box = njit(cache=True)(sample_box)

@@ -47,8 +47,9 @@ from typing import TYPE_CHECKING
 import numpy as np
 from pydantic import Field
 
+from vlm_social_nav.planner import distance as distances
 from vlm_social_nav.planner.critics.base import Critic, CriticConfig, PlanContext, register_critic
-from vlm_social_nav.planner.distance import LOCAL_TREE_POINTS, ObstacleField
+from vlm_social_nav.planner.distance import ObstacleField
 from vlm_social_nav.planner.navigation import NavigationFunction
 from vlm_social_nav.planner.rollout import Trajectories, slowest
 
@@ -257,7 +258,7 @@ def people_least_clearance(
         y,
         (centres[:, :, 0] - ctx.state.x).astype(np.float32),
         (centres[:, :, 1] - ctx.state.y).astype(np.float32),
-        np.array([_body(ctx, p) for p in near], dtype=float),
+        np.array([_body(ctx, p) for p in near]),
         np.abs(trajectories.v),
         np.hypot(tracks[:, 2], tracks[:, 3]),
         ctx.config.dt,
@@ -332,14 +333,15 @@ def rollout_clearance(
     """(K, T) the rollout samples' clearances from `threshold` (K,), (K,) True where one
     collides (decided exactly), (K,) each rollout's least clearance (after the refinement).
 
-    A cloud the grid holds, of at most `LOCAL_TREE_POINTS` points: one compiled loop
+    A cloud the grid holds, of at most `distance.LOCAL_TREE_POINTS` points (read at the
+    call, so a test can lower it): one compiled loop
     (`kernels.rollout_clearance`, brute force for the exact distances). Otherwise the grid's
     clearances, refined by the field's tree (`_colliding`). Both decide every collision
     exactly and give admissible candidates the same clearances."""
     from vlm_social_nav.planner import kernels  # numba: imported by the first plan
 
     x, y = trajectories.x, trajectories.y
-    if field.grid is not None and len(field.points) <= LOCAL_TREE_POINTS:
+    if field.grid is not None and len(field.points) <= distances.LOCAL_TREE_POINTS:
         clearance = np.empty(x.shape, order="F")
         colliding, least, exact = kernels.rollout_clearance(
             x, y, field.grid, field.origin[0], field.origin[1], 1.0 / field.resolution,
@@ -359,8 +361,8 @@ def _structure(nav: NavigationFunction | None) -> tuple[np.ndarray, np.ndarray]:
     ny), as `kernels.continuation_clearances` reads them; empty without `nav`."""
     if nav is None:
         return np.zeros(0), np.zeros(5)
-    box = np.array([nav.lo[0], nav.lo[1], nav.cell, *nav.shape], dtype=float)
-    return np.ascontiguousarray(nav.clearance, dtype=float).ravel(), box
+    box = np.array([nav.lo[0], nav.lo[1], nav.cell, *nav.shape])
+    return np.ascontiguousarray(nav.clearance).ravel(), box
 
 
 def _colliding(
