@@ -1210,3 +1210,39 @@ def test_rollout_clearance_counts_its_exact_distances_on_the_field() -> None:
     _, colliding, _ = rollout_clearance(trajectories, np.full(4, 0.375), field)
     np.testing.assert_array_equal(colliding, [False, True, True, False])
     assert field.exact_queries == 5 + 3
+
+
+def test_people_least_clearance_in_float32_off_the_dyadic_grid() -> None:
+    """The same bit-for-bit check where float32 and float64 differ (positions, speeds and the
+    robot's place off every dyadic grid): the people's centres are cast to float32 too."""
+    people = (
+        TrackedPerson(1, 1.37, 0.29, -0.31, 0.07, 0.23),
+        TrackedPerson(2, 0.91, -0.43, 0.11, 0.37, 0.27),
+    )
+    state = RobotState(0.137, -0.211, 0.3)
+    trajectories = straight([0.3, 0.7, 0.05], start=(0.137, -0.211))
+    ctx = make_context(trajectories, [[5.0, 5.0]], people=people, state=state)
+    near = np.array([0, 1])
+    x, y = ctx.relative_rollout()
+    centres = ctx.people_centres()
+    speed = np.abs(trajectories.v)
+    expected = np.full(len(trajectories), np.inf)
+    for p in near:
+        cx = (centres[p, :, 0] - state.x).astype(np.float32)
+        cy = (centres[p, :, 1] - state.y).astype(np.float32)
+        squared = (x - cx) * (x - cx) + (y - cy) * (y - cy)
+        distance = np.sqrt(squared.min(axis=1), dtype=np.float64)
+        person_speed = float(np.hypot(*ctx.people_tracks()[p, 2:4]))
+        distance -= _body(ctx, p) + 0.5 * (speed + person_speed) * ctx.config.dt
+        expected = np.minimum(expected, distance)
+    np.testing.assert_array_equal(people_least_clearance(ctx, trajectories, near), expected)
+    # the same in float64 differs: the test can tell the precisions apart
+    wide = np.full(len(trajectories), np.inf)
+    for p in near:
+        dx = (trajectories.x - state.x) - (centres[p, :, 0] - state.x)
+        dy = (trajectories.y - state.y) - (centres[p, :, 1] - state.y)
+        distance = np.sqrt((dx * dx + dy * dy).min(axis=1))
+        person_speed = float(np.hypot(*ctx.people_tracks()[p, 2:4]))
+        distance -= _body(ctx, p) + 0.5 * (speed + person_speed) * ctx.config.dt
+        wide = np.minimum(wide, distance)
+    assert not np.array_equal(wide, expected)

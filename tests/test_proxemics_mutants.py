@@ -220,3 +220,15 @@ def test_a_person_exactly_at_the_reach_counts() -> None:
     assert (4.0 - 1.0 - b) - R == r
     stander = TrackedPerson(1, 4.0, 0.0, 0.0, 0.0, b)
     assert one_pose_cost((1.0, 0.0), stander, 1.0) == pytest.approx(0.01, rel=1e-6)
+
+
+def test_two_walkers_each_with_their_own_sigmas() -> None:
+    """Two walkers along +x, at 0.25 and 1.0 m/s (front sigmas max(2 v, 0.5) = 0.5 and 2 m,
+    rear half, side 2/3), 5 m apart; a pose 0.5 m between bodies in front of each: exp(-0.5
+    (0.5 / 0.5)^2) and exp(-0.5 (0.5 / 2)^2); one behind the slow one: rear sigma 0.25 m."""
+    slow = TrackedPerson(1, 0.0, 0.0, 0.25, 0.0, BODY)
+    fast = TrackedPerson(2, 0.0, 5.0, 1.0, 0.0, BODY)
+    d = R + BODY + 0.5
+    cost = proxemics_cost([(d, 0.0), (d, 5.0), (-d, 0.0)], [slow, fast])
+    expected = [math.exp(-0.5), math.exp(-0.5 * 0.25**2), math.exp(-0.5 * 2.0**2)]
+    np.testing.assert_allclose(cost, expected, rtol=1e-9)
