@@ -50,11 +50,11 @@ from pydantic import Field
 from vlm_social_nav.planner import distance as distances
 from vlm_social_nav.planner.critics.base import Critic, CriticConfig, PlanContext, register_critic
 from vlm_social_nav.planner.distance import ObstacleField
-from vlm_social_nav.planner.navigation import NavigationFunction
 from vlm_social_nav.planner.rollout import Trajectories, slowest
 
 if TYPE_CHECKING:
     from vlm_social_nav.planner.config import DWAConfig
+    from vlm_social_nav.planner.navigation import NavigationFunction
 
 
 class ObstacleConfig(CriticConfig):
