@@ -34,6 +34,18 @@ def _nearest(x: float, y: float, points: np.ndarray, cap: float) -> float:
     return min(math.sqrt(best), cap)
 
 
+def _grid_value(
+    grid: np.ndarray, x: float, y: float, origin_x: float, origin_y: float, inverse_cell: float,
+    columns: int,
+) -> float:
+    """The distance grid's value at (x, y) in its box (`ObstacleField.distance_xy` with
+    `in_box`): cell (int((x - origin_x) / h), int((y - origin_y) / h)) of the flat `grid`,
+    `columns` cells per row."""
+    u = np.int32((x - origin_x) * inverse_cell)
+    w = np.int32((y - origin_y) * inverse_cell)
+    return grid[u * columns + w]
+
+
 def rollout_clearance(
     x: np.ndarray,
     y: np.ndarray,
@@ -52,9 +64,8 @@ def rollout_clearance(
     (K,), written into `clearance` (K, T); returns (colliding (K,), least (K,), the number
     of exact distances computed).
 
-    A sample's clearance is first the distance grid's value (`ObstacleField.distance_xy` in
-    its box: cell (int((x - origin_x) / h), int((y - origin_y) / h)) of the flat `grid`,
-    `columns` cells per row) less the threshold. The grid is within `error` of the truth, so a
+    A sample's clearance is first the distance grid's value (`_grid_value`) less the
+    threshold. The grid is within `error` of the truth, so a
     row with a sample below -error surely collides and one whose least is above +error surely
     does not; in the rows between, every sample within `error` of 0 gets its exact distance
     (brute force over `points`, capped at `cap`, as `nearest_distance_brute`), so a row
@@ -68,9 +79,8 @@ def rollout_clearance(
     least = np.full(rows, np.inf)
     for k in range(steps):
         for i in range(rows):
-            u = np.int32((x[i, k] - origin_x) * inverse_cell)
-            w = np.int32((y[i, k] - origin_y) * inverse_cell)
-            value = grid[u * columns + w] - threshold[i]
+            cell = _grid_value(grid, x[i, k], y[i, k], origin_x, origin_y, inverse_cell, columns)
+            value = cell - threshold[i]
             clearance[i, k] = value
             if value < least[i]:
                 least[i] = value
@@ -166,8 +176,8 @@ def continuation_clearances(
 
     From the end (x_end, y_end) of each row, along directions[row, 0:2] (cos, sin of the end
     heading) and directions[row, 2:4] (of the bearing to the goal), sample s = 1 ... samples
-    lies at x_end + (step_c s) cos. Its clearance is the distance grid's value (as
-    `rollout_clearance` reads it; `cap` where `grid` is empty) less `base`, and no more than
+    lies at x_end + (step_c s) cos. Its clearance is the distance grid's value
+    (`_grid_value`; `cap` where `grid` is empty) less `base`, and no more than
     the least over `people` (rows x, y, threshold: where each is predicted at the horizon's
     end) of the distance less the threshold. `walls`: along the goal continuation, the least
     of the navigation grid's structure clearance (`NavigationFunction.structure_clearance`:
@@ -192,9 +202,8 @@ def continuation_clearances(
                 px = x_end[r] + along * cos_c
                 py = y_end[r] + along * sin_c
                 if has_grid:
-                    u = np.int32((px - origin_x) * inverse_cell)
-                    w = np.int32((py - origin_y) * inverse_cell)
-                    value = grid[u * columns + w] - base
+                    cell = _grid_value(grid, px, py, origin_x, origin_y, inverse_cell, columns)
+                    value = cell - base
                 else:
                     value = cap - base
                 for p in range(people.shape[0]):
@@ -327,6 +336,7 @@ def sample_box(
 # makes that milliseconds after the first run): mutation testing (mutmut) leaves decorated
 # functions alone, and with NUMBA_DISABLE_JIT=1 (`make mutants`) these names stay the plain
 # Python functions above, which mutmut can then reach.
+_grid_value = njit(cache=True)(_grid_value)
 _nearest = njit(cache=True)(_nearest)
 rollout_clearance = njit(cache=True)(rollout_clearance)
 people_least_clearance = njit(cache=True)(people_least_clearance)
