@@ -14,6 +14,15 @@ def test_the_table_names_existing_modules_and_test_files() -> None:
     assert set(pytest_args) <= set(modules)
 
 
+def test_the_env_table_names_modules_of_the_table() -> None:
+    """[env]: each module's variables, for a module the table has (SystemExit otherwise); the
+    kernels run with numba's JIT off, so mutmut's trampolines replace plain functions."""
+    modules, _ = mutants.load_table()
+    env = mutants.load_env()
+    assert set(env) <= set(modules)
+    assert env["planner/kernels.py"] == {"NUMBA_DISABLE_JIT": "1"}
+
+
 def test_every_accepted_survivor_belongs_to_a_module_of_the_table() -> None:
     modules, _ = mutants.load_table()
     for name, (mark, reason) in mutants.load_accepted().items():
