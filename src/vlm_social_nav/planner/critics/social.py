@@ -1,6 +1,7 @@
 """Social critic (C_social, paper eq. 4): follow the VLM's preferred action (v_h, w_h).
 
-C_social = advice.weight * fade * (w_l * |v - v_h| + w_a * |w - w_h|), zero without advice.
+C_social = advice.weight * fade * (w_l * |v - v_h| + w_a * |w - w_h|), zero without advice
+(a "speed up" in the open: w_l * max(v_h - v, 0) in the linear term, below).
 The preferred action comes from the social scoring module (paper eq. 3); here it is just
 numbers. Its weight is the paper's gamma (eq. 1; `DWAConfig(gamma=...)` sets it).
 
@@ -18,6 +19,17 @@ side_step_gain (0.5 / 0.4 = 1.25 rad) off the way where no other critic pulls ba
 pass people walking toward the robot. With a door in view a turn is one toward the gap, and a
 wide one overshoots it: those keep w_h and path_gain.
 
+A "speed up" in the open (beyond the paper): while no tracked person is within
+`speed_up_floor_clearance` of the robot (surface to surface), a "speed up" is a floor, not a
+target: its linear term is w_l * max(v_h - v, 0), so candidates faster than v_h cost nothing
+more. Eq. 3 adds delta_s to the speed of the moment the question was asked, so a robot that
+set off from rest was held at 0.15 m/s until the next answer and climbed to its cruise speed
+in stairs of 0.15 m/s, one per answer (about 2 s), where without advice it accelerates at its
+limit: the answer meant to speed it up slowed it down. Near people, and with a door in view
+(`Advice.cues`: people step out of a door unseen), the paper's |v - v_h| stays: there the
+stairs are a careful acceleration. The default, 2 m, is the social speed limit's `d_far`, the
+clearance beyond which nothing caps the speed for people.
+
 fade = min(1, d_goal / goal_fade) (beyond the paper): within `goal_fade` metres of the goal
 the advice fades out linearly, so an answer about the way ahead ("speed up", "constant",
 "right") cannot carry the robot past its goal or hold it off it; 0 turns the fade off. A
@@ -33,6 +45,7 @@ from pydantic import Field
 
 from vlm_social_nav.planner.critics.base import Critic, CriticConfig, PlanContext, register_critic
 from vlm_social_nav.planner.rollout import Trajectories
+from vlm_social_nav.planner.speed_limit import nearest_person_clearance
 from vlm_social_nav.social.scoring import social_cost
 from vlm_social_nav.types import Advice
 
@@ -66,6 +79,14 @@ class SocialConfig(CriticConfig):
         description="advice with heading 'path': the turn rate per radian of heading error to "
         "the way to the goal added to w_h [1/s]",
     )
+    speed_up_floor_clearance: float | None = Field(
+        2.0,
+        ge=0,
+        allow_inf_nan=False,
+        description="a 'speed up' asked with no door in view while no tracked person is "
+        "within this clearance (surface to surface) is a floor: w_l * max(v_h - v, 0) instead "
+        "of w_l * |v - v_h| (beyond the paper; module docstring) [m]; None: always |v - v_h|",
+    )
     goal_fade: float = Field(
         1.5,
         ge=0,
@@ -88,8 +109,25 @@ class SocialCritic(Critic):
         w_h = advice.w_h
         if advice.heading == "path":
             w_h = path_turn(self.context, w_h, own, side_step=is_side_step(advice))
-        cost = social_cost(trajectories.v, trajectories.w, advice.v_h, w_h, own.w_l, own.w_a)
+        if speed_up_is_floor(self.context, advice, own.speed_up_floor_clearance):
+            linear = np.maximum(advice.v_h - trajectories.v, 0.0)  # faster costs nothing more
+            cost = own.w_l * linear + own.w_a * np.abs(trajectories.w - w_h)
+        else:  # the paper's eq. 4
+            cost = social_cost(trajectories.v, trajectories.w, advice.v_h, w_h, own.w_l, own.w_a)
         return advice.weight * goal_fade(self.context, own.goal_fade) * cost
+
+
+def speed_up_is_floor(context: PlanContext, advice: Advice, clearance: float | None) -> bool:
+    """True for a "speed up" asked with no door in view (`Advice.cues`) while no tracked
+    person (ahead or behind) is within `clearance` [m] of the robot, surface to surface
+    (module docstring); False when `clearance` is None."""
+    if clearance is None or advice.behavior is None or advice.behavior.speed != "speed up":
+        return False
+    if "door" in advice.cues:  # people come through doors unseen: no floor near one
+        return False
+    radius = context.config.limits.radius
+    nearest = nearest_person_clearance(context.state, context.people, radius, behind=True)
+    return nearest >= clearance
 
 
 def is_side_step(advice: Advice) -> bool:
