@@ -120,3 +120,22 @@ def test_the_title_line_is_written_into_the_top_band_only():
     assert np.all(out[TITLE_SIZE_PX + 6 :] == 255)  # below it, the frame is untouched
     longer = draw_title(frame, "frontal_approach   t =  12.0 s", title_font(TITLE_SIZE_PX))
     assert not np.array_equal(longer, out)  # the text, not a fixed stamp
+
+
+def test_the_encoder_preset_reaches_ffmpeg(tmp_path):
+    """libx264's ultrafast preset leaves out most of its compression tools (no B-frames, no
+    CABAC): the same frames, a gradient sliding one pixel a step, come out much larger than
+    with veryfast (the default). A preset that never reached ffmpeg would give one size."""
+    record = make_record()
+    ramp = np.add.outer(np.arange(240), np.arange(320 + len(record.steps))) % 256
+    sliding = [np.repeat(ramp[:, i : i + 320, None], 3, axis=2).astype(np.uint8)
+               for i in range(len(record.steps))]  # fmt: skip
+    sizes = {}
+    for preset in ("ultrafast", "veryfast"):
+        config = VideoConfig(width=320, height=160, preset=preset)
+        path = write_video(record, sliding, tmp_path / f"{preset}.mp4", config)
+        sizes[preset] = path.stat().st_size
+    assert sizes["ultrafast"] > 1.5 * sizes["veryfast"], sizes
+    assert VideoConfig().preset == "veryfast"
+    with pytest.raises(ValueError, match="preset"):
+        VideoConfig(preset="warp")

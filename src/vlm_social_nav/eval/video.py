@@ -12,7 +12,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 from pydantic import ConfigDict, Field
@@ -39,6 +39,13 @@ class VideoConfig(FiniteModel):
     height: int = Field(400, ge=96, description="video height [px]; a multiple of 16")
     margin: float = Field(0.8, ge=0, description="map border around the walls and the task [m]")
     quality: int = Field(7, ge=1, le=10, description="imageio/ffmpeg quality, 10 is best")
+    preset: Literal[
+        "ultrafast", "superfast", "veryfast", "faster", "fast", "medium", "slow", "slower"
+    ] = Field(
+        "veryfast",
+        description="libx264's speed preset: veryfast encodes an episode (238 frames, "
+        "640x272) in 0.9 s of CPU against 1.75 s for ffmpeg's medium, for a 4 % larger file",
+    )
 
     def model_post_init(self, __context: object) -> None:
         for name in ("width", "height"):
@@ -147,7 +154,13 @@ class EpisodeVideo:
         self.ax_ref = ax
 
         self.writer = imageio.get_writer(
-            self.tmp, format="FFMPEG", mode="I", fps=c.fps, quality=c.quality, macro_block_size=16
+            self.tmp,
+            format="FFMPEG",
+            mode="I",
+            fps=c.fps,
+            quality=c.quality,
+            macro_block_size=16,
+            ffmpeg_params=["-preset", c.preset],
         )
 
     def add(self, step: StepRecord, ego: np.ndarray | None) -> None:
