@@ -17,6 +17,7 @@ from vlm_social_nav.eval.suite import (
     RATE_METRICS,
     BenchConfig,
     csv_columns,
+    make_tasks,
     run_bench,
     summarize,
 )
@@ -316,3 +317,25 @@ def test_set_render_env_fills_only_what_the_user_left_unset(monkeypatch):
     assert os.environ["MUJOCO_GL"] == "osmesa"
     assert os.environ["PYOPENGL_PLATFORM"] == "egl"
     assert os.environ["HF_HUB_OFFLINE"] == "1" and os.environ["YOLO_OFFLINE"] == "1"
+
+
+def test_the_video_films_a_counted_episode(tmp_path):
+    """One task per episode, video or not: the seed-0 episode of the filmed policy in each
+    scenario carries the MP4's path (and size); no task runs an episode a second time."""
+    scenarios = ("frontal_approach", "intersection")
+    config = BenchConfig(scenarios=scenarios, policies=POLICIES, runs=3, video_size=(320, 160))
+    tasks = make_tasks(config, tmp_path)
+    assert len(tasks) == 2 * 3 * 3
+    assert len({t["key"] for t in tasks}) == len(tasks)
+    filmed = [t for t in tasks if "video" in t]
+    assert [(t["scenario"], t["policy"], t["seed"]) for t in filmed] == [
+        (sc, "vlm_social_nav", 0) for sc in scenarios
+    ]
+    assert [t["video"] for t in filmed] == [str(tmp_path / f"video_{sc}.mp4") for sc in scenarios]
+    assert all(t["video_size"] == [320, 160] for t in filmed)
+    assert not any(
+        "video" in t for t in make_tasks(config.model_copy(update={"video": False}), tmp_path)
+    )
+    # a policy not in the bench films nothing
+    other = config.model_copy(update={"video_policy": "vlm_social_nav_student"})
+    assert not any("video" in t for t in make_tasks(other, tmp_path))

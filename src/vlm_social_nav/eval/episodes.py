@@ -390,15 +390,12 @@ class EpisodeSession:
 
     @property
     def episodes(self) -> int:
-        """Episodes of the run (tasks that only film a video are not counted)."""
-        return sum(t.get("video") is None for t in self.tasks)
+        """Episodes of the run: one per task."""
+        return len(self.tasks)
 
     @property
     def episodes_finished(self) -> int:
-        return sum(
-            r is not None and t.get("video") is None
-            for t, r in zip(self.tasks, self.results, strict=True)
-        )
+        return sum(r is not None for r in self.results)
 
     def _running(self) -> list[str]:
         """The episodes whose worker died: their markers are still there."""

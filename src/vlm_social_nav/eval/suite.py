@@ -425,10 +425,12 @@ def episode_options(
 
 
 def make_tasks(config: BenchConfig, out: Path) -> list[dict[str, Any]]:
-    """One task per episode, plus (config.video) one video episode per scenario, each with
-    its policy's options (task_options) and the world config. Each task's "key" names its
-    files: SCENARIO__POLICY__SEED (video_SCENARIO for a video). ValueError, one line, for
-    options or a world config their models reject."""
+    """One task per episode, each with its policy's options (task_options) and the world
+    config; with config.video, the seed-0 episode of `video_policy` in each scenario is
+    filmed as it runs (its task has "video": the MP4's path; filming changes no episode: the
+    camera frame of a step is the same whoever asks for it). Each task's "key" names its
+    files: SCENARIO__POLICY__SEED. ValueError, one line, for options or a world config their
+    models reject."""
     from vlm_social_nav.eval.overrides import check_world_config
 
     check_world_config(config.world_config, "world_config")
@@ -440,41 +442,20 @@ def make_tasks(config: BenchConfig, out: Path) -> list[dict[str, Any]]:
             for seed in range(config.runs):
                 key = f"{name}__{pol}__{seed}"
                 options, log = episode_options(opts, key, out)
-                tasks.append(
-                    {
-                        "key": key,
-                        "scenario": sc,
-                        "policy": pol,
-                        "seed": seed,
-                        "options": options,
-                        "world": dict(config.world_config),
-                        "metrics": config.metrics.model_dump(),
-                        "query_log": log,
-                    }
-                )
-    if config.video and config.video_policy in config.policies:
-        for sc in config.scenarios:
-            name = scenario_name(sc)
-            opts = task_options(config, config.video_policy, None)
-            key = f"video_{name}"
-            options, log = episode_options(opts, f"{name}__{config.video_policy}__0", out)
-            if log is not None:  # the filmed run asks the VLM again: a log of its own
-                log = str(out / ep.QUERIES_DIR / f"{key}.jsonl")
-                options["advisor"]["log_path"] = log
-            tasks.append(
-                {
+                task = {
                     "key": key,
                     "scenario": sc,
-                    "policy": config.video_policy,
-                    "seed": 0,
+                    "policy": pol,
+                    "seed": seed,
                     "options": options,
                     "world": dict(config.world_config),
                     "metrics": config.metrics.model_dump(),
-                    "video": str(out / f"video_{name}.mp4"),
-                    "video_size": list(config.video_size),
                     "query_log": log,
                 }
-            )
+                if config.video and pol == config.video_policy and seed == 0:
+                    task["video"] = str(out / f"video_{name}.mp4")
+                    task["video_size"] = list(config.video_size)
+                tasks.append(task)
     return tasks
 
 
@@ -493,7 +474,7 @@ def run_tasks(
 
     runner = make_executor(executor, jobs, address, initializer=_init_worker)
     results: list[dict[str, Any] | None] = [None] * len(tasks)
-    # the video tasks are the slowest: start them first so they do not finish last
+    # the filmed tasks are the slowest: start them first so they do not finish last
     order = sorted(range(len(tasks)), key=lambda i: tasks[i].get("video") is None)
     # closing: a progress callback that raises still stops the workers (or the Ray head) now
     with closing(runner.run(run_task, [tasks[i] for i in order])) as finished:
@@ -531,9 +512,8 @@ def run_bench(
     wall = time.perf_counter()
     run = partial(run_tasks, executor=config.executor, address=config.ray_address)
     session.run(run, jobs, progress)
-    done = session.all_results()
     with session.finishing():
-        episodes = [d for d, t in zip(done, tasks, strict=True) if t.get("video") is None]
+        episodes = session.all_results()
         rows = [d["row"] for d in episodes]
         results = aggregate(rows, config)
         write_csv(rows, out / "episodes.csv")
@@ -556,7 +536,7 @@ def run_bench(
             "jobs": jobs,
             "episodes": len(episodes),
             "resumed": session.resumed,
-            "videos": len(tasks) - len(episodes),
+            "videos": sum(t.get("video") is not None for t in tasks),
             "episode_wall_s_sum": round(sum(d["wall_s"] for d in episodes), 2),
             "cpu_count": os.cpu_count(),
         }
