@@ -63,6 +63,14 @@ def test_a_speed_up_in_the_open_prices_only_the_slower_candidates() -> None:
     np.testing.assert_allclose(social_costs(advice("speed up")), [0.8, 0.0, 0.0, 1.1], atol=1e-12)
 
 
+def test_the_floor_keeps_the_angular_term() -> None:
+    """A "speed up" that also turns (w_h 0.2 rad/s): 1.5 * |w - 0.2| is added as in eq. 4,
+    0.3 for the three going straight and 0 for the one turning at 0.2."""
+    np.testing.assert_allclose(
+        social_costs(advice("speed up", w_h=0.2)), [1.1, 0.3, 0.3, 0.8], atol=1e-12
+    )
+
+
 def test_a_speed_up_near_a_person_keeps_the_papers_target() -> None:
     """A person 1 m ahead-left, 1.5 m ahead, or 1.2 m behind: |v - v_h| again, 0.5 m/s costs
     4 * 0.2 = 0.8. A person behind counts too."""
