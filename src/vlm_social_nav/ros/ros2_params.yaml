@@ -84,6 +84,7 @@ vlm_social_nav:
           path_gain: 1.0
           side_step_gain: 0.4
           side_step_rate: 0.5
+          speed_up_floor_clearance: 2.0
           w_a: 1.5
           w_l: 4.0
           weight: 1.0
