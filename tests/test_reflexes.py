@@ -276,3 +276,33 @@ def test_a_firm_reflex_gives_way_only_to_an_answer_no_faster(firm):
 
 def test_each_reflex_names_the_kind_of_cue_it_is_about():
     assert (GestureReflex.cue, ApproachReflex.cue, DoorReflex.cue) == ("gesture", "person", "door")
+
+
+@pytest.mark.parametrize("firm", [True, False, None])
+def test_a_door_in_use_is_a_firm_stop_by_default(firm):
+    """A person walks toward the robot from 5.5 m (1 m/s; with the robot's 0.5 m/s they meet in
+    3.7 s, within the door rule's 4 s); a door comes into view at t = 0.5 and leaves it at
+    t = 1.0. The door's own query is answered at once with a wrong "right with slow down"
+    (v_h = 0.5 - 0.15 = 0.35 m/s, faster than the stop's 0). The door rule is firm unless told
+    otherwise (None: its default), so the robot keeps stopping while the door is in use; once
+    the door has been out of view for hold_s (0.5 s after its last tick, 0.9), the answer
+    guides."""
+    backend = SlowVLM(["Move straight with speed up", "Move right with slow down"], 0.0)
+    door = {} if firm is None else {"firm": firm}
+    config = AdvisorConfig(reflexes=True, reflex_rules={"door": door}, min_interval_s=0.0)
+    advisor = SocialAdvisor(backend, config, mode="simulated")
+    coming = TrackedPerson(1, 5.5, 0.0, -1.0, 0.0)
+    out = {}
+    for t in ticks(0.0, 1.6):
+        seen = [PERSON, DOOR] if 0.5 <= t < 1.0 else [PERSON]
+        obs = Observation(t=t, state=ROBOT, goal=(10.0, 0.0))
+        out[t] = advisor.observe(obs, seen, ROBOT, [coming])
+    assert out[0.4].source == "vlm" and out[0.4].answer == "Move straight with speed up"
+    assert len(backend.requests) == 3  # at 0, at 0.5 (the door) and at 1.0 (the cues changed)
+    for t in (0.5, 0.9, 1.4):
+        if firm is False:
+            assert out[t].source == "vlm" and out[t].answer == "Move right with slow down"
+            assert out[t].v_h == pytest.approx(0.35)
+        else:
+            assert out[t].source == "reflex:door" and out[t].v_h == 0.0
+    assert out[1.5].source == "vlm" and out[1.5].v_h == pytest.approx(0.35)

@@ -18,13 +18,16 @@ Rules (defaults in their configs):
   `clearance` in at most `ttca_s` -> "slow down" on the rule set's side.
 - `door`: a `door` detection and a tracked person ahead within `range` walking toward the
   robot (>= `min_speed`) whom the robot would meet within `horizon_s` (distance over the
-  closing speed): the door is in use -> "straight with stop" (wait outside).
+  closing speed): the door is in use -> "straight with stop" (wait outside). Firm, like the
+  gesture's.
 
 A reflex acts while its cue lasts (and `hold_s` after), over VLM advice asked before the cue
 appeared (`overrides_vlm`); an answer to a question asked after it replaces the reflex, except
-that a `firm` rule's reflex (the gesture's, by default) gives way only to an answer that asks
-no more speed than it does: with 10 % wrong answers, one "right with constant" arriving just
-after a stop gesture would otherwise carry the robot past the gesturing person.
+that a `firm` rule's reflex (the gesture's and the door's, by default) gives way only to an
+answer that asks no more speed than it does: with 10 % wrong answers, one "right with constant"
+arriving just after a stop gesture would otherwise carry the robot past the gesturing person,
+and a student's "right with slow down" at a door in use carried the robot into the door toward
+the person coming through (docs/eval.md, "A door in use is a firm stop").
 
 Imports: `vlm_social_nav.types`, `vlm_social_nav.finite` and pydantic only.
 """
@@ -221,6 +224,12 @@ class DoorConfig(ReflexRuleConfig):
         gt=0,
         description="the person and the robot meet (distance / closing speed) within this "
         "time [s]: the Kobuki needs 2.3 s to stop from 0.7 m/s (0.3 m/s^2), plus margin",
+    )
+    firm: bool = Field(
+        True,
+        description="wait outside while the door is in use: only an answer asking no more "
+        "speed than the stop replaces the reflex (a wrong 'slow down' would carry the robot "
+        "into the door toward the person coming through)",
     )
 
 
