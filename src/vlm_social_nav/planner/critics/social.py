@@ -109,11 +109,11 @@ class SocialCritic(Critic):
         w_h = advice.w_h
         if advice.heading == "path":
             w_h = path_turn(self.context, w_h, own, side_step=is_side_step(advice))
+        v = trajectories.v
         if speed_up_is_floor(self.context, advice, own.speed_up_floor_clearance):
-            linear = np.maximum(advice.v_h - trajectories.v, 0.0)  # faster costs nothing more
-            cost = own.w_l * linear + own.w_a * np.abs(trajectories.w - w_h)
-        else:  # the paper's eq. 4
-            cost = social_cost(trajectories.v, trajectories.w, advice.v_h, w_h, own.w_l, own.w_a)
+            # |min(v, v_h) - v_h| = max(v_h - v, 0): faster than v_h costs nothing more
+            v = np.minimum(v, advice.v_h)
+        cost = social_cost(v, trajectories.w, advice.v_h, w_h, own.w_l, own.w_a)  # eq. 4
         return advice.weight * goal_fade(self.context, own.goal_fade) * cost
 
 
